@@ -1,0 +1,316 @@
+"""The coupled device and limb as a dm_control suite (experiments.haptic_suite)."""
+
+import copy
+import math
+import unittest
+
+import mujoco
+import numpy as np
+import pytest
+from dm_control.rl import control
+from dm_env import StepType, test_utils
+
+from experiments import haptic_suite as hs
+from humanarm.callbacks import HillMuscleCallbacks, callbacks_installed
+from humanarm.limbs import cocontraction_ctrl
+
+DT = 1e-3
+
+
+@pytest.fixture(scope="module")
+def wall():
+    return hs.load("phantom_wrist", "hold_wall", task_kwargs={"time_limit_s": 0.05, "random": 0})
+
+
+@pytest.fixture(scope="module")
+def target():
+    return hs.load("phantom_wrist", "track", task_kwargs={"time_limit_s": 0.05, "random": 0})
+
+
+def _gaussian_tail(distance, tolerance, margin):
+    """dm_control's Gaussian tolerance by hand: 1 inside, 0.1 ** (((d - tol) / margin) ** 2)."""
+    return 1.0 if distance <= tolerance else 0.1 ** (((distance - tolerance) / margin) ** 2)
+
+
+def _set_q1(physics, q1):
+    physics.data.qpos[physics.layout.yaw_qpos] = q1
+    physics.forward()
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def test_every_domain_and_task_loads_and_steps():
+    assert set(hs.ALL_TASKS) == {(d, t) for d in ("phantom_wrist", "phantom_finger",
+                                                  "phantom_elbow")
+                                 for t in ("hold_wall", "track")}
+    for domain, task in hs.ALL_TASKS:
+        env = hs.load(domain, task, task_kwargs={"time_limit_s": 0.005})
+        step = env.reset()
+        while not step.last():
+            step = env.step(np.zeros(3))
+        assert 0.0 <= step.reward <= 1.0
+
+
+def test_unknown_names_and_bad_time_limits_raise():
+    with pytest.raises(ValueError, match="domain_name='wrist': allowed phantom_"):
+        hs.load("wrist", "track")
+    with pytest.raises(ValueError, match="task_name='balance': allowed hold_wall, track"):
+        hs.load("phantom_wrist", "balance")
+    with pytest.raises(ValueError, match=r"time_limit_s=0.0505: .*whole number .*0.001 s"):
+        hs.load("phantom_wrist", "track", task_kwargs={"time_limit_s": 0.0505})
+    with pytest.raises(ValueError, match="time_limit is the task's time_limit_s"):
+        hs.load("phantom_wrist", "track", environment_kwargs={"time_limit": 1.0})
+    with pytest.raises(ValueError, match="integer multiple"):       # dm_control's own check
+        hs.load("phantom_wrist", "track", task_kwargs={"timestep_s": 5e-4},
+                environment_kwargs={"control_timestep": 7.5e-4})
+    with pytest.raises(ValueError, match="levels=.*in \\[0, 1\\]"):
+        hs.CocontractionSchedule((0.0, 1.0), (0.0, 1.5))
+    with pytest.raises(ValueError, match="push_torque_nm=-1"):
+        hs.load("phantom_wrist", "hold_wall", task_kwargs={"push_torque_nm": -1})
+
+
+# --- named accessors against raw indices ----------------------------------------------------
+
+
+def test_accessors_match_raw_indices(wall):
+    env = wall
+    env.reset()
+    for _ in range(20):
+        env.step([0.05, -0.02, 0.01])
+    p = env.physics
+    model, data = p.model.ptr, p.data.ptr
+    # the motor joints q1, q2, q3 are qpos 0, 1 and 9 of the scene (q3, "elbow", comes after
+    # the parallelogram's elbow_hinge, the gimbal and the pad)
+    assert [model.joint(i).name for i in (0, 1, 9)] == ["yaw", "shoulder", "elbow"]
+    q = data.qpos[[0, 1, 9]]
+    np.testing.assert_array_equal(p.device_joint_angles_rad(), q)
+    np.testing.assert_array_equal(p.device_joint_angles_rad(),
+                                  p.named.data.qpos[["yaw", "shoulder", "elbow"]])
+    assert p.limb_joint_angle_rad() == data.qpos[model.joint("limb/wrist_flexion").qposadr[0]]
+    # 4096 counts per motor turn through capstans 13.3, 11.2, 11.2, counted down to a whole count
+    cpr = 4096 * np.array([13.3, 11.2, 11.2]) / (2 * math.pi)
+    np.testing.assert_array_equal(p.encoder_counts(), np.floor(q * cpr).astype(np.int64))
+    assert p.encoder_counts()[0] != 0
+    np.testing.assert_allclose(p.encoder_angles_rad(), np.floor(q * cpr) / cpr, rtol=1e-15)
+    np.testing.assert_array_equal(p.thimble_position_m(), data.site_xpos[model.site("thimble").id])
+    np.testing.assert_array_equal(p.muscle_excitations(),
+                                  data.ctrl[[model.actuator("limb/flexor").id,
+                                             model.actuator("limb/extensor").id]])
+
+
+def test_muscle_activation_is_the_last_act_state_and_dm_control_act_rows_are_not(wall):
+    env = wall
+    env.reset()
+    for _ in range(10):
+        env.step(np.zeros(3))
+    p = env.physics
+    act = p.data.ptr.act
+    # two three-state muscles (w1, w2, activation): activations at act[2] and act[5]
+    assert act.shape == (6,)
+    np.testing.assert_array_equal(p.muscle_activations(), act[[2, 5]])
+    # dm_control's named index gives each actuator one act row: the extensor's name reads
+    # the flexor's second filter state (docs/dm_control.md)
+    assert p.named.data.act["limb/extensor"] == act[1]
+    assert p.named.data.act["limb/extensor"] != p.muscle_activations()[1]
+
+
+def test_pad_force_is_mujocos_passive_spring_and_damper(wall):
+    env = wall
+    env.reset()
+    for _ in range(15):
+        env.step([0.1, 0.0, 0.0])
+    p = env.physics
+    model, data = p.model.ptr, p.data.ptr
+    dofs = list(p.layout.pad_dofs)
+    mujoco.mj_forward(model, data)
+    # MuJoCo's own passive forces on the three pad slides, thimble frame to world
+    local = data.qfrc_spring[dofs] + data.qfrc_damper[dofs]
+    expected = data.xmat[model.body("thimble").id].reshape(3, 3) @ local
+    assert np.linalg.norm(expected) > 1e-3
+    np.testing.assert_allclose(p.pad_force_n(), expected, rtol=1e-12, atol=1e-15)
+    rigid = hs.load("phantom_wrist", "track", task_kwargs={"time_limit_s": 0.005,
+                                                          "pad_stiffness_n_m": None})
+    rigid.reset()
+    with pytest.raises(ValueError, match="no pad"):
+        rigid.physics.pad_force_n()
+
+
+def test_thimble_lever_arm_at_home_is_the_first_link(wall):
+    p = wall.physics
+    with p.reset_context():
+        p.data.qpos[:] = p.model.key_qpos[0]
+    assert p.thimble_radius_m() == pytest.approx(0.215, abs=1e-12)   # l1, q = 0
+
+
+# --- rewards against hand computations ------------------------------------------------------
+
+
+def test_wall_reward_by_hand(wall):
+    env = wall
+    env.reset()
+    task, p = env.task, env.physics
+    tol, margin = task.penetration_tolerance_m, task.penetration_margin_m
+    p.data.ctrl[p.motor_actuators] = 0.0
+    for depth_m, expected in ((0.0, 1.0), (tol, 1.0), (tol + margin, 0.1),
+                              (tol + margin / 2, 0.1 ** 0.25), (tol + 2 * margin, 1e-4)):
+        _set_q1(p, task.q1_0 + depth_m / 0.215)
+        r = p.thimble_radius_m()
+        assert task.penetration_m(p) == pytest.approx(r * depth_m / 0.215, rel=1e-12)
+        assert task.get_reward(p) == pytest.approx(
+            _gaussian_tail(r * depth_m / 0.215, tol, margin), rel=1e-9)
+        assert task.get_reward(p) == pytest.approx(expected, rel=2e-2)
+    # out of the wall: the force the device commands at the thimble, f = 13.3 tau / r
+    _set_q1(p, task.q1_0 - 0.01)
+    r = p.thimble_radius_m()
+    for f_n in (0.0, task.free_force_tolerance_n, task.free_force_tolerance_n
+                + task.free_force_margin_n, -0.3):
+        p.data.ctrl[p.layout.yaw_actuator] = f_n * r / 13.3
+        assert task.get_reward(p) == pytest.approx(
+            _gaussian_tail(abs(f_n), task.free_force_tolerance_n, task.free_force_margin_n),
+            rel=1e-9)
+    assert task.get_reward(p) < 0.9                 # 0.3 N pushing in free space costs
+
+
+def test_track_reward_by_hand(target):
+    env = target
+    env.reset()
+    task, p = env.task, env.physics
+    assert 0.0 <= task.phase_rad < 2 * math.pi
+    p.data.time = 0.3
+    q_star = task.q1_0 + 0.05 * math.sin(2 * math.pi * 0.5 * 0.3 + task.phase_rad)
+    assert task.target_rad(0.3) == pytest.approx(q_star, rel=1e-15)
+    for err_m in (0.0, 1e-3, 1e-3 + 1e-2, 5e-3):
+        _set_q1(p, q_star + err_m / 0.215)
+        r = p.thimble_radius_m()
+        assert task.get_reward(p) == pytest.approx(_gaussian_tail(r * err_m / 0.215, 1e-3, 1e-2),
+                                                   rel=1e-9)
+    _set_q1(p, q_star - (1e-3 + 1e-2) / p.thimble_radius_m())
+    assert task.get_reward(p) == pytest.approx(0.1, rel=1e-9)
+
+
+# --- actions, steps, episodes ---------------------------------------------------------------
+
+
+def test_actions_are_validated_against_the_spec(wall):
+    env = wall
+    env.reset()
+    spec = env.action_spec()
+    assert spec.shape == (3,) and np.all(spec.maximum == pytest.approx(0.129))
+    with pytest.raises(ValueError, match=r"action of shape \(2,\): expected \(3,\)"):
+        env.step([0.0, 0.0])
+    with pytest.raises(ValueError, match=r"action of shape \(1, 3\)"):
+        env.step([[0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"action=\[nan, 0.0, 0.0\]: .* in \[-0.129, 0.129\]"):
+        env.step([np.nan, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"action=\[0.0, 0.13, 0.0\]"):
+        env.step([0.0, 0.13, 0.0])
+    assert env.step(spec.maximum).mid()             # the bound itself is allowed
+
+
+def test_control_step_is_n_physics_steps_exactly():
+    env = hs.load("phantom_wrist", "hold_wall",
+                  task_kwargs={"time_limit_s": 0.01, "timestep_s": 5e-4, "random": 1},
+                  environment_kwargs={"control_timestep": 1e-3})
+    assert env.control_timestep() == pytest.approx(2 * 5e-4, rel=1e-15)
+    env.reset()
+    p = env.physics
+    model, raw = p.model.ptr, copy.copy(p.data.ptr)
+    action = np.array([0.04, 0.0, -0.01])
+    for k in range(1, 6):
+        env.step(action)
+        raw.ctrl[p.motor_actuators] = action
+        raw.ctrl[p.muscle_actuators] = cocontraction_ctrl(
+            model, env.task.cocontraction.level(raw.time), ("limb/flexor", "limb/extensor"))
+        raw.ctrl[p.layout.applied_torque_actuator] = env.task.push_torque_nm
+        with HillMuscleCallbacks():
+            mujoco.mj_step(model, raw, nstep=2)
+        assert p.data.time == raw.time == pytest.approx(k * 1e-3, rel=1e-12)
+        np.testing.assert_array_equal(p.data.qpos, raw.qpos)
+        np.testing.assert_array_equal(p.data.act, raw.act)
+    assert not callbacks_installed()                # only inside a step
+
+
+def test_zero_policy_runs_to_the_time_limit(target):
+    env = target
+    step = env.reset()
+    assert step.step_type == StepType.FIRST and step.observation["time_s"] == 0.0
+    n, rewards = 0, []
+    while not step.last():
+        step = env.step(np.zeros(3))
+        n += 1
+        rewards.append(step.reward)
+    assert n == 50 and step.observation["time_s"] == pytest.approx(0.05, rel=1e-9)
+    assert step.discount == 1.0 and all(0.0 <= r <= 1.0 for r in rewards)
+    assert env.step(np.zeros(3)).first()
+
+
+def test_cocontraction_schedule_drives_the_muscles():
+    env = hs.load("phantom_wrist", "hold_wall",
+                  task_kwargs={"time_limit_s": 0.1, "cocontraction":
+                               hs.CocontractionSchedule((0.0, 0.1), (0.2, 0.9))})
+    env.reset()
+    p = env.physics
+    first = p.muscle_activations()
+    names = ("limb/flexor", "limb/extensor")
+    np.testing.assert_allclose(p.muscle_excitations(), cocontraction_ctrl(p.model.ptr, 0.2, names),
+                               rtol=1e-15)
+    for _ in range(60):
+        t = p.data.time
+        env.step(np.zeros(3))
+    np.testing.assert_allclose(p.muscle_excitations(),
+                               cocontraction_ctrl(p.model.ptr, 0.2 + 7.0 * t, names), rtol=1e-12)
+    assert np.all(p.muscle_activations() > first + 0.05)    # the act callbacks ran
+
+
+def test_seed_makes_episodes_identical():
+    def episode(seed):
+        env = hs.load("phantom_wrist", "track", task_kwargs={"time_limit_s": 0.02,
+                                                           "random": seed})
+        steps = [env.reset()]
+        while not steps[-1].last():
+            steps.append(env.step([0.02, 0.0, 0.0]))
+        return env.task.phase_rad, [s.observation["target_rad"] for s in steps], \
+            [s.reward for s in steps[1:]], env.physics.data.qpos.copy()
+
+    a, b, c = episode(7), episode(7), episode(8)
+    assert a[0] == b[0] and a[1] == b[1] and a[2] == b[2]
+    np.testing.assert_array_equal(a[3], b[3])
+    assert a[0] != c[0] and a[1] != c[1]
+
+
+def test_wall_start_is_drawn_out_of_the_wall():
+    env = hs.load("phantom_wrist", "hold_wall", task_kwargs={"time_limit_s": 0.005,
+                                                           "random": 3})
+    offsets = []
+    for _ in range(4):
+        env.reset()
+        offsets.append(env.physics.base_angle_rad() - env.task.q1_0)
+    assert all(-2e-3 <= o <= 0.0 for o in offsets) and len(set(offsets)) == 4
+
+
+def test_divergence_is_a_physics_error():
+    env = hs.load("phantom_wrist", "track", task_kwargs={"time_limit_s": 0.005})
+    env.reset()
+    env.physics.data.qvel[0] = np.inf
+    with pytest.raises(control.PhysicsError, match="mjWARN_BADQVEL"):
+        env.step(np.zeros(3))
+
+
+# --- dm_env conformance ---------------------------------------------------------------------
+
+
+class TestHoldWallConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own checks (specs honoured, step types in order) on hold_wall."""
+
+    def make_object_under_test(self):
+        return hs.load("phantom_wrist", "hold_wall", task_kwargs={"time_limit_s": 0.02,
+                                                                 "random": 0})
+
+
+class TestTrackConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own checks on track."""
+
+    def make_object_under_test(self):
+        return hs.load("phantom_wrist", "track", task_kwargs={"time_limit_s": 0.02,
+                                                             "random": 0})
