@@ -208,9 +208,13 @@ def test_actions_are_validated_against_the_spec(wall):
     assert env.step(spec.maximum).mid()             # the bound itself is allowed
 
 
-def test_control_step_is_n_physics_steps_exactly():
+@pytest.mark.parametrize("integrator", ["rk4", "implicitfast"])
+def test_control_step_is_n_physics_steps_exactly(integrator):
+    """Bit for bit two plain mj_steps: dm_control's legacy step (mj_step2 first for
+    integrators other than RK4) changes nothing."""
     env = hs.load("phantom_wrist", "hold_wall",
-                  task_kwargs={"time_limit_s": 0.01, "timestep_s": 5e-4, "random": 1},
+                  task_kwargs={"time_limit_s": 0.01, "timestep_s": 5e-4, "random": 1,
+                               "integrator": integrator},
                   environment_kwargs={"control_timestep": 1e-3})
     assert env.control_timestep() == pytest.approx(2 * 5e-4, rel=1e-15)
     env.reset()
@@ -295,6 +299,18 @@ def test_divergence_is_a_physics_error():
     env.physics.data.qvel[0] = np.inf
     with pytest.raises(control.PhysicsError, match="mjWARN_BADQVEL"):
         env.step(np.zeros(3))
+
+
+def test_dm_control_mjcf_cannot_parse_the_scene():
+    """The claim of docs/dm_control.md: the attach prefix's '/' is not an mjcf identifier."""
+    from dm_control import mjcf
+
+    from phantom.coupling import coupled_spec
+
+    with pytest.raises(ValueError, match="cannot contain a '/'"):
+        mjcf.from_xml_string(coupled_spec("wrist").to_xml())
+    physics = hs.HapticPhysics.from_xml_string(coupled_spec("wrist").to_xml())
+    assert physics.model.nq == 12                   # MuJoCo's own parser through dm_control
 
 
 # --- dm_env conformance ---------------------------------------------------------------------
