@@ -286,6 +286,11 @@ class HapticPhysics(dm_mujoco.Physics):
         return self.data.ptr.act[m.actuator_actadr[self._muscles]
                              + m.actuator_actnum[self._muscles] - 1].copy()
 
+    def muscle_forces_n(self) -> np.ndarray:
+        """Tendon forces of ``(flexor, extensor)`` (N, ``actuator_force``; current after a
+        step, 0 right after a reset: ``docs/dm_control.md``)."""
+        return self.data.ptr.actuator_force[self._muscles].copy()
+
     def cocontraction_excitations(self, level: float) -> np.ndarray:
         """Torque-balanced excitations of ``(flexor, extensor)`` at ``level``
         (:func:`humanarm.limbs.cocontraction_ctrl`, linear in the level)."""

@@ -115,6 +115,21 @@ def test_muscle_activation_is_the_last_act_state_and_dm_control_act_rows_are_not
     assert p.named.data.act["limb/extensor"] != p.muscle_activations()[1]
 
 
+def test_muscle_forces_balance_at_a_held_cocontraction():
+    """Torque-balanced excitations: r_f F_f = r_e F_e (moment arms 16 and 12 mm) at rest."""
+    env = hs.load("phantom_wrist", "hold_wall", task_kwargs={
+        "time_limit_s": 0.005, "push_torque_nm": 0.0,
+        "cocontraction": hs.CocontractionSchedule((0.0,), (0.5,))})
+    env.reset()
+    env.step(np.zeros(3))
+    p = env.physics
+    forces = p.muscle_forces_n()
+    np.testing.assert_array_equal(forces, p.named.data.actuator_force[["limb/flexor",
+                                                                      "limb/extensor"]])
+    assert forces[0] > 100.0
+    assert 0.016 * forces[0] == pytest.approx(0.012 * forces[1], rel=1e-3)
+
+
 def test_pad_force_is_mujocos_passive_spring_and_damper(wall):
     env = wall
     env.reset()
