@@ -235,10 +235,13 @@ def test_callbacks_are_not_left_installed(wrist):
     from humanarm.callbacks import callbacks_installed
 
     cfg, result = wrist
+    # the warning handler before: None, or dm_control's once anything imported dm_control.mujoco
+    # (it installs its own at import, process-wide: docs/dm_control.md)
+    before = mujoco.get_mju_user_warning()
     fit_greybox(cfg, result.conditions[0], structure="muscles", trials=1, duration_s=0.1,
                 starts=(1.0,), max_iters=1, model=result.model, compare=False)
     assert not callbacks_installed()
-    assert mujoco.get_mju_user_warning() is None
+    assert mujoco.get_mju_user_warning() is before
     # and models still compile afterwards
     assert fit_spec(cfg, "muscles").compile().nu == 6
     assert np.isfinite(result.model.opt.timestep)
