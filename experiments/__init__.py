@@ -1,2 +1,19 @@
-"""Experiments: the runner, perturbations, analyses (limit-cycle detection, stiffness), the
-reference integrator, Rerun logging, figures and the ``testbed`` command line."""
+"""Experiments on the coupled device and limb, and the ``testbed`` command line.
+
+Layers, each importing only from the ones below it:
+
+``cli``, ``paper``, ``regress``, ``registry``
+    the command line, its two batch commands and the table of runnable experiments.
+:mod:`experiments.studies`
+    one module (or package) per experiment: its config, its run and its figures.
+:mod:`experiments.analysis`
+    limit-cycle detection, ARX identification, the sampled-data theory, perturbations and
+    protocols: functions of recorded signals or of linear models.
+:mod:`experiments.scenes`
+    running a model: the settled operating point and its linearisation, the step loop, the
+    dm_control environment.
+:mod:`experiments.references`
+    independent references (scipy integrators of the limbs' and the elbow's equations).
+:mod:`experiments.framework`
+    configs, run folders, traces, sweeps and executors, figures, recordings, input checks.
+"""

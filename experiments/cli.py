@@ -13,10 +13,10 @@
 Bad input gives one line on stderr naming the key, the value and what is allowed, exit code 2,
 and no run folder. Ctrl-C gives one line, exit code 130, and no run folder; an experiment that
 is a sweep (its run function takes ``checkpoint_dir``) keeps its finished points beside the run
-folder (:func:`experiments.sweep.checkpoint_folder`), and the same command with the same
+folder (:func:`experiments.framework.sweep.checkpoint_folder`), and the same command with the same
 ``--out`` resumes it. ``--executor dask --scheduler tcp://HOST:PORT`` runs the points of such
 a sweep on an existing Dask distributed cluster instead of local processes
-(:mod:`experiments.executors`); the results are the same.
+(:mod:`experiments.framework.executors`); the results are the same.
 """
 
 from __future__ import annotations
@@ -29,11 +29,11 @@ import sys
 import time
 from pathlib import Path
 
-from experiments import executors
-from experiments.config import ConfigError, build_config, config_to_toml, describe_config
+from experiments.framework import executors
+from experiments.framework.config import ConfigError, build_config, config_to_toml, describe_config
+from experiments.framework.runfolder import RunFolder, write_json
+from experiments.framework.sweep import checkpoint_folder
 from experiments.registry import EXPERIMENTS, get_experiment
-from experiments.runfolder import RunFolder, write_json
-from experiments.sweep import checkpoint_folder
 
 __all__ = ["main", "run_experiment"]
 
@@ -187,7 +187,7 @@ def _cmd_regress(args) -> int:
 
 
 def _cmd_replay(args) -> int:
-    from experiments.rerun_log import replay
+    from experiments.framework.rerun_log import replay
 
     try:
         return replay(args.file)

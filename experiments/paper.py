@@ -30,9 +30,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from experiments.config import build_config
+from experiments.framework.config import build_config
+from experiments.framework.runfolder import RunFolder, write_json
 from experiments.registry import get_experiment
-from experiments.runfolder import RunFolder, write_json
 
 __all__ = ["PAPER_RUNS", "run_paper"]
 

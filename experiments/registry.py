@@ -24,13 +24,16 @@ class Experiment:
 
 
 def _experiments() -> dict[str, Experiment]:
-    from experiments.elbow_cocontraction import ElbowCocontractionConfig, run_elbow_cocontraction
-    from experiments.integrator_study import IntegratorStudyConfig, run_integrator_study
-    from experiments.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
-    from experiments.onset import OnsetConfig, run_onset
-    from experiments.stability_map import StabilityMapConfig, run_stability_map
-    from experiments.sysid import SysidConfig, run_sysid
-    from experiments.virtual_wall import VirtualWallConfig, run_virtual_wall
+    from experiments.studies.elbow_cocontraction import (
+        ElbowCocontractionConfig,
+        run_elbow_cocontraction,
+    )
+    from experiments.studies.integrator_study import IntegratorStudyConfig, run_integrator_study
+    from experiments.studies.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
+    from experiments.studies.onset import OnsetConfig, run_onset
+    from experiments.studies.stability_map import StabilityMapConfig, run_stability_map
+    from experiments.studies.sysid.trials import SysidConfig, run_sysid
+    from experiments.studies.virtual_wall import VirtualWallConfig, run_virtual_wall
 
     items = [
         Experiment("elbow-cocontraction",

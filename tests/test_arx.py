@@ -1,4 +1,4 @@
-"""Tests of :mod:`experiments.arx` and :mod:`experiments.perturbation`.
+"""Tests of :mod:`experiments.analysis.arx` and :mod:`experiments.analysis.perturbation`.
 
 References, none of them the identification's own output:
 
@@ -48,8 +48,8 @@ import control
 import numpy as np
 import pytest
 
-from experiments import arx, perturbation
-from experiments.arx import (
+from experiments.analysis import arx, perturbation
+from experiments.analysis.arx import (
     ArxIdentification,
     continuous_poles,
     discrete_poles,
@@ -58,7 +58,7 @@ from experiments.arx import (
     identify,
     second_order_parameters,
 )
-from experiments.perturbation import random_torque_steps
+from experiments.analysis.perturbation import random_torque_steps
 
 SERVO_DT = 1e-3                              # s, the PHANToM's servo period
 ENCODER_Q = 2.0 * math.pi / (4096 * 13.3)    # rad per count at the base joint

@@ -10,8 +10,8 @@ import pytest
 import rerun as rr
 
 from experiments.cli import main
-from experiments.rerun_log import read_recording
-from experiments.trace import Trace
+from experiments.framework.rerun_log import read_recording
+from experiments.framework.trace import Trace
 
 SHORT = ["--set", "cocontraction=0,1", "--set", "phase_duration_s=2.5", "--set",
          "ramp_period_s=2.5", "--set", "settle_s=1.0"]

@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.sysid import _excitations
+from experiments.studies.sysid.trials import _excitations
 from humanarm import HillMuscleCallbacks
 from phantom import coupling
 from phantom.compiled_servo import CompiledServo, control_callback

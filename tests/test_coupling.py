@@ -26,7 +26,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.runner import simulate
+from experiments.scenes.runner import simulate
 from humanarm import ElbowPreset, HillMuscleCallbacks
 from phantom import coupling, device
 from phantom.coupling import (

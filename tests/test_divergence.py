@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from experiments.cli import main
-from experiments.runner import simulate
+from experiments.scenes.runner import simulate
 
 UNSTABLE = """
 <mujoco><option timestep="0.001"/>

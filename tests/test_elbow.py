@@ -1,6 +1,6 @@
 """The elbow experiment in MuJoCo against independent references.
 
-References: the scipy ``solve_ivp`` solution of the same equations (experiments.reference),
+References: the scipy ``solve_ivp`` solution of the same equations (experiments.references.elbow),
 cross-checked between integrators; python-control's linear response for the relaxed elbow;
 and the convergence order of each MuJoCo integrator.
 """
@@ -9,8 +9,12 @@ import control
 import numpy as np
 import pytest
 
-from experiments.elbow_cocontraction import ElbowCocontractionConfig, analyse_phases, simulate_elbow
-from experiments.reference import elbow_reference
+from experiments.references.elbow import elbow_reference
+from experiments.studies.elbow_cocontraction import (
+    ElbowCocontractionConfig,
+    analyse_phases,
+    simulate_elbow,
+)
 
 SHORT = dict(cocontraction=(0.0, 0.5, 1.0), phase_duration_s=3.0, ramp_period_s=3.0,
              settle_s=1.0)
@@ -147,7 +151,7 @@ def test_stiffness_rises_with_cocontraction():
 
 def test_linearised_quartic_tendon_equals_linear_tendon_of_its_tangent_stiffness():
     """At an operating point the tendon law enters only through its tangent stiffness."""
-    from experiments.elbow_linear import linear_stability
+    from experiments.references.elbow_linear import linear_stability
     from humanarm.tendon import tendon_stiffness
 
     quartic = ElbowCocontractionConfig(tendon="quartic").resolved()

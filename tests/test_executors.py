@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from experiments import executors
 from experiments.cli import main
-from experiments.config import build_config
-from experiments.integrator_study import IntegratorStudyConfig, study_rows
-from experiments.stability_map import StabilityMapConfig, _map_point, map_points
-from experiments.sweep import Checkpoints, run_jobs
-from experiments.virtual_wall import VirtualWallConfig, limb_sweep
+from experiments.framework import executors
+from experiments.framework.config import build_config
+from experiments.framework.sweep import Checkpoints, run_jobs
+from experiments.studies.integrator_study import IntegratorStudyConfig, study_rows
+from experiments.studies.stability_map import StabilityMapConfig, _map_point, map_points
+from experiments.studies.virtual_wall import VirtualWallConfig, limb_sweep
 
 distributed = pytest.importorskip("dask.distributed",
                                   reason="dask[distributed] is not installed (pip install "

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from dm_env import StepType, test_utils
 
-from experiments.haptic_env import HapticEnv
+from experiments.scenes.haptic_env import HapticEnv
 
 
 @pytest.fixture(scope="module")

@@ -11,9 +11,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from experiments.cli import main
-from experiments.config import ConfigError, build_config
-from experiments.elbow_cocontraction import ElbowCocontractionConfig, analyse_phases, simulate_elbow
-from experiments.integrator_study import IntegratorStudyConfig
+from experiments.framework.config import ConfigError, build_config
+from experiments.studies.elbow_cocontraction import (
+    ElbowCocontractionConfig,
+    analyse_phases,
+    simulate_elbow,
+)
+from experiments.studies.integrator_study import IntegratorStudyConfig
 from humanarm.paths import model_path
 
 NUMERIC = {f.name: f for f in dataclasses.fields(ElbowCocontractionConfig)

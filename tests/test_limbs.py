@@ -3,7 +3,7 @@
 Independent references: the limbs' published numbers (DESIGN.md 3.2), gravity's torque
 ``m g d cos th`` written out here, the SRS-in-series-with-tendon equation solved here by
 ``scipy.optimize.brentq``, the reflex chain and activation equations written out here, the
-``solve_ivp`` solution of the limb ODE (:mod:`experiments.limb_reference`, whose joint
+``solve_ivp`` solution of the limb ODE (:mod:`experiments.references.limb`, whose joint
 equation is read from the model's numbers, not from MuJoCo's dynamics), the seed's three-state
 callback reimplemented here, and the Erlang mean ``tau_d`` of a chain of lags.
 """
@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from experiments.limb_reference import limb_equations, limb_reference
-from experiments.limb_stiffness import LimbStiffnessConfig, identify_limb, parse_mechanisms
+from experiments.references.limb import limb_equations, limb_reference
+from experiments.studies.limb_stiffness import LimbStiffnessConfig, identify_limb, parse_mechanisms
 from humanarm import ElbowPreset, HillMuscleCallbacks, elbow_model
 from humanarm.limbs import (
     LIMBS,
@@ -267,8 +267,8 @@ def test_act_layout_puts_activation_last():
 
 
 def test_elbow_trace_follows_the_layout_of_a_muscle_with_mechanisms():
-    from experiments.elbow_cocontraction import elbow_trace
-    from experiments.runner import simulate
+    from experiments.scenes.runner import simulate
+    from experiments.studies.elbow_cocontraction import elbow_trace
 
     preset = ElbowPreset().with_muscle(srs=True, stretch_reflex=True, gto=True,
                                        tendon_k=20000.0)
@@ -420,7 +420,7 @@ def test_mujoco_matches_the_scipy_reference_with_every_mechanism(name):
 
     duration = 0.6
     ref = limb_reference(eqs, y0, ctrl, torque, duration)
-    from experiments.runner import simulate
+    from experiments.scenes.runner import simulate
 
     errors = []
     for h in (0.001, 0.0005):
@@ -577,7 +577,7 @@ def test_relaxed_limb_is_its_passive_joint():
 
 def test_limb_stiffness_run_folder(tmp_path, capsys):
     from experiments.cli import main
-    from experiments.rerun_log import read_recording
+    from experiments.framework.rerun_log import read_recording
 
     out = tmp_path / "run"
     assert main(["run", "limb-stiffness", "--set", "limb=finger", "--set",

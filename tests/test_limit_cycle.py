@@ -1,4 +1,4 @@
-"""Tests of :mod:`experiments.limit_cycle`: the stable / limit-cycle / diverged verdict.
+"""Tests of :mod:`experiments.analysis.limit_cycle`: the stable / limit-cycle / diverged verdict.
 
 References written here, none of them the detector's own output:
 
@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from experiments import limit_cycle
-from experiments.limit_cycle import STATUSES, LimitCycleVerdict, detect_limit_cycle
+from experiments.analysis import limit_cycle
+from experiments.analysis.limit_cycle import STATUSES, LimitCycleVerdict, detect_limit_cycle
 
 SINE_AMPLITUDE_RTOL = 0.01     # required accuracy of the amplitude of a sampled sine
 SINE_FREQUENCY_RTOL = 0.005    # ... and of its frequency

@@ -14,7 +14,9 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.onset import (
+from experiments.framework.rerun_log import read_recording
+from experiments.framework.trace import Trace
+from experiments.studies.onset import (
     OnsetConfig,
     closed_loop,
     operating_point,
@@ -22,8 +24,6 @@ from experiments.onset import (
     spectral_radius,
     theory_at,
 )
-from experiments.rerun_log import read_recording
-from experiments.trace import Trace
 
 FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8)
 

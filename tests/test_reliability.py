@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.integrator_study import IntegratorStudyConfig, study_rows
-from experiments.runfolder import jsonable
-from experiments.sweep import Checkpoints, checkpoint_folder, run_jobs
-from experiments.trace import Trace
+from experiments.framework.runfolder import jsonable
+from experiments.framework.sweep import Checkpoints, checkpoint_folder, run_jobs
+from experiments.framework.trace import Trace
+from experiments.studies.integrator_study import IntegratorStudyConfig, study_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 ELBOW = ["--set", "cocontraction=0,1", "--set", "phase_duration_s=2.5", "--set",

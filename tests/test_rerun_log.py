@@ -1,4 +1,4 @@
-"""Tests of experiments.rerun_log: write .rrd files, read them back, check what is in them."""
+"""Tests of experiments.framework.rerun_log: write .rrd files, read them back, check what is in them."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from experiments import rerun_log as rl
-from experiments.trace import Trace
+from experiments.framework import rerun_log as rl
+from experiments.framework.trace import Trace
 from humanarm.elbow import elbow_model
 
 LINES = [("flexor", "flexor_origin", "flexor_insertion"),

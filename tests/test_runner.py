@@ -1,4 +1,4 @@
-"""``experiments.runner.simulate`` (``mujoco.rollout`` in chunks) against a plain step loop.
+"""``experiments.scenes.runner.simulate`` (``mujoco.rollout`` in chunks) against a plain step loop.
 
 The reference is written out here: set ``ctrl``, ``mj_step``, record every ``record_every``-th
 step. The runner must reproduce it to the bit, across chunk boundaries and on a scene with
@@ -11,7 +11,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments import runner
+from experiments.scenes import runner
 from humanarm import HillMuscleCallbacks, elbow_model
 from phantom import coupling
 

@@ -1,4 +1,4 @@
-"""The exact sampled-data theory of the virtual wall (experiments.sampled_theory).
+"""The exact sampled-data theory of the virtual wall (experiments.analysis.sampled_theory).
 
 References: closed forms derived by hand in the module docstring (mass-damper without virtual
 damping, pure mass with virtual damping, both without delay), python-control's own feedback of
@@ -11,7 +11,7 @@ import control
 import numpy as np
 import pytest
 
-from experiments.sampled_theory import (
+from experiments.analysis.sampled_theory import (
     WallLoop,
     closed_loop,
     closed_loop_matrix,

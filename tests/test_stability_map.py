@@ -1,6 +1,6 @@
 """The stability map: MuJoCo verdicts against the sampled-data theory, and its run folder.
 
-scene=1dof: the virtual wall against :mod:`experiments.sampled_theory`. scene=phantom (the
+scene=1dof: the virtual wall against :mod:`experiments.analysis.sampled_theory`. scene=phantom (the
 default): the PHANToM holding the wrist (the onset experiment's scene) against the spectral
 radius of its linearised sampled loop, an independent computation from MuJoCo's
 finite-difference Jacobian rather than from the simulated trace.
@@ -14,12 +14,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from experiments import phantom_map
 from experiments.cli import main
-from experiments.config import ConfigError, build_config
-from experiments.onset import spectral_radius
-from experiments.rerun_log import read_recording
-from experiments.stability_map import StabilityMapConfig, axis_values, map_points, theory_curve
+from experiments.framework.config import ConfigError, build_config
+from experiments.framework.rerun_log import read_recording
+from experiments.studies import phantom_map
+from experiments.studies.onset import spectral_radius
+from experiments.studies.stability_map import (
+    StabilityMapConfig,
+    axis_values,
+    map_points,
+    theory_curve,
+)
 
 # limb stiffness x wall stiffness behind the default pad; K_crit(limb) is about 4400, 4500,
 # 1920 and 1970 N/m at these limbs, so every point is >= 30 % away from the boundary.

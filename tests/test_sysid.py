@@ -1,4 +1,4 @@
-"""Tests of :mod:`experiments.sysid`: the seed's in-situ identification against MuJoCo's truth.
+"""Tests of :mod:`experiments.studies.sysid.trials`: the seed's in-situ identification against MuJoCo's truth.
 
 The reference for every identified pole is the eigenvalues of ``mujoco.mjd_transitionFD`` of the
 same coupled scene at the same operating point (``s = ln(z) / h``), an independent computation
@@ -45,11 +45,11 @@ import pytest
 import rerun as rr
 import scipy.linalg
 
-from experiments.arx import identify
+from experiments.analysis.arx import identify
 from experiments.cli import main
-from experiments.rerun_log import read_recording
-from experiments.sysid import SysidConfig, dominant_modes, simulate_sysid, summarise
-from experiments.trace import Trace
+from experiments.framework.rerun_log import read_recording
+from experiments.framework.trace import Trace
+from experiments.studies.sysid.trials import SysidConfig, dominant_modes, simulate_sysid, summarise
 
 WINDOW_S = 1.0
 ORDER_BOUND = 1e-3
@@ -275,7 +275,7 @@ def test_magnitudes_are_conditions_sharing_the_level_truth(two_magnitudes):
 
 
 def test_friction_not_the_limb_makes_the_magnitude_effect(two_magnitudes):
-    """Measured (module docstring of experiments.sysid): with the device's Coulomb friction
+    """Measured (module docstring of experiments.studies.sysid.trials): with the device's Coulomb friction
     the small perturbation reads far more damping (relaxed: damping ratio 0.65 against 0.24,
     the truth 0.24) and the tensed wrist looks stiffer at the larger one (x2.3 here, 3
     trials). Without the friction, fitting the unquantised q1, each trial reads the same
@@ -335,8 +335,8 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
 
     import mujoco
 
-    from experiments.onset import OnsetConfig, operating_point
-    from experiments.sysid import _STATE, _transition_fd_rk4, linearise
+    from experiments.studies.onset import OnsetConfig, operating_point
+    from experiments.studies.sysid.trials import _STATE, _transition_fd_rk4, linearise
     from humanarm import HillMuscleCallbacks
 
     cfg = OnsetConfig(limb="wrist", integrator="implicitfast", timestep_s=5e-4)

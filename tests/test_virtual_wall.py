@@ -13,11 +13,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from experiments.analysis.sampled_theory import critical_stiffness
 from experiments.cli import main
-from experiments.rerun_log import read_recording
-from experiments.sampled_theory import critical_stiffness
-from experiments.trace import Trace
-from experiments.virtual_wall import (
+from experiments.framework.rerun_log import read_recording
+from experiments.framework.trace import Trace
+from experiments.studies.virtual_wall import (
     ISSUE_NAMES,
     VirtualWallConfig,
     device_1dof_spec,

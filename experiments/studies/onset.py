@@ -25,10 +25,10 @@ which runs it for the RK4 integrator), a controller on the base joint ``q1``:
 
 The person co-contracts at ``level`` in [0, 1] (``humanarm.limbs.cocontraction_ctrl``, torque
 balanced, so the posture does not change). Each level is settled without the servo
-(:func:`experiments.sysid.settle`, the spring exerts nothing there) and then
+(:func:`experiments.studies.sysid.trials.settle`, the spring exerts nothing there) and then
 
 theory
-    the scene is linearised at the settled state (:func:`experiments.sysid.linearise`,
+    the scene is linearised at the settled state (:func:`experiments.studies.sysid.trials.linearise`,
     centred differences of one physics step ``h``, friction removed), held over the servo
     period (``Phi = A^n``, ``Gamma = sum_{i<n} A^i b``, ``n = T / h``: the zero-order hold of
     the simulator itself, integrator included), closed with the sampled controller
@@ -37,11 +37,11 @@ theory
     (bisection on the linear model, to ``tolerance``).
 simulation
     the closed loop is run for ``duration_s`` from the settled state with ``q1`` displaced by
-    ``initial_offset_rad``; :func:`experiments.limit_cycle.detect_limit_cycle` on ``q1`` over
+    ``initial_offset_rad``; :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on ``q1`` over
     ``[verdict_settle_s, duration_s]`` gives the verdict (unstable: ``limit_cycle`` or
     ``diverged``, i.e. not decaying by more than ``growth_tolerance``), amplitude and
     frequency. A coarse sweep over ``points`` levels (parallel jobs of
-    :func:`experiments.sweep.run_jobs`) then bisection between the last stable and the first
+    :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the first
     unstable level to ``tolerance`` give ``onset_sim``.
 
 Why an onset exists (DESIGN.md section 5): behind a compliant pad a relaxed limb moves with
@@ -75,12 +75,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.config import config_to_dict, param
-from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.plots import save_figure
-from experiments.sweep import Checkpoints, config_key, run_jobs
-from experiments.sysid import _STATE, _excitations, linearise, settle
-from experiments.trace import Trace
+from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
+from experiments.framework.config import config_to_dict, param
+from experiments.framework.plots import save_figure
+from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.trace import Trace
+from experiments.studies.sysid.trials import _STATE, _excitations, linearise, settle
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import INTEGRATORS
 from phantom import coupling
@@ -525,7 +525,7 @@ GROUPS = {"q1": ["q1_below", "q1_above"], "command": ["command_below", "command_
 
 def _log_recording(config: OnsetConfig, model, trace: Trace, above: dict, path: Path, *,
                    spawn: bool = False) -> None:
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     rec = rerun_log.open_recording(path, recording_name="onset", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(GROUPS))

@@ -45,7 +45,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import signal
 
-from experiments.checks import is_real
+from experiments.framework.checks import is_real
 
 __all__ = ["STATUSES", "LimitCycleVerdict", "detect_limit_cycle"]
 

@@ -1,19 +1,19 @@
 """The PHANToM scene of the stability map: operating points, grid points, critical stiffness.
 
-The scene is the onset experiment's (:mod:`experiments.onset`): the PHANToM holding a
+The scene is the onset experiment's (:mod:`experiments.studies.onset`): the PHANToM holding a
 splinted limb through a pad, a sampled controller on the base joint ``q1``. A grid point is a
-co-contraction level and an :class:`~experiments.onset.OnsetConfig`; the point is
+co-contraction level and an :class:`~experiments.studies.onset.OnsetConfig`; the point is
 
 simulated
-    one closed-loop run of :func:`experiments.onset.simulate_level` from the settled operating
+    one closed-loop run of :func:`experiments.studies.onset.simulate_level` from the settled operating
     point (verdict, amplitude and frequency on ``q1``);
 predicted
     the spectral radius of the linearised sampled loop at the same operating point
-    (:func:`experiments.onset.spectral_radius`; unstable above 1), and the *critical stiffness*
+    (:func:`experiments.studies.onset.spectral_radius`; unstable above 1), and the *critical stiffness*
     there: the smallest controller stiffness ``K`` at which that radius reaches 1
     (:func:`critical_stiffness`, a scan over ``K`` then bisection).
 
-Settling a level (:func:`experiments.onset.operating_point`) is the costly part of the
+Settling a level (:func:`experiments.studies.onset.operating_point`) is the costly part of the
 theory, and it does not depend on the controller: :func:`operating_point_job` settles each
 distinct scene once and returns it as a JSON-able record, which the grid points of that scene
 (a column of the map) reuse (:func:`point_from_record`).
@@ -26,8 +26,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from experiments.onset import OnsetConfig, OperatingPoint, operating_point, simulate_level
-from experiments.onset import spectral_radius as loop_spectral_radius
+from experiments.studies.onset import OnsetConfig, OperatingPoint, operating_point, simulate_level
+from experiments.studies.onset import spectral_radius as loop_spectral_radius
 
 __all__ = ["SCENE_PARAMS", "operating_point_job", "point_from_record", "critical_stiffness",
            "point_job"]
@@ -52,7 +52,7 @@ def operating_point_job(job) -> tuple[dict, None]:
 
 
 def point_from_record(record: dict) -> OperatingPoint:
-    """The :class:`~experiments.onset.OperatingPoint` of an :func:`operating_point_job` record
+    """The :class:`~experiments.studies.onset.OperatingPoint` of an :func:`operating_point_job` record
     (JSON floats round-trip exactly: the same point as settled)."""
     return OperatingPoint(float(record["level"]), np.asarray(record["state"], dtype=float),
                           np.asarray(record["ctrl"], dtype=float),

@@ -24,7 +24,7 @@ Operating point
 Perturbation and measurement (per trial)
     Random torque steps every ``step_period_s`` (0.1 s, the seed's) from a normal distribution
     of standard deviation ``perturbation_std_nm`` at the motor shaft
-    (:func:`experiments.perturbation.random_torque_steps`; trial ``j`` draws from
+    (:func:`experiments.analysis.perturbation.random_torque_steps`; trial ``j`` draws from
     ``SeedSequence([seed, j])`` at every level and magnitude, a paired design: the levels see
     the same perturbations, and the magnitudes the same ones scaled), commanded through the
     yaw motor and held by the servo (zero-order hold at
@@ -50,7 +50,7 @@ of the device:
     a rigid coupling; with a pad it neglects the pad's own dynamics.
 
 Identification (per trial, level and window)
-    :func:`experiments.arx.identify`: ARX(2, 2) by least squares (``nk = 1``: the zero-order-hold
+    :func:`experiments.analysis.arx.identify`: ARX(2, 2) by least squares (``nk = 1``: the zero-order-hold
     structure) over ``window_s`` from the first torque step, with the model sampled at
     ``arx_sample_time_s`` (auto: the largest whole number of servo periods not above
     ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for 1 s; at the servo rate the
@@ -112,7 +112,7 @@ mechanical parameters of the system with the magnitude of the perturbations")
     exactly as before.
 
 Grey-box fit (``greybox=true``)
-    :mod:`experiments.greybox`: the studied joint's stiffness, damping and inertia fitted with
+    :mod:`experiments.studies.sysid.greybox`: the studied joint's stiffness, damping and inertia fitted with
     ``mujoco.sysid`` to each condition's first ``greybox_trials`` trials (commanded torque in,
     encoder q1 out) with the coupled scene as the model, from each of ``greybox_starts``;
     written per condition under ``greybox`` (values, 95 % half-widths, errors against the
@@ -148,11 +148,11 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
-from experiments.arx import first_step_time, identify, second_order_parameters
-from experiments.config import param
-from experiments.perturbation import random_torque_steps
-from experiments.runner import simulate
-from experiments.trace import Trace
+from experiments.analysis.arx import first_step_time, identify, second_order_parameters
+from experiments.analysis.perturbation import random_torque_steps
+from experiments.framework.config import param
+from experiments.framework.trace import Trace
+from experiments.scenes.runner import simulate
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import INTEGRATORS
 from humanarm.limbs import cocontraction_ctrl, limb_ids, limb_model
@@ -166,7 +166,7 @@ __all__ = ["COMPENSATIONS", "SysidConfig", "Truth", "TrialResult", "ConditionRes
            "run_condition", "simulate_sysid", "summarise", "run_sysid"]
 
 COMPENSATIONS = ("none", "friction", "full")
-#: Grey-box model structures (:mod:`experiments.greybox`).
+#: Grey-box model structures (:mod:`experiments.studies.sysid.greybox`).
 GREYBOX_STRUCTURES = ("passive", "muscles")
 # The base motor's stall torque (Maxon RE25, phantom.params): the largest sensible step std.
 _STALL_NM = 0.129
@@ -228,7 +228,7 @@ class SysidConfig:
     scene_rate_hz: float = param(30.0, "rate of the 3D scene in the Rerun recording",
                                  unit="Hz", gt=0)
     greybox: bool = param(False, "also fit the studied joint's stiffness, damping and inertia "
-                          "with mujoco.sysid (experiments/greybox.py; needs mujoco[sysid])")
+                          "with mujoco.sysid (experiments/studies/sysid/greybox.py; needs mujoco[sysid])")
     greybox_structure: str = param("passive", "grey-box model: passive (the limb's muscles "
                                    "left out: co-contraction is absorbed into K, B, J) or "
                                    "muscles (driven as recorded)", choices=GREYBOX_STRUCTURES)
@@ -282,7 +282,7 @@ class SysidConfig:
             if self.greybox_trials > self.trials:
                 raise ValueError(f"greybox_trials={self.greybox_trials}: must be <= trials="
                                  f"{self.trials}")
-            from experiments.greybox import require_sysid
+            from experiments.studies.sysid.greybox import require_sysid
             require_sysid()
 
     @property
@@ -586,7 +586,7 @@ class ConditionResult:
     """One (co-contraction, perturbation magnitude) condition: its operating point, truth and
     trials. ``state`` is the settled ``mjSTATE_INTEGRATION`` state every trial starts from and
     ``ctrl`` the controls held there (the muscles' excitations); ``greybox`` the
-    :mod:`experiments.greybox` fit when one was asked for."""
+    :mod:`experiments.studies.sysid.greybox` fit when one was asked for."""
 
     level: float
     excitation: list[float]
@@ -826,7 +826,7 @@ def simulate_sysid(config: SysidConfig, *, progress: bool = False) -> SysidResul
 
     Conditions run level by level, each level's magnitudes in the order given (one settled
     operating point and linearisation per level). With ``greybox`` on, each condition is then
-    fitted by :func:`experiments.greybox.fit_condition`; its wall time is the result's
+    fitted by :func:`experiments.studies.sysid.greybox.fit_condition`; its wall time is the result's
     ``greybox_wall_time_s`` (included in ``wall_time_s``).
     """
     config = config.resolved()
@@ -844,7 +844,7 @@ def simulate_sysid(config: SysidConfig, *, progress: bool = False) -> SysidResul
                                             magnitude=magnitude, point=point))
     greybox_s = None
     if config.greybox:
-        from experiments.greybox import fit_condition
+        from experiments.studies.sysid.greybox import fit_condition
 
         t0 = time.perf_counter()
         for cond in conditions:
@@ -1079,7 +1079,7 @@ def sysid_trace(result: SysidResult) -> Trace:
 def log_sysid_recording(result: SysidResult, trace: Trace, path: Path, *,
                         spawn: bool = False) -> None:
     """Traces grouped per level, and the 3D coupled scene of each level's first trial."""
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     groups: dict[str, list[str]] = {}
     several = len(result.config.magnitudes) > 1
@@ -1114,7 +1114,7 @@ def log_sysid_recording(result: SysidResult, trace: Trace, path: Path, *,
 
 def run_sysid(config: SysidConfig, folder: Path, *, spawn: bool = False) -> dict:
     """Simulate, fit, and write trace, pole map and recording into ``folder``; the summary."""
-    from experiments.plots_sysid import pole_map_figure
+    from experiments.studies.sysid.figures import pole_map_figure
 
     result = simulate_sysid(config, progress=True)
     summary = summarise(result)

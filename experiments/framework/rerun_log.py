@@ -23,7 +23,7 @@ Examples
 >>> import tempfile
 >>> from pathlib import Path
 >>> import numpy as np
->>> from experiments.trace import Trace
+>>> from experiments.framework.trace import Trace
 >>> t = np.linspace(0.0, 1.0, 101)
 >>> trace = Trace(t, {"elbow_angle": np.sin(t)}, {"elbow_angle": "rad"})
 >>> path = Path(tempfile.mkdtemp()) / "run.rrd"
@@ -53,7 +53,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from experiments.trace import Trace
+from experiments.framework.trace import Trace
 
 __all__ = [
     "TIMELINE",
@@ -274,7 +274,7 @@ def log_trace(rec: rr.RecordingStream, trace: Trace, *, root: str = "traces",
     Parameters
     ----------
     rec : rerun.RecordingStream
-    trace : experiments.trace.Trace
+    trace : experiments.framework.trace.Trace
     root : str
         Entity path under which the groups go.
     groups : mapping of str to iterable of str, optional

@@ -2,7 +2,7 @@
 
 At angle 0 with no applied torque and both muscles at activation ``u`` the equilibrium is
 ``w1 = w2 = -stretch(u F_max)`` (isometric: ``v = 0``, ``F = u F_max``). The equations of
-:mod:`experiments.reference` are linearised there by central differences over the states
+:mod:`experiments.references.elbow` are linearised there by central differences over the states
 ``[th, w, w1_f, w2_f, w1_e, w2_e]`` with activation held: activation's own poles, ``-1/tau``,
 are real, stable and decoupled (``a' = (u - a) / tau`` depends on nothing else), and its
 equation is not differentiable at equilibrium (different time constants up and down).
@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from experiments.protocols import ElbowProtocol
-from experiments.reference import elbow_rhs
+from experiments.analysis.protocols import ElbowProtocol
+from experiments.references.elbow import elbow_rhs
 from humanarm.elbow import ElbowPreset
 from humanarm.tendon import tendon_stretch
 
@@ -39,7 +39,7 @@ def _check_seed_mechanisms(preset: ElbowPreset) -> None:
     if preset.muscle.actdim != 3:
         raise ValueError("linear_stability holds activation and covers the seed's mechanisms "
                          "only; for short-range stiffness and reflexes use "
-                         "experiments.limb_reference.LimbEquations.linearise")
+                         "experiments.references.limb.LimbEquations.linearise")
 
 
 def elbow_jacobian(preset: ElbowPreset, level: float, *, eps: float = 1e-7) -> np.ndarray:

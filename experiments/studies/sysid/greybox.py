@@ -1,6 +1,6 @@
 """Grey-box identification of the splinted limb with ``mujoco.sysid``, against the truth.
 
-The ARX fits of :mod:`experiments.sysid` read a second-order black box off the q1 record. This
+The ARX fits of :mod:`experiments.studies.sysid.trials` read a second-order black box off the q1 record. This
 module does what the seed's "Discussion" suggests instead ("a physiologically appropriate and
 accurate model ... developed from interaction data"): it keeps the whole coupled MuJoCo scene
 (device, weld or pad, splinted limb) as the model, with three unknowns about the studied hinge,
@@ -13,7 +13,7 @@ Data (per trial, the same the ARX fits use)
     In: the torque the servo commanded at the yaw motor (after saturation), held for each
     physics step as the servo held it (zero-order hold). Out: the base encoder's q1 (quantised,
     zeroed at the first sample) plus the known initial q1, at the servo rate. Each trial starts
-    from its condition's settled state (:attr:`experiments.sysid.ConditionResult.state`). The
+    from its condition's settled state (:attr:`experiments.studies.sysid.trials.ConditionResult.state`). The
     first ``trials`` usable trials of the condition, ``duration_s`` of each from its start, are
     fitted together.
 
@@ -112,7 +112,7 @@ Comparisons written beside each fit
 
 Examples
 --------
->>> from experiments.sysid import SysidConfig, simulate_sysid
+>>> from experiments.studies.sysid.trials import SysidConfig, simulate_sysid
 >>> cfg = SysidConfig(limb="wrist", cocontraction=(0.0,), trials=1, window_s=(1.0,),
 ...                   duration_s=1.0)
 >>> fit = fit_greybox(cfg, simulate_sysid(cfg).conditions[0], trials=1)   # doctest: +SKIP
@@ -133,7 +133,7 @@ from types import ModuleType
 import mujoco
 import numpy as np
 
-from experiments.sysid import (
+from experiments.studies.sysid.trials import (
     _STATE,
     GREYBOX_STRUCTURES,
     ConditionResult,
@@ -282,7 +282,7 @@ def limb_impedance(config: SysidConfig, level: float, frequencies_rad_s: Sequenc
                    ) -> list[dict]:
     """Effective stiffness and damping of the limb alone, linearised at co-contraction ``level``.
 
-    The limb model (no device), settled as :mod:`experiments.sysid` settles it, linearised by
+    The limb model (no device), settled as :mod:`experiments.studies.sysid.trials` settles it, linearised by
     ``mjd_transitionFD``; ``G(z)`` its applied-torque-to-hinge-angle transfer function and
     ``Z = 1 / G(e^{jwh})``. Per frequency ``w``: ``stiffness = Re Z + J w^2``, ``damping =
     Im Z / w`` (``J`` the preset's inertia), the passive joint's own values for a relaxed limb.
@@ -540,7 +540,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
     config
         The run's config (scene, servo period, limb).
     condition
-        A condition of :func:`experiments.sysid.simulate_sysid` (its settled ``state``,
+        A condition of :func:`experiments.studies.sysid.trials.simulate_sysid` (its settled ``state``,
         ``ctrl`` and trials).
     structure
         ``"passive"`` or ``"muscles"`` (module docstring).
@@ -584,7 +584,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
     factors = [_factors(s) for s in starts]
     if condition.state is None or condition.ctrl is None:
         raise ValueError("condition has no settled state: take it from "
-                         "experiments.sysid.simulate_sysid or run_condition")
+                         "experiments.studies.sysid.trials.simulate_sysid or run_condition")
     if duration_s < 10 * config.servo_period_s:
         raise ValueError(f"duration_s={duration_s!r}: must cover at least 10 servo periods")
     sysid = require_sysid()

@@ -5,15 +5,15 @@ closed loop and compares its verdict with the linear theory at the same point. T
 (``scene``):
 
 ``phantom`` (default)
-    The onset experiment's scene (:mod:`experiments.onset`): the PHANToM holding a splinted
+    The onset experiment's scene (:mod:`experiments.studies.onset`): the PHANToM holding a splinted
     wrist through a 200 N/m pad, a sampled controller on the base joint ``q1`` (1 kHz, one
     sample of delay). Default axes: the limb's co-contraction (x, 0..1, linear) against the
     controller stiffness ``stiffness_nm_rad`` (y, 12-48 N m/rad, log); any numeric parameter
     of the scene or the controller can be an axis (:data:`PHANTOM_MAP_PARAMS`). Each point is
-    one run of :func:`experiments.onset.simulate_level` (``duration_s``, verdict over
+    one run of :func:`experiments.studies.onset.simulate_level` (``duration_s``, verdict over
     ``[settle_s, end]``) and the spectral radius of the linearised sampled loop there
-    (:func:`experiments.onset.spectral_radius`, unstable above 1) with the critical stiffness
-    of that scene (:func:`experiments.phantom_map.critical_stiffness`); each distinct scene
+    (:func:`experiments.studies.onset.spectral_radius`, unstable above 1) with the critical stiffness
+    of that scene (:func:`experiments.studies.phantom_map.critical_stiffness`); each distinct scene
     (co-contraction level, pad...) is settled once (:func:`settle_scenes`) and shared by every
     controller setting on it. The theory's boundary drawn over the map is the level 1 of the
     spectral radius on a fine grid (41 levels x 61 stiffnesses), whose per-level first crossing
@@ -30,17 +30,17 @@ closed loop and compares its verdict with the linear theory at the same point. T
     of each cycle, which the theory does not describe: its map is the simulation's alone.
 
 ``1dof``
-    The 1-DOF virtual-wall model (:class:`experiments.virtual_wall.VirtualWallConfig`), by
+    The 1-DOF virtual-wall model (:class:`experiments.studies.virtual_wall.VirtualWallConfig`), by
     default the limb's stiffness (log) against the wall's stiffness (log) behind the compliant
     pad, where the same mechanism shows: the critical wall stiffness rises with the limb's
     stiffness while the limb's damping still reaches the device, then falls toward
     ``2 (b + b_pad) / T`` once the limb is much stiffer than the pad. Each grid point is one
-    closed-loop MuJoCo run of :func:`experiments.virtual_wall.simulate_wall` and the exact
+    closed-loop MuJoCo run of :func:`experiments.studies.virtual_wall.simulate_wall` and the exact
     spectral radius of the linearised sampled loop at that wall stiffness
-    (:func:`experiments.sampled_theory.spectral_radius`), with its critical stiffness
-    (:func:`experiments.sampled_theory.critical_stiffness`).
+    (:func:`experiments.analysis.sampled_theory.spectral_radius`), with its critical stiffness
+    (:func:`experiments.analysis.sampled_theory.critical_stiffness`).
 
-Verdicts (:func:`experiments.limit_cycle.detect_limit_cycle`): ``stable``, ``limit_cycle`` (a
+Verdicts (:func:`experiments.analysis.limit_cycle.detect_limit_cycle`): ``stable``, ``limit_cycle`` (a
 sustained oscillation, with its amplitude and frequency) or ``diverged`` (growing, or beyond
 the position guard). A point *disagrees* when the simulation's verdict (stable or not)
 differs from the prediction; it is *near the boundary* when its wall (controller) stiffness is
@@ -48,8 +48,8 @@ within ``boundary_margin`` (relative) of the theory's critical stiffness there (
 of the nearest stiffness where the spectral radius crosses 1, the radius not being monotonic
 in the stiffness).
 
-The points run through :func:`experiments.sweep.run_jobs` (``workers`` local processes by
-default, or any executor of :mod:`experiments.executors`), checkpointed under ``testbed run``
+The points run through :func:`experiments.framework.sweep.run_jobs` (``workers`` local processes by
+default, or any executor of :mod:`experiments.framework.executors`), checkpointed under ``testbed run``
 so an interrupted map resumes.
 
 Files: ``summary.json`` (grid, verdict, amplitude and frequency per point, counts of
@@ -70,13 +70,18 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments import phantom_map, virtual_wall
-from experiments.config import _base_type, _validate, config_to_dict, param
-from experiments.onset import OnsetConfig
-from experiments.onset import spectral_radius as loop_spectral_radius
-from experiments.sampled_theory import critical_stiffness, spectral_radius
-from experiments.sweep import Checkpoints, config_key, run_jobs
-from experiments.virtual_wall import ISSUE_NAMES, VirtualWallConfig, is_unstable, simulate_wall
+from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
+from experiments.framework.config import _base_type, _validate, config_to_dict, param
+from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.studies import phantom_map, virtual_wall
+from experiments.studies.onset import OnsetConfig
+from experiments.studies.onset import spectral_radius as loop_spectral_radius
+from experiments.studies.virtual_wall import (
+    ISSUE_NAMES,
+    VirtualWallConfig,
+    is_unstable,
+    simulate_wall,
+)
 
 __all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
            "map_points", "theory_curve", "run_stability_map"]
@@ -187,12 +192,12 @@ class StabilityMapConfig(VirtualWallConfig):
     """The scene, its parameters (held fixed) and the two axes of the map.
 
     ``scene=phantom`` (default) maps the onset experiment's scene: parameters named as in
-    :class:`experiments.onset.OnsetConfig` (``limb``, ``controller``, ``stiffness_nm_rad``, the
+    :class:`experiments.studies.onset.OnsetConfig` (``limb``, ``controller``, ``stiffness_nm_rad``, the
     pad, ``period_s``, ``delay_samples`` ...) plus ``cocontraction``; ``settle_s`` is the start
     of each run left out of the verdict (the onset's ``verdict_settle_s``) and
     ``operating_point_settle_s`` the settling of each level (the onset's ``settle_s``).
     ``scene=1dof`` maps the virtual-wall model, every parameter of
-    :class:`experiments.virtual_wall.VirtualWallConfig`. A parameter the two scenes share
+    :class:`experiments.studies.virtual_wall.VirtualWallConfig`. A parameter the two scenes share
     whose default differs (delay, pad stiffness, timestep, integrator, run length, verdict
     settings, axes) is ``auto`` until :meth:`resolved`; setting a parameter of the other scene
     is an error.
@@ -472,7 +477,7 @@ def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[OnsetCon
 def settle_scenes(config: StabilityMapConfig, settings: list[tuple[OnsetConfig, float, tuple]],
                   scenes: dict | None = None) -> dict:
     """Settle each distinct scene of ``settings`` once (``run_jobs``, ``workers`` processes):
-    identity -> :func:`experiments.phantom_map.operating_point_job` record. ``scenes``
+    identity -> :func:`experiments.studies.phantom_map.operating_point_job` record. ``scenes``
     already settled are kept."""
     scenes = dict(scenes or {})
     todo: dict = {}
@@ -972,7 +977,7 @@ def log_map_recording(summary: dict, png: Path, path: Path, *, spawn: bool = Fal
     amplitude (mm; on the PHANToM mrad), frequency (Hz), spectral radius; and the figure."""
     import rerun as rr
 
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     rec = rerun_log.open_recording(path, recording_name="stability-map", spawn=spawn)
     xs = np.asarray(summary["x_values"])

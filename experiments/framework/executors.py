@@ -1,4 +1,4 @@
-"""Where the jobs of :func:`experiments.sweep.run_jobs` run: here, a local pool, or Dask.
+"""Where the jobs of :func:`experiments.framework.sweep.run_jobs` run: here, a local pool, or Dask.
 
 Three executors:
 

@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import fsolve
 
-from experiments.reference import solve_piecewise
+from experiments.references.elbow import solve_piecewise
 from humanarm.limbs import LIMBS, limb_ids
 from humanarm.muscle import (
     act_layout,

@@ -3,11 +3,11 @@
 A sweep is a list of jobs, each with a key (a short file-name-safe string such as
 ``linear_rk4_h0.001``). :func:`run_jobs` computes ``fn(job)`` for each, serially
 (``workers=1``), in a fork-context :class:`~concurrent.futures.ProcessPoolExecutor`, or on a
-Dask distributed cluster (:mod:`experiments.executors`), and
+Dask distributed cluster (:mod:`experiments.framework.executors`), and
 returns the results in the order of the jobs whatever order they complete in. With a
 :class:`Checkpoints` store, every result is saved as soon as it arrives and jobs already in the
 store are loaded instead of run, so an interrupted sweep picks up where it stopped. A job's
-result is a ``(record, trace)`` pair: a JSON-able dict and a :class:`~experiments.trace.Trace`
+result is a ``(record, trace)`` pair: a JSON-able dict and a :class:`~experiments.framework.trace.Trace`
 (or ``None``).
 
 Store layout, beside the run folder ``runs/study`` (see :func:`checkpoint_folder`)::
@@ -45,8 +45,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from experiments import executors
-from experiments.trace import Trace
+from experiments.framework import executors
+from experiments.framework.trace import Trace
 
 __all__ = ["Checkpoints", "checkpoint_folder", "config_key", "run_jobs"]
 
@@ -191,10 +191,10 @@ def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int 
     initializer, initargs
         Called once in each worker before its first job, or once here when ``workers=1``.
     executor, scheduler : str, optional
-        Where the jobs run (:mod:`experiments.executors`): ``"local"`` (``workers``
+        Where the jobs run (:mod:`experiments.framework.executors`): ``"local"`` (``workers``
         processes), ``"serial"`` (this process, ``workers`` ignored) or ``"dask"`` (the
         cluster whose scheduler is at ``scheduler``). Default: the current choice of
-        :func:`experiments.executors.current` (``"local"`` unless the command line said
+        :func:`experiments.framework.executors.current` (``"local"`` unless the command line said
         otherwise). The results are the same whatever the executor.
     desc, progress
         Label of the progress bar (shown on a terminal only) and of the one-line note on

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from experiments.protocols import ElbowProtocol
+from experiments.analysis.protocols import ElbowProtocol
 from humanarm.elbow import MUSCLES, ElbowPreset, elbow_model
 from humanarm.muscle import (
     MUSCLE_ACTDIM,

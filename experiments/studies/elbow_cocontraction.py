@@ -2,7 +2,7 @@
 
 ``testbed run elbow-cocontraction`` builds the bi-muscle elbow of ``models/human_elbow`` with the
 configured tendon law, eccentric reading, integrator and timestep, applies the seed's protocol
-(:class:`experiments.protocols.ElbowProtocol`) and reports per co-contraction phase:
+(:class:`experiments.analysis.protocols.ElbowProtocol`) and reports per co-contraction phase:
 
 ``effective_stiffness_nm_rad``
     least-squares slope of applied torque against elbow angle over the phase after ``settle_s``
@@ -10,7 +10,7 @@ configured tendon law, eccentric reading, integrator and timestep, applies the s
 ``peak_excursion_rad``
     largest ``|angle|`` in the phase;
 ``limit_cycle``
-    the verdict of :func:`experiments.limit_cycle.detect_limit_cycle` on the angle and on each
+    the verdict of :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on the angle and on each
     muscle's force (flexor and extensor can oscillate in phase, which the angle and the net
     torque hide), each high-passed at ``highpass_hz`` so the slow ramp response does not
     count, over the pieces of the phase between the ramp's corners (after ``settle_s``, and
@@ -22,7 +22,7 @@ configured tendon law, eccentric reading, integrator and timestep, applies the s
     eigenvalues of the continuous equations linearised at the phase's isometric equilibrium
     (angle 0, torque 0, activation at the phase's level): the physics' own answer to whether
     the phase is stable, and the largest explicit-Euler timestep that is
-    (:func:`experiments.elbow_linear.linear_stability`).
+    (:func:`experiments.references.elbow_linear.linear_stability`).
 """
 
 from __future__ import annotations
@@ -33,12 +33,12 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.config import param
-from experiments.elbow_linear import linear_stability
-from experiments.limit_cycle import detect_limit_cycle
-from experiments.protocols import ElbowProtocol
-from experiments.runner import simulate, step_times
-from experiments.trace import Trace
+from experiments.analysis.limit_cycle import detect_limit_cycle
+from experiments.analysis.protocols import ElbowProtocol
+from experiments.framework.config import param
+from experiments.framework.trace import Trace
+from experiments.references.elbow_linear import linear_stability
+from experiments.scenes.runner import simulate, step_times
 from humanarm.dynamics import ACT_UPDATES
 from humanarm.elbow import INTEGRATORS, MUSCLES, ElbowPreset, check_elbow_file, elbow_model
 from humanarm.hill import ECCENTRIC_READINGS, hill_force_factor
@@ -188,7 +188,7 @@ def simulate_elbow(config: ElbowCocontractionConfig, *, progress: str | None = N
 
 
 def elbow_trace(preset: ElbowPreset, rec, model=None) -> Trace:
-    """Named channels of the elbow from a :class:`~experiments.runner.SimulationRecord`.
+    """Named channels of the elbow from a :class:`~experiments.scenes.runner.SimulationRecord`.
 
     Each muscle's states are found through :func:`humanarm.muscle.muscle_act_layout` of the
     compiled ``model`` (default: ``elbow_model(preset)``), so a muscle with short-range
@@ -310,7 +310,7 @@ def analyse_phases(config: ElbowCocontractionConfig, trace: Trace,
 def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
                             spawn: bool = False) -> dict:
     """Simulate, analyse, and write trace, figure and recording into ``folder``; the summary."""
-    from experiments import plots
+    from experiments.framework import plots
 
     config = config.resolved()
     run = simulate_elbow(config, progress="elbow")
@@ -346,7 +346,7 @@ ELBOW_LINES = [("flexor", "flexor_origin", "flexor_insertion"),
 
 def log_elbow_recording(run: ElbowRun, path: Path, *, spawn: bool = False) -> None:
     """The trace, the 3D elbow with its muscles coloured by activation, and a blueprint."""
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     model = run.config.model()
     rec = rerun_log.open_recording(path, recording_name="elbow-cocontraction", spawn=spawn)

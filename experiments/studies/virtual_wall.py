@@ -9,12 +9,12 @@ compliant pad). It reports:
 
 ``k_crit_theory``
     the exact critical stiffness of the linearised sampled loop (wall engaged), by bisection on
-    the spectral radius (:func:`experiments.sampled_theory.critical_stiffness`), and the
+    the spectral radius (:func:`experiments.analysis.sampled_theory.critical_stiffness`), and the
     frequency of the critical eigenvalue;
 ``k_crit_sim``
     the stiffness at which the MuJoCo simulation starts a sustained oscillation: bisection,
     from a bracket ``[k_theory / search_bracket, k_theory * search_bracket]`` (widened until it
-    brackets), on the verdict of :func:`experiments.limit_cycle.detect_limit_cycle` on the
+    brackets), on the verdict of :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on the
     device position over ``[settle_s, duration_s]``. Each run starts at the static equilibrium
     with the device deeper by ``initial_offset_fraction`` of it; a run is *unstable* when the
     oscillation does not decay by more than ``growth_tolerance`` over the window (verdict
@@ -35,7 +35,7 @@ compliant pad). It reports:
     friction and quantisation are on, and the exact closed forms where they exist;
 ``sweep``
     with a limb, ``k_crit`` against the limb's stiffness (``limb_stiffness_sweep_n_m``) in
-    theory and simulation, each point a job of :func:`experiments.sweep.run_jobs` (parallel
+    theory and simulation, each point a job of :func:`experiments.framework.sweep.run_jobs` (parallel
     over ``workers``, checkpointed and resumable under ``testbed run``): behind a compliant pad
     the dependence is not monotonic (DESIGN.md section 5): once the limb is much stiffer than
     the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
@@ -59,10 +59,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.config import config_to_dict, param
-from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.plots import save_figure
-from experiments.sampled_theory import (
+from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
+from experiments.analysis.sampled_theory import (
     COUPLINGS,
     WallLoop,
     abbott_okamura_bound,
@@ -75,8 +73,10 @@ from experiments.sampled_theory import (
     spectral_radius,
     static_equilibrium,
 )
-from experiments.sweep import Checkpoints, config_key, run_jobs
-from experiments.trace import Trace
+from experiments.framework.config import config_to_dict, param
+from experiments.framework.plots import save_figure
+from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.trace import Trace
 from humanarm.paths import model_path
 from phantom.controllers import PassivityController, VirtualWall
 from phantom.servo import ServoLoop, ServoRecord, substeps_per_period
@@ -226,7 +226,7 @@ class VirtualWallConfig:
         return _replace_unchecked(self, changes)
 
     def loop(self) -> WallLoop:
-        """The linearised loop of :mod:`experiments.sampled_theory`."""
+        """The linearised loop of :mod:`experiments.analysis.sampled_theory`."""
         cfg = self.resolved()
         return WallLoop(
             device_mass_kg=cfg.device_mass_kg, device_damping_ns_m=cfg.device_damping_ns_m,
@@ -740,7 +740,7 @@ WALL_GROUPS = {"position": ["position_below", "position_above"],
 def log_wall_recording(config: VirtualWallConfig, model, below: WallRun, above: WallRun,
                        path: Path, *, spawn: bool = False) -> None:
     """The below and above runs as time series, and the slider of the above run in 3D."""
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     rec = rerun_log.open_recording(path, recording_name="virtual-wall", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(WALL_GROUPS))

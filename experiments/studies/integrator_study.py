@@ -2,7 +2,7 @@
 
 For each tendon law, the seed's elbow protocol is run in MuJoCo with each method (integrator and
 act update) at each timestep and compared with the reference solution of
-:mod:`experiments.reference` (``solve_ivp`` at rtol 1e-10). Methods:
+:mod:`experiments.references.elbow` (``solve_ivp`` at rtol 1e-10). Methods:
 
 ``euler``, ``implicitfast``
     MuJoCo's integrator; user act states advanced by explicit Euler (``act += h act_dot``).
@@ -17,7 +17,7 @@ divergence), and the per-phase verdicts of the limit-cycle detector; the referen
 analysis. A method has *converged* at timestep ``h`` when at ``h`` and at every smaller timestep
 studied its angle error is below ``converged_error_rad`` and its verdicts equal the reference's.
 
-The runs are independent jobs of a sweep (:mod:`experiments.sweep`): in parallel with
+The runs are independent jobs of a sweep (:mod:`experiments.framework.sweep`): in parallel with
 ``workers > 1``, and resumable: run through ``testbed run integrator-study --out DIR``, each
 finished run is checkpointed in ``.DIR.partial`` beside ``DIR``, an interrupted study started
 again with the same ``--out`` and parameters loads those instead of repeating them, and the store
@@ -36,17 +36,17 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from experiments.config import config_to_dict, param
-from experiments.elbow_cocontraction import (
+from experiments.framework.config import config_to_dict, param
+from experiments.framework.runfolder import write_json
+from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.trace import Trace
+from experiments.references.elbow import elbow_reference
+from experiments.studies.elbow_cocontraction import (
     ElbowCocontractionConfig,
     analyse_phases,
     elbow_trace,
     simulate_elbow,
 )
-from experiments.reference import elbow_reference
-from experiments.runfolder import write_json
-from experiments.sweep import Checkpoints, config_key, run_jobs
-from experiments.trace import Trace
 
 __all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows"]
 
@@ -173,7 +173,7 @@ def study_rows(config: IntegratorStudyConfig, *, progress: bool = True,
     tendon x method x timestep.
 
     With ``checkpoint_dir``, each run's row and trace are kept there as it finishes (a
-    :class:`~experiments.sweep.Checkpoints` store keyed by :func:`study_key`) and runs already
+    :class:`~experiments.framework.sweep.Checkpoints` store keyed by :func:`study_key`) and runs already
     there are loaded instead of repeated, so an interrupted study resumes. The references are
     recomputed (they are deterministic and cheap next to the runs). Rows and traces are the
     same, bit for bit, serially or in parallel, resumed or not; only ``wall_time_s`` varies.
@@ -207,7 +207,7 @@ def study_rows(config: IntegratorStudyConfig, *, progress: bool = True,
 
 def log_study(rec, traces: dict) -> None:
     """Every run's angle on the ``sim_time`` timeline, grouped by tendon and method."""
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     for (tendon, method, h), trace in traces.items():
         label = "reference" if method == "reference" else f"{method} h={h * 1e3:g} ms"
@@ -284,7 +284,7 @@ def run_integrator_study(config: IntegratorStudyConfig, folder: Path, *,
     :func:`experiments.cli.run_experiment` passes the one beside the final run folder and
     removes it once that folder is in place.
     """
-    from experiments import plots, rerun_log
+    from experiments.framework import plots, rerun_log
 
     rows, ref_phases, traces = study_rows(config, checkpoint_dir=checkpoint_dir)
     conv = convergence(rows, config)

@@ -3,7 +3,7 @@
 The seed's experiment ("Experimental Method"): the base motor of the PHANToM applies torque
 steps "of an amplitude determined by sampling from a normal distribution of zero mean, with a
 fixed period of 0.1 s", and the joint's displacement is recorded; an ARX model relating the two
-is then fitted (:mod:`experiments.arx`). :func:`random_torque_steps` builds that signal:
+is then fitted (:mod:`experiments.analysis.arx`). :func:`random_torque_steps` builds that signal:
 
 .. math::
 
@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from experiments.checks import is_real, positive
+from experiments.framework.checks import is_real, positive
 
 __all__ = ["DEFAULT_TORQUE_STD_NM", "TorqueSteps", "random_torque_steps"]
 

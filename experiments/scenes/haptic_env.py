@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
-from experiments.sysid import _STATE, _excitations, settle
+from experiments.studies.sysid.trials import _STATE, _excitations, settle
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling, device
 from phantom.encoder import counts_per_rad
@@ -58,7 +58,7 @@ class HapticEnv(dm_env.Environment):
         Settling of the operating point at construction (s).
     integrator, timestep_s : str, float
         The physics; the default, RK4 at 1 ms, is the one the onset experiment found converged
-        for the closed loop (``experiments.onset``: a first-order integrator's numerical
+        for the closed loop (``experiments.studies.onset``: a first-order integrator's numerical
         damping moves a loop's stability boundary).
 
     Raises

@@ -59,7 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from experiments.checks import is_real, positive
+from experiments.framework.checks import is_real, positive
 
 __all__ = [
     "MODELS",
@@ -636,7 +636,7 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     A mass-spring-damper sampled with a zero-order hold, driven by the seed's perturbation:
 
     >>> import control
-    >>> from experiments.perturbation import random_torque_steps
+    >>> from experiments.analysis.perturbation import random_torque_steps
     >>> J, B, K, T = 3e-3, 0.05, 1.0, 1e-3
     >>> plant = control.sample_system(control.tf([1.0], [J, B, K]), T, method="zoh")
     >>> steps = random_torque_steps(2.0, std=0.1, seed=7, dt=T)

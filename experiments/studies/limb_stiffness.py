@@ -5,9 +5,9 @@ levels and mechanism sets, and for every pair:
 
 1. builds the limb with exactly that set's mechanisms (:func:`humanarm.limbs.with_mechanisms`)
    and torque-balanced excitations (:func:`humanarm.limbs.cocontraction_ctrl`), and starts it
-   at its rest state (:meth:`experiments.limb_reference.LimbEquations.equilibrium`);
+   at its rest state (:meth:`experiments.references.limb.LimbEquations.equilibrium`);
 2. linearises the limb's equations there (central differences of the independent ODE of
-   :mod:`experiments.limb_reference`) and scales a small multisine torque (Schroeder phases,
+   :mod:`experiments.references.limb`) and scales a small multisine torque (Schroeder phases,
    equal amplitudes on ``lines`` frequencies spread log-uniformly over ``band_hz``, each a
    whole number of cycles per ``period_s``) so that the predicted angle has RMS
    ``angle_rms_rad``;
@@ -40,10 +40,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.config import param
-from experiments.limb_reference import fit_impedance, frequency_response, limb_equations
-from experiments.runner import simulate
-from experiments.trace import Trace
+from experiments.framework.config import param
+from experiments.framework.trace import Trace
+from experiments.references.limb import fit_impedance, frequency_response, limb_equations
+from experiments.scenes.runner import simulate
 from humanarm.elbow import INTEGRATORS
 from humanarm.limbs import (
     LIMBS,
@@ -346,7 +346,7 @@ def stiffness_table(config: LimbStiffnessConfig, rows: list[dict]) -> str:
 
 def run_limb_stiffness(config: LimbStiffnessConfig, folder: Path, *, spawn: bool = False) -> dict:
     """Identify every set at every level; write table, figure and recording; the summary."""
-    from experiments import plots
+    from experiments.framework import plots
 
     config = config.resolved()
     runs = [identify_limb(config, m, level) for m in config.mechanisms
@@ -374,7 +374,7 @@ def log_limb_recording(config: LimbStiffnessConfig, runs: list[IdentificationRun
     """Every run's traces, K and B against co-contraction, and the 3D limb of the last run."""
     import rerun as rr
 
-    from experiments import rerun_log
+    from experiments.framework import rerun_log
 
     rec = rerun_log.open_recording(path, recording_name=f"limb-stiffness {config.limb}",
                                    spawn=spawn)
