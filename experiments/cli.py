@@ -23,61 +23,22 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import inspect
-import shutil
 import sys
-import time
 from pathlib import Path
 
 from experiments.framework import executors
-from experiments.framework.config import ConfigError, build_config, config_to_toml, describe_config
-from experiments.framework.runfolder import RunFolder, write_json
+from experiments.framework.config import ConfigError, build_config, describe_config
+from experiments.framework.session import is_resumable, run_experiment
 from experiments.framework.sweep import checkpoint_folder
 from experiments.registry import EXPERIMENTS, get_experiment
 
-__all__ = ["main", "run_experiment"]
+__all__ = ["main"]
 
 EXIT_USAGE = 2
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("haptic-testbed")
-    except PackageNotFoundError:
-        return "unknown"
-
-
 def _default_out(name: str) -> Path:
     return Path("runs") / f"{name}-{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
-
-
-def _resumable(experiment) -> bool:
-    return "checkpoint_dir" in inspect.signature(experiment.run).parameters
-
-
-def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict:
-    """Run experiment ``name`` with a built config into the run folder ``out``; its summary.
-
-    An experiment whose run function takes ``checkpoint_dir`` gets
-    ``checkpoint_folder(out)``, a store that outlives an interrupted run; it is removed once
-    ``out`` is complete and in place.
-    """
-    experiment = get_experiment(name)
-    if hasattr(config, "resolved"):
-        config = config.resolved()
-    store = checkpoint_folder(out) if _resumable(experiment) else None
-    extra = {} if store is None else {"checkpoint_dir": store}
-    start = time.perf_counter()
-    with RunFolder(out) as tmp:
-        (tmp / "config.toml").write_text(config_to_toml(config, name))
-        summary = experiment.run(config, tmp, spawn=spawn, **extra)
-        summary = {"experiment": name, "testbed_version": _version(), **summary,
-                   "total_wall_time_s": time.perf_counter() - start}
-        write_json(tmp / "summary.json", summary)
-    if store is not None:
-        shutil.rmtree(store, ignore_errors=True)
-    return summary
 
 
 def _param_help(name: str) -> str:
@@ -158,10 +119,10 @@ def _cmd_run(args) -> int:
     out = args.out or _default_out(args.name)
     try:
         with executors.using(args.executor, args.scheduler):
-            summary = run_experiment(args.name, config, out, spawn=args.spawn)
+            summary = run_experiment(experiment, config, out, spawn=args.spawn)
     except KeyboardInterrupt:
         store = checkpoint_folder(out)
-        if _resumable(experiment) and store.is_dir():
+        if is_resumable(experiment) and store.is_dir():
             return _error(f"interrupted; no run folder written; finished points kept in {store},"
                           f" rerun with --out {out} to resume", 130)
         raise

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from experiments.framework.config import build_config
 from experiments.framework.runfolder import RunFolder, write_json
+from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
 
 __all__ = ["PAPER_RUNS", "run_paper"]
@@ -54,13 +55,11 @@ PAPER_RUNS = [
 
 def run_paper(out: Path) -> Path:
     """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished)."""
-    from experiments.cli import run_experiment
-
     summaries = {}
     with RunFolder(out) as tmp:
         for sub, name, sets in PAPER_RUNS:
             config = build_config(get_experiment(name).config_cls, sets=sets)
-            summary = run_experiment(name, config, tmp / sub)
+            summary = run_experiment(get_experiment(name), config, tmp / sub)
             summaries[sub] = {"experiment": name, "set": sets, **summary}
             print(f"paper: {sub}: {summary['status']}", flush=True)
         status = "ok" if all(s["status"] == "ok" for s in summaries.values()) else "diverged"

@@ -2,25 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from experiments.framework.session import Experiment
 
 __all__ = ["Experiment", "EXPERIMENTS", "get_experiment"]
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """An experiment: a typed config and a function that runs it into a folder.
-
-    ``run(config, folder, spawn=...)`` writes the experiment's own files (traces, figures,
-    ``recording.rrd``) into ``folder`` and returns the headline numbers for ``summary.json``,
-    including ``"status"``.
-    """
-
-    name: str
-    description: str
-    config_cls: type
-    run: Callable[..., dict]
 
 
 def _experiments() -> dict[str, Experiment]:
@@ -32,7 +16,8 @@ def _experiments() -> dict[str, Experiment]:
     from experiments.studies.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
     from experiments.studies.onset import OnsetConfig, run_onset
     from experiments.studies.stability_map import StabilityMapConfig, run_stability_map
-    from experiments.studies.sysid.trials import SysidConfig, run_sysid
+    from experiments.studies.sysid.run import run_sysid
+    from experiments.studies.sysid.trials import SysidConfig
     from experiments.studies.virtual_wall import VirtualWallConfig, run_virtual_wall
 
     items = [

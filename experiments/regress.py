@@ -23,8 +23,8 @@ radius at the onset): at most 0.004 in the scenarios here (the finger behind the
 radius is flattest, 1.2e-3 per unit level), plus one bracket each side, so 0.015; the 1-DOF
 wall's ``k_crit_sim`` agrees with ``k_crit_theory`` within 2 % (issue 4's criterion).
 
-The onset scenarios (``experiments.studies.onset``, spring on ``q1``, 1 kHz, one sample of delay, RK4
-at 1 ms: converged, see ``experiments.studies.onset``) and why co-contraction destabilises each
+The onset scenarios (``experiments.studies.onset``, spring on ``q1``, 1 kHz, one sample of delay,
+RK4 at 1 ms: converged, see ``experiments.studies.onset``) and why co-contraction destabilises each
 (critical K of the linear theory, relaxed -> full co-contraction, in N m/rad):
 
 ``onset-wrist-spring-pad``
@@ -58,6 +58,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from experiments.framework.config import build_config
+from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
 
 __all__ = ["Scenario", "SCENARIOS", "BASELINES", "regress"]
@@ -121,11 +122,10 @@ SCENARIOS = (
 
 def _run(scenario: Scenario) -> dict:
     """The scenario's ``summary.json`` (a run that found no onset is a result, not an error)."""
-    from experiments.cli import run_experiment
-
     config = build_config(get_experiment(scenario.experiment).config_cls, sets=scenario.sets)
     with tempfile.TemporaryDirectory(prefix="testbed-regress-") as tmp:
-        summary = run_experiment(scenario.experiment, config, Path(tmp) / scenario.name)
+        summary = run_experiment(get_experiment(scenario.experiment), config,
+                                 Path(tmp) / scenario.name)
     if summary["status"] not in ("ok", "no_onset"):
         raise RuntimeError(f"{scenario.name}: run ended {summary['status']}")
     return summary

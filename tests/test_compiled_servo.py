@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.studies.sysid.trials import _excitations
+from experiments.scenes.operating_point import excitations
 from humanarm import HillMuscleCallbacks
 from phantom import coupling
 from phantom.compiled_servo import CompiledServo, control_callback
@@ -96,7 +96,7 @@ def test_phantom_holding_a_wrist_bit_identical(integrator, timestep):
 
     def start(data):
         coupling.reset_coupled(model, data)
-        for i, u in _excitations(model, 0.7, coupling.LIMB_PREFIX).items():
+        for i, u in excitations(model, 0.7, coupling.LIMB_PREFIX).items():
             data.ctrl[i] = u
         data.qpos[layout.yaw_qpos] += 0.01
 

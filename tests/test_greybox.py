@@ -1,10 +1,12 @@
-"""Tests of :mod:`experiments.studies.sysid.greybox`: ``mujoco.sysid`` fits of the splinted limb, with truth.
+"""Tests of :mod:`experiments.studies.sysid.greybox`: ``mujoco.sysid`` fits of the splinted limb,
+with truth.
 
 The truth for a relaxed limb is the preset's passive joint: at zero excitation the testbed
 muscle's force ``a G`` is exactly 0, so the ``passive`` model (muscles deleted) is the true
 scene, and a fit to the unquantised q1 recovers the preset to 1e-8 (measured 1e-9). What is left
 on the encoder's q1 is the measurement. The bounds, from the worst of several fits (relaxed,
-rigid weld, device friction 0.01 N m, 1 s trials; module docstring of experiments.studies.sysid.greybox):
+rigid weld, device friction 0.01 N m, 1 s trials; module docstring of
+experiments.studies.sysid.greybox):
 
 ==========================  ===================================  ============================
 case                        measured (worst)                     bound
@@ -42,7 +44,8 @@ from experiments.studies.sysid.greybox import (
     preset_values,
     require_sysid,
 )
-from experiments.studies.sysid.trials import SysidConfig, simulate_sysid
+from experiments.studies.sysid.run import simulate_sysid
+from experiments.studies.sysid.trials import SysidConfig
 
 WRIST_BOUND = 0.02
 FINGER_KB_BOUND = 0.01

@@ -1,4 +1,5 @@
-"""Tests of experiments.framework.rerun_log: write .rrd files, read them back, check what is in them."""
+"""Tests of experiments.framework.rerun_log: write .rrd files, read them back, check what is in
+them."""
 
 from __future__ import annotations
 

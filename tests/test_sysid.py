@@ -1,4 +1,5 @@
-"""Tests of :mod:`experiments.studies.sysid.trials`: the seed's in-situ identification against MuJoCo's truth.
+"""Tests of :mod:`experiments.studies.sysid`: the seed's in-situ identification against MuJoCo's
+truth.
 
 The reference for every identified pole is the eigenvalues of ``mujoco.mjd_transitionFD`` of the
 same coupled scene at the same operating point (``s = ln(z) / h``), an independent computation
@@ -46,10 +47,13 @@ import rerun as rr
 import scipy.linalg
 
 from experiments.analysis.arx import identify
+from experiments.analysis.modes import dominant_modes
 from experiments.cli import main
 from experiments.framework.rerun_log import read_recording
 from experiments.framework.trace import Trace
-from experiments.studies.sysid.trials import SysidConfig, dominant_modes, simulate_sysid, summarise
+from experiments.studies.sysid.run import simulate_sysid
+from experiments.studies.sysid.summary import summarise
+from experiments.studies.sysid.trials import SysidConfig
 
 WINDOW_S = 1.0
 ORDER_BOUND = 1e-3
@@ -275,9 +279,9 @@ def test_magnitudes_are_conditions_sharing_the_level_truth(two_magnitudes):
 
 
 def test_friction_not_the_limb_makes_the_magnitude_effect(two_magnitudes):
-    """Measured (module docstring of experiments.studies.sysid.trials): with the device's Coulomb friction
-    the small perturbation reads far more damping (relaxed: damping ratio 0.65 against 0.24,
-    the truth 0.24) and the tensed wrist looks stiffer at the larger one (x2.3 here, 3
+    """Measured (module docstring of experiments.studies.sysid.trials): with the device's Coulomb
+    friction the small perturbation reads far more damping (relaxed: damping ratio 0.65 against
+    0.24, the truth 0.24) and the tensed wrist looks stiffer at the larger one (x2.3 here, 3
     trials). Without the friction, fitting the unquantised q1, each trial reads the same
     stiffness at both magnitudes to within 1 %: the limb itself hardly changes."""
     effect = summarise(two_magnitudes)["magnitude_effect"]
@@ -335,8 +339,8 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
 
     import mujoco
 
+    from experiments.scenes.operating_point import STATE, _transition_fd_rk4, linearise
     from experiments.studies.onset import OnsetConfig, operating_point
-    from experiments.studies.sysid.trials import _STATE, _transition_fd_rk4, linearise
     from humanarm import HillMuscleCallbacks
 
     cfg = OnsetConfig(limb="wrist", integrator="implicitfast", timestep_s=5e-4)
@@ -346,7 +350,7 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
     smooth = copy.copy(model)
     smooth.dof_frictionloss[:] = 0.0
     data = mujoco.MjData(smooth)
-    mujoco.mj_setState(smooth, data, point.state, _STATE)
+    mujoco.mj_setState(smooth, data, point.state, STATE)
     data.ctrl[:] = point.ctrl
     a, b = np.zeros_like(a_mj), np.zeros_like(b_mj)
     with HillMuscleCallbacks():
@@ -361,7 +365,7 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
     data = mujoco.MjData(model)
 
     def step(dqvel):
-        mujoco.mj_setState(model, data, point.state, _STATE)
+        mujoco.mj_setState(model, data, point.state, STATE)
         data.ctrl[:] = point.ctrl
         data.qvel[:] += dqvel
         with HillMuscleCallbacks():

@@ -22,8 +22,8 @@ from typing import Any
 
 import tomli_w
 
-__all__ = ["ConfigError", "param", "build_config", "config_to_dict", "config_to_toml",
-           "describe_config", "parse_value"]
+__all__ = ["ConfigError", "param", "build_config", "config_to_dict", "config_to_toml", "field_kind",
+           "describe_config", "parse_value", "validate_value"]
 
 
 class ConfigError(ValueError):
@@ -40,8 +40,9 @@ def param(default, help: str, *, unit: str = "", choices=None, ge=None, gt=None,
     return dataclasses.field(default=default, metadata=meta)
 
 
-def _base_type(tp):
-    """``(kind, optional)`` with kind one of float, int, str, bool, tuple."""
+def field_kind(tp):
+    """``(kind, optional)`` of a field's type: kind one of float, int, str, bool, tuple, and
+    whether ``None`` is allowed."""
     optional = False
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
@@ -93,7 +94,7 @@ def _check_number(name: str, shown, value, meta, kind, item: bool = False) -> fl
 
 def parse_value(field: dataclasses.Field, text: str):
     """Parse the text of ``--set name=text`` into the field's type (not yet range-checked)."""
-    kind, optional = _base_type(field.type)
+    kind, optional = field_kind(field.type)
     text = text.strip()
     if optional and text.lower() in ("", "none", "auto"):
         return None
@@ -126,8 +127,10 @@ def _strip_optional(tp):
     return tp
 
 
-def _validate(field: dataclasses.Field, value, shown):
-    kind, optional = _base_type(field.type)
+def validate_value(field: dataclasses.Field, value, shown):
+    """``value`` checked against ``field``'s type and rules (and converted: a list to a tuple,
+    an int to a float where a float is due); :class:`ConfigError` naming ``shown`` otherwise."""
+    kind, optional = field_kind(field.type)
     meta = field.metadata
     name = field.name
     if value is None:
@@ -183,7 +186,7 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
         for key, value in data.items():
             if key not in fields:
                 raise ConfigError(f"{key} (in {file}): unknown key; allowed: {', '.join(fields)}")
-            values[key] = _validate(fields[key], value, repr(value))
+            values[key] = validate_value(fields[key], value, repr(value))
     for item in sets:
         if "=" not in item:
             raise ConfigError(f"--set {item}: expected key=value")
@@ -191,7 +194,7 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
         key = key.strip()
         if key not in fields:
             raise ConfigError(f"{key}={text}: unknown key; allowed: {', '.join(fields)}")
-        values[key] = _validate(fields[key], parse_value(fields[key], text), text)
+        values[key] = validate_value(fields[key], parse_value(fields[key], text), text)
     try:
         return cls(**values)
     except ValueError as exc:  # cross-field checks in __post_init__

@@ -7,8 +7,8 @@ Dask distributed cluster (:mod:`experiments.framework.executors`), and
 returns the results in the order of the jobs whatever order they complete in. With a
 :class:`Checkpoints` store, every result is saved as soon as it arrives and jobs already in the
 store are loaded instead of run, so an interrupted sweep picks up where it stopped. A job's
-result is a ``(record, trace)`` pair: a JSON-able dict and a :class:`~experiments.framework.trace.Trace`
-(or ``None``).
+result is a ``(record, trace)`` pair: a JSON-able dict and a
+:class:`~experiments.framework.trace.Trace` (or ``None``).
 
 Store layout, beside the run folder ``runs/study`` (see :func:`checkpoint_folder`)::
 

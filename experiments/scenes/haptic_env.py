@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
-from experiments.studies.sysid.trials import _STATE, _excitations, settle
+from experiments.scenes.operating_point import STATE, excitations, settle
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling, device
 from phantom.encoder import counts_per_rad
@@ -86,7 +86,7 @@ class HapticEnv(dm_env.Environment):
         self._range = self._model.actuator_ctrlrange[self._motors].copy()
         params = PhantomParams()
         self._counts_per_rad = np.array([counts_per_rad(r) for r in params.capstan_ratio])
-        excitation = _excitations(self._model, cocontraction, coupling.LIMB_PREFIX)
+        excitation = excitations(self._model, cocontraction, coupling.LIMB_PREFIX)
         self._ctrl = np.zeros(self._model.nu)
         for i, u in excitation.items():
             self._ctrl[i] = u
@@ -111,7 +111,7 @@ class HapticEnv(dm_env.Environment):
                 "time_s": np.float64(self._ticks * self._period_s)}
 
     def reset(self) -> dm_env.TimeStep:
-        mujoco.mj_setState(self._model, self._data, self._state, _STATE)
+        mujoco.mj_setState(self._model, self._data, self._state, STATE)
         self._data.ctrl[:] = self._ctrl
         mujoco.mj_forward(self._model, self._data)
         self._ticks = 0

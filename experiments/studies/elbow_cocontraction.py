@@ -10,8 +10,8 @@ configured tendon law, eccentric reading, integrator and timestep, applies the s
 ``peak_excursion_rad``
     largest ``|angle|`` in the phase;
 ``limit_cycle``
-    the verdict of :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on the angle and on each
-    muscle's force (flexor and extensor can oscillate in phase, which the angle and the net
+    the verdict of :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on the angle and on
+    each muscle's force (flexor and extensor can oscillate in phase, which the angle and the net
     torque hide), each high-passed at ``highpass_hz`` so the slow ramp response does not
     count, over the pieces of the phase between the ramp's corners (after ``settle_s``, and
     ``corner_settle_s`` after each corner, whose ringing would otherwise look like growth);

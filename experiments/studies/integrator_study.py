@@ -173,9 +173,9 @@ def study_rows(config: IntegratorStudyConfig, *, progress: bool = True,
     tendon x method x timestep.
 
     With ``checkpoint_dir``, each run's row and trace are kept there as it finishes (a
-    :class:`~experiments.framework.sweep.Checkpoints` store keyed by :func:`study_key`) and runs already
-    there are loaded instead of repeated, so an interrupted study resumes. The references are
-    recomputed (they are deterministic and cheap next to the runs). Rows and traces are the
+    :class:`~experiments.framework.sweep.Checkpoints` store keyed by :func:`study_key`) and runs
+    already there are loaded instead of repeated, so an interrupted study resumes. The references
+    are recomputed (they are deterministic and cheap next to the runs). Rows and traces are the
     same, bit for bit, serially or in parallel, resumed or not; only ``wall_time_s`` varies.
     """
     references, ref_phases = {}, {}
@@ -281,8 +281,8 @@ def run_integrator_study(config: IntegratorStudyConfig, folder: Path, *,
     """Run the study into ``folder``: ``table.md``, ``rows.json``, ``integrator_study.png``.
 
     ``checkpoint_dir`` is the store that makes the study resumable (:func:`study_rows`);
-    :func:`experiments.cli.run_experiment` passes the one beside the final run folder and
-    removes it once that folder is in place.
+    :func:`experiments.framework.session.run_experiment` passes the one beside the final run folder
+    and removes it once that folder is in place.
     """
     from experiments.framework import plots, rerun_log
 

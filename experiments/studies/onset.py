@@ -25,24 +25,24 @@ which runs it for the RK4 integrator), a controller on the base joint ``q1``:
 
 The person co-contracts at ``level`` in [0, 1] (``humanarm.limbs.cocontraction_ctrl``, torque
 balanced, so the posture does not change). Each level is settled without the servo
-(:func:`experiments.studies.sysid.trials.settle`, the spring exerts nothing there) and then
+(:func:`experiments.scenes.operating_point.settle`, the spring exerts nothing there) and then
 
 theory
-    the scene is linearised at the settled state (:func:`experiments.studies.sysid.trials.linearise`,
-    centred differences of one physics step ``h``, friction removed), held over the servo
-    period (``Phi = A^n``, ``Gamma = sum_{i<n} A^i b``, ``n = T / h``: the zero-order hold of
-    the simulator itself, integrator included), closed with the sampled controller
-    (``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear``, applied at ``k + d``) and the spectral
-    radius of the closed loop taken; ``onset_theory`` is the level where it crosses 1
-    (bisection on the linear model, to ``tolerance``).
+    the scene is linearised at the settled state
+    (:func:`experiments.scenes.operating_point.linearise`, centred differences of one physics step
+    ``h``, friction removed), held over the servo period (``Phi = A^n``, ``Gamma = sum_{i<n} A^i
+    b``, ``n = T / h``: the zero-order hold of the simulator itself, integrator included), closed
+    with the sampled controller (``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear``, applied at ``k +
+    d``) and the spectral radius of the closed loop taken; ``onset_theory`` is the level where it
+    crosses 1 (bisection on the linear model, to ``tolerance``).
 simulation
     the closed loop is run for ``duration_s`` from the settled state with ``q1`` displaced by
-    ``initial_offset_rad``; :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on ``q1`` over
-    ``[verdict_settle_s, duration_s]`` gives the verdict (unstable: ``limit_cycle`` or
+    ``initial_offset_rad``; :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on ``q1``
+    over ``[verdict_settle_s, duration_s]`` gives the verdict (unstable: ``limit_cycle`` or
     ``diverged``, i.e. not decaying by more than ``growth_tolerance``), amplitude and
     frequency. A coarse sweep over ``points`` levels (parallel jobs of
-    :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the first
-    unstable level to ``tolerance`` give ``onset_sim``.
+    :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the
+    first unstable level to ``tolerance`` give ``onset_sim``.
 
 Why an onset exists (DESIGN.md section 5): behind a compliant pad a relaxed limb moves with
 the device and its damping adds to the device's; once the muscles are much stiffer than the
@@ -80,7 +80,7 @@ from experiments.framework.config import config_to_dict, param
 from experiments.framework.plots import save_figure
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
-from experiments.studies.sysid.trials import _STATE, _excitations, linearise, settle
+from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import INTEGRATORS
 from phantom import coupling
@@ -174,14 +174,14 @@ def operating_point(config: OnsetConfig, model: mujoco.MjModel, level: float) ->
     """Settle ``model`` at ``level`` (no servo) and linearise one physics step there; ``b_q1``
     is the input column of the base motor's command (ctrl units)."""
     layout = coupling.CoupledLayout.from_model(model)
-    excitation = _excitations(model, level, coupling.LIMB_PREFIX)
+    excitation = excitations(model, level, coupling.LIMB_PREFIX)
     ctrl = np.zeros(model.nu)
     for i, u in excitation.items():
         ctrl[i] = u
     state, info = settle(model, ctrl, excitation, config.settle_s, reset=coupling.reset_coupled)
     a, b = linearise(model, state, ctrl)
     data = mujoco.MjData(model)
-    mujoco.mj_setState(model, data, state, _STATE)
+    mujoco.mj_setState(model, data, state, STATE)
     return OperatingPoint(float(level), state, ctrl, a, b[:, layout.yaw_actuator].copy(),
                           float(data.qpos[layout.yaw_qpos]), info)
 
@@ -265,7 +265,7 @@ def start_closed_loop(config: OnsetConfig, model: mujoco.MjModel, point: Operati
     ``CompiledServo``); the controller."""
     layout = coupling.CoupledLayout.from_model(model)
     data = mujoco.MjData(model)
-    mujoco.mj_setState(model, data, point.state, _STATE)
+    mujoco.mj_setState(model, data, point.state, STATE)
     data.ctrl[:] = point.ctrl
     data.qpos[layout.yaw_qpos] += config.initial_offset_rad
     mujoco.mj_forward(model, data)

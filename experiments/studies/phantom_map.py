@@ -5,12 +5,12 @@ splinted limb through a pad, a sampled controller on the base joint ``q1``. A gr
 co-contraction level and an :class:`~experiments.studies.onset.OnsetConfig`; the point is
 
 simulated
-    one closed-loop run of :func:`experiments.studies.onset.simulate_level` from the settled operating
-    point (verdict, amplitude and frequency on ``q1``);
+    one closed-loop run of :func:`experiments.studies.onset.simulate_level` from the settled
+    operating point (verdict, amplitude and frequency on ``q1``);
 predicted
     the spectral radius of the linearised sampled loop at the same operating point
-    (:func:`experiments.studies.onset.spectral_radius`; unstable above 1), and the *critical stiffness*
-    there: the smallest controller stiffness ``K`` at which that radius reaches 1
+    (:func:`experiments.studies.onset.spectral_radius`; unstable above 1), and the *critical
+    stiffness* there: the smallest controller stiffness ``K`` at which that radius reaches 1
     (:func:`critical_stiffness`, a scan over ``K`` then bisection).
 
 Settling a level (:func:`experiments.studies.onset.operating_point`) is the costly part of the
@@ -52,8 +52,8 @@ def operating_point_job(job) -> tuple[dict, None]:
 
 
 def point_from_record(record: dict) -> OperatingPoint:
-    """The :class:`~experiments.studies.onset.OperatingPoint` of an :func:`operating_point_job` record
-    (JSON floats round-trip exactly: the same point as settled)."""
+    """The :class:`~experiments.studies.onset.OperatingPoint` of an :func:`operating_point_job`
+    record (JSON floats round-trip exactly: the same point as settled)."""
     return OperatingPoint(float(record["level"]), np.asarray(record["state"], dtype=float),
                           np.asarray(record["ctrl"], dtype=float),
                           np.asarray(record["a"], dtype=float),

@@ -12,11 +12,11 @@ closed loop and compares its verdict with the linear theory at the same point. T
     of the scene or the controller can be an axis (:data:`PHANTOM_MAP_PARAMS`). Each point is
     one run of :func:`experiments.studies.onset.simulate_level` (``duration_s``, verdict over
     ``[settle_s, end]``) and the spectral radius of the linearised sampled loop there
-    (:func:`experiments.studies.onset.spectral_radius`, unstable above 1) with the critical stiffness
-    of that scene (:func:`experiments.studies.phantom_map.critical_stiffness`); each distinct scene
-    (co-contraction level, pad...) is settled once (:func:`settle_scenes`) and shared by every
-    controller setting on it. The theory's boundary drawn over the map is the level 1 of the
-    spectral radius on a fine grid (41 levels x 61 stiffnesses), whose per-level first crossing
+    (:func:`experiments.studies.onset.spectral_radius`, unstable above 1) with the critical
+    stiffness of that scene (:func:`experiments.studies.phantom_map.critical_stiffness`); each
+    distinct scene (co-contraction level, pad...) is settled once (:func:`settle_scenes`) and shared
+    by every controller setting on it. The theory's boundary drawn over the map is the level 1 of
+    the spectral radius on a fine grid (41 levels x 61 stiffnesses), whose per-level first crossing
     (bisection) is the ``k_crit_theory`` curve of the summary.
 
     The controller is the virtual spring (``controller=spring``), not the unilateral wall:
@@ -40,8 +40,8 @@ closed loop and compares its verdict with the linear theory at the same point. T
     (:func:`experiments.analysis.sampled_theory.spectral_radius`), with its critical stiffness
     (:func:`experiments.analysis.sampled_theory.critical_stiffness`).
 
-Verdicts (:func:`experiments.analysis.limit_cycle.detect_limit_cycle`): ``stable``, ``limit_cycle`` (a
-sustained oscillation, with its amplitude and frequency) or ``diverged`` (growing, or beyond
+Verdicts (:func:`experiments.analysis.limit_cycle.detect_limit_cycle`): ``stable``, ``limit_cycle``
+(a sustained oscillation, with its amplitude and frequency) or ``diverged`` (growing, or beyond
 the position guard). A point *disagrees* when the simulation's verdict (stable or not)
 differs from the prediction; it is *near the boundary* when its wall (controller) stiffness is
 within ``boundary_margin`` (relative) of the theory's critical stiffness there (on the PHANToM:
@@ -49,8 +49,8 @@ of the nearest stiffness where the spectral radius crosses 1, the radius not bei
 in the stiffness).
 
 The points run through :func:`experiments.framework.sweep.run_jobs` (``workers`` local processes by
-default, or any executor of :mod:`experiments.framework.executors`), checkpointed under ``testbed run``
-so an interrupted map resumes.
+default, or any executor of :mod:`experiments.framework.executors`), checkpointed under ``testbed
+run`` so an interrupted map resumes.
 
 Files: ``summary.json`` (grid, verdict, amplitude and frequency per point, counts of
 disagreement with the theory; on the PHANToM the amplitude is ``amplitude_end_rad``, the
@@ -71,7 +71,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-from experiments.framework.config import _base_type, _validate, config_to_dict, param
+from experiments.framework.config import config_to_dict, field_kind, param, validate_value
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map, virtual_wall
 from experiments.studies.onset import OnsetConfig
@@ -98,7 +98,7 @@ def _numeric_fields() -> dict:
     hints = typing.get_type_hints(VirtualWallConfig)
     out = {}
     for f in fields(VirtualWallConfig):
-        kind, _ = _base_type(hints[f.name])
+        kind, _ = field_kind(hints[f.name])
         if kind in (float, int) and f.name not in _NOT_MAPPED and f.name not in ISSUE_NAMES:
             f.type = hints[f.name]
             out[f.name] = f
@@ -192,8 +192,8 @@ class StabilityMapConfig(VirtualWallConfig):
     """The scene, its parameters (held fixed) and the two axes of the map.
 
     ``scene=phantom`` (default) maps the onset experiment's scene: parameters named as in
-    :class:`experiments.studies.onset.OnsetConfig` (``limb``, ``controller``, ``stiffness_nm_rad``, the
-    pad, ``period_s``, ``delay_samples`` ...) plus ``cocontraction``; ``settle_s`` is the start
+    :class:`experiments.studies.onset.OnsetConfig` (``limb``, ``controller``, ``stiffness_nm_rad``,
+    the pad, ``period_s``, ``delay_samples`` ...) plus ``cocontraction``; ``settle_s`` is the start
     of each run left out of the verdict (the onset's ``verdict_settle_s``) and
     ``operating_point_settle_s`` the settling of each level (the onset's ``settle_s``).
     ``scene=1dof`` maps the virtual-wall model, every parameter of
@@ -285,7 +285,7 @@ class StabilityMapConfig(VirtualWallConfig):
         else:
             for name in _SHARED:
                 if name != "workers":
-                    _validate(_ONSET_FIELDS[name], getattr(cfg, name), getattr(cfg, name))
+                    validate_value(_ONSET_FIELDS[name], getattr(cfg, name), getattr(cfg, name))
             cfg.onset_config()
         for axis in ("x", "y"):
             axis_values(cfg, axis)
@@ -376,9 +376,9 @@ def axis_values(config: StabilityMapConfig, axis: str) -> list[float]:
     if scale == "log" and min(values) <= 0:
         raise ValueError(f"{axis}_values: a log axis needs values > 0")
     field = _axis_field(config, name)
-    if _base_type(field.type)[0] is int:
+    if field_kind(field.type)[0] is int:
         values = [float(round(v)) for v in values]
-    checked = [float(_validate(field, v, repr(v))) for v in values]
+    checked = [float(validate_value(field, v, repr(v))) for v in values]
     if len(set(checked)) != len(checked):
         raise ValueError(f"{axis} values {checked}: must be distinct")
     if config.scene == "phantom" and name != "cocontraction":
@@ -391,14 +391,14 @@ def axis_values(config: StabilityMapConfig, axis: str) -> list[float]:
 
 
 def _typed(field, value: float):
-    return int(value) if _base_type(field.type)[0] is int else value
+    return int(value) if field_kind(field.type)[0] is int else value
 
 
 def _point_config(base: VirtualWallConfig, names: tuple[str, str],
                   values: tuple[float, float]) -> VirtualWallConfig:
     changes = {}
     for name, value in zip(names, values, strict=True):
-        changes[name] = int(value) if _base_type(_FIELDS[name].type)[0] is int else value
+        changes[name] = int(value) if field_kind(_FIELDS[name].type)[0] is int else value
     return replace(base, **changes)
 
 
@@ -520,7 +520,7 @@ def _phantom_curve_settings(config: StabilityMapConfig, n: int) -> tuple[str, li
         other, values, scale = (xp, xs, config.x_scale) if yp == PHANTOM_K else (
             yp, ys, config.y_scale)
         grid = _span(values, scale, n)
-        if _base_type(_PHANTOM_FIELDS[other].type)[0] is int:
+        if field_kind(_PHANTOM_FIELDS[other].type)[0] is int:
             grid = np.unique(np.round(grid))
         coords = [float(v) for v in grid]
         return "critical_stiffness", coords, [_phantom_setting(config, {other: v})
@@ -592,7 +592,7 @@ def theory_curve(config: StabilityMapConfig, n: int | None = None, *,
         other, values, scale = (xp, xs, config.x_scale) if yp == WALL else (yp, ys,
                                                                             config.y_scale)
         grid = span(values, scale, n)
-        if _base_type(_FIELDS[other].type)[0] is int:
+        if field_kind(_FIELDS[other].type)[0] is int:
             grid = np.unique(np.round(grid))
         k = [critical_stiffness(replace(base, **{other: type(getattr(base, other))(v)})
                                 .loop()).stiffness_n_m for v in grid]

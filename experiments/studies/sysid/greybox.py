@@ -1,10 +1,10 @@
 """Grey-box identification of the splinted limb with ``mujoco.sysid``, against the truth.
 
-The ARX fits of :mod:`experiments.studies.sysid.trials` read a second-order black box off the q1 record. This
-module does what the seed's "Discussion" suggests instead ("a physiologically appropriate and
-accurate model ... developed from interaction data"): it keeps the whole coupled MuJoCo scene
-(device, weld or pad, splinted limb) as the model, with three unknowns about the studied hinge,
-and fits them to the recorded trials with MuJoCo 4's system-identification toolbox
+The ARX fits of :mod:`experiments.studies.sysid.trials` read a second-order black box off the q1
+record. This module does what the seed's "Discussion" suggests instead ("a physiologically
+appropriate and accurate model ... developed from interaction data"): it keeps the whole coupled
+MuJoCo scene (device, weld or pad, splinted limb) as the model, with three unknowns about the
+studied hinge, and fits them to the recorded trials with MuJoCo 4's system-identification toolbox
 (``mujoco.sysid``: ``Parameter``, ``ParameterDict``, ``ModelSequences``, ``build_residual_fn``,
 ``optimize``, ``calculate_intervals``; its optional dependencies come with
 ``pip install 'mujoco[sysid]'``).
@@ -13,7 +13,8 @@ Data (per trial, the same the ARX fits use)
     In: the torque the servo commanded at the yaw motor (after saturation), held for each
     physics step as the servo held it (zero-order hold). Out: the base encoder's q1 (quantised,
     zeroed at the first sample) plus the known initial q1, at the servo rate. Each trial starts
-    from its condition's settled state (:attr:`experiments.studies.sysid.trials.ConditionResult.state`). The
+    from its condition's settled state
+    (:attr:`experiments.studies.sysid.trials.ConditionResult.state`). The
     first ``trials`` usable trials of the condition, ``duration_s`` of each from its start, are
     fitted together.
 
@@ -112,7 +113,8 @@ Comparisons written beside each fit
 
 Examples
 --------
->>> from experiments.studies.sysid.trials import SysidConfig, simulate_sysid
+>>> from experiments.studies.sysid.run import simulate_sysid
+>>> from experiments.studies.sysid.trials import SysidConfig
 >>> cfg = SysidConfig(limb="wrist", cocontraction=(0.0,), trials=1, window_s=(1.0,),
 ...                   duration_s=1.0)
 >>> fit = fit_greybox(cfg, simulate_sysid(cfg).conditions[0], trials=1)   # doctest: +SKIP
@@ -133,16 +135,14 @@ from types import ModuleType
 import mujoco
 import numpy as np
 
+from experiments.analysis.modes import complex_poles, dominant_modes, pole_relative_error
+from experiments.analysis.mujoco_sysid import SysidUnavailable, require_sysid
+from experiments.scenes.operating_point import STATE, linearise
 from experiments.studies.sysid.trials import (
-    _STATE,
     GREYBOX_STRUCTURES,
     ConditionResult,
     SysidConfig,
-    _complex,
-    _relative_error,
-    dominant_modes,
     limb_alone_linearised,
-    linearise,
 )
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.limbs import LIMBS, default_preset
@@ -165,41 +165,6 @@ _LOW_FREQUENCY_RAD_S = 1e-2
 _MU_FACTOR = 10.0
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _GRID_RAD_S = (1.0, 3.0, 10.0, 30.0, 100.0)   # where linearised_limb is also read
-# what the grey-box fit uses of mujoco.sysid (its __init__ leaves them out, silently, when an
-# optional dependency is missing)
-_API = ("Parameter", "ParameterDict", "ModelSequences", "TimeSeries", "SignalType",
-        "build_residual_fn", "optimize", "calculate_intervals", "sysid_rollout",
-        "apply_param_modifiers")
-
-
-class SysidUnavailable(ImportError, ValueError):
-    """``mujoco.sysid`` or one of its optional dependencies is missing (a one-line message).
-
-    A ``ValueError`` too, so that a config asking for the grey-box fit fails validation with
-    the command line's one-line error."""
-
-
-def require_sysid() -> ModuleType:
-    """``mujoco.sysid``, or :class:`SysidUnavailable` naming what is missing."""
-    hint = "install it with: pip install 'mujoco[sysid]'"
-    try:
-        import mujoco.sysid as sysid
-    except ImportError as exc:
-        raise SysidUnavailable(f"greybox=true needs mujoco.sysid (MuJoCo >= 4.0), which does "
-                               f"not import ({exc}); {hint}") from None
-    missing = [name for name in _API if not hasattr(sysid, name)]
-    if missing:
-        cause = ""
-        try:
-            import mujoco.sysid._src.optimize  # noqa: F401
-            import mujoco.sysid._src.parameter  # noqa: F401
-        except ModuleNotFoundError as exc:
-            cause = f" (no module {exc.name!r})"
-        raise SysidUnavailable(f"greybox=true needs mujoco.sysid's optional dependencies"
-                               f"{cause}; {hint}")
-    return sysid
-
-
 def preset_values(limb: str) -> dict[str, float]:
     """The limb preset's passive joint: the truth for a relaxed limb."""
     preset = default_preset(limb)
@@ -282,9 +247,9 @@ def limb_impedance(config: SysidConfig, level: float, frequencies_rad_s: Sequenc
                    ) -> list[dict]:
     """Effective stiffness and damping of the limb alone, linearised at co-contraction ``level``.
 
-    The limb model (no device), settled as :mod:`experiments.studies.sysid.trials` settles it, linearised by
-    ``mjd_transitionFD``; ``G(z)`` its applied-torque-to-hinge-angle transfer function and
-    ``Z = 1 / G(e^{jwh})``. Per frequency ``w``: ``stiffness = Re Z + J w^2``, ``damping =
+    The limb model (no device), settled as :mod:`experiments.studies.sysid.trials` settles it,
+    linearised by ``mjd_transitionFD``; ``G(z)`` its applied-torque-to-hinge-angle transfer function
+    and ``Z = 1 / G(e^{jwh})``. Per frequency ``w``: ``stiffness = Re Z + J w^2``, ``damping =
     Im Z / w`` (``J`` the preset's inertia), the passive joint's own values for a relaxed limb.
     """
     model, ids, a, b = limb_alone_linearised(config, level)
@@ -483,7 +448,7 @@ def _trial_data(config: SysidConfig, condition: ConditionResult, model: mujoco.M
     n_samples = int(round(duration_s / config.servo_period_s)) + 1
     n_steps = (n_samples - 1) * every
     true_data = mujoco.MjData(model)
-    mujoco.mj_setState(model, true_data, condition.state, _STATE)
+    mujoco.mj_setState(model, true_data, condition.state, STATE)
     data = mujoco.MjData(fit_model)
     for j in range(fit_model.njnt):
         name = fit_model.joint(j).name
@@ -540,7 +505,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
     config
         The run's config (scene, servo period, limb).
     condition
-        A condition of :func:`experiments.studies.sysid.trials.simulate_sysid` (its settled ``state``,
+        A condition of :func:`experiments.studies.sysid.run.simulate_sysid` (its settled ``state``,
         ``ctrl`` and trials).
     structure
         ``"passive"`` or ``"muscles"`` (module docstring).
@@ -584,7 +549,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
     factors = [_factors(s) for s in starts]
     if condition.state is None or condition.ctrl is None:
         raise ValueError("condition has no settled state: take it from "
-                         "experiments.studies.sysid.trials.simulate_sysid or run_condition")
+                         "experiments.studies.sysid.run.simulate_sysid or run_condition")
     if duration_s < 10 * config.servo_period_s:
         raise ValueError(f"duration_s={duration_s!r}: must cover at least 10 servo periods")
     sysid = require_sysid()
@@ -593,7 +558,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
     truth = preset_values(config.limb)
     joint, _, _ = _names(config.limb)
     true_data = mujoco.MjData(model)
-    mujoco.mj_setState(model, true_data, condition.state, _STATE)
+    mujoco.mj_setState(model, true_data, condition.state, STATE)
     springref = float(true_data.qpos[int(model.joint(joint).qposadr[0])])
     spec = fit_spec(config, structure, springref_rad=springref)
     fit_model = spec.compile()
@@ -675,12 +640,12 @@ def _compare(config, condition, result, spec, fit_model, modifiers, initial, sys
     fitted = sysid.apply_param_modifiers(params, spec)
     data = mujoco.MjData(fitted)
     mujoco.mj_setState(fitted, data, initial, _FULL)
-    state = np.empty(mujoco.mj_stateSize(fitted, _STATE))
+    state = np.empty(mujoco.mj_stateSize(fitted, STATE))
     ctrl = np.zeros(fitted.nu)
     if result.structure == "muscles":
         ctrl[:] = condition.ctrl
     data.ctrl[:] = ctrl
-    mujoco.mj_getState(fitted, data, state, _STATE)
+    mujoco.mj_getState(fitted, data, state, STATE)
     a, b = linearise(fitted, state, ctrl)
     yaw = int(fitted.actuator(device.MOTOR_JOINTS[0]).id)
     c = np.zeros(a.shape[0])
@@ -690,9 +655,9 @@ def _compare(config, condition, result, spec, fit_model, modifiers, initial, sys
     result.fitted_poles = modes["dominant"]
     truth = condition.truth.coupled["dominant"]
     result.truth_poles = truth
-    result.poles_relative_error = _relative_error(_complex(modes["dominant"]),
-                                                  _complex(truth))
-    pair = _complex(modes["dominant"])
+    result.poles_relative_error = pole_relative_error(complex_poles(modes["dominant"]),
+                                                  complex_poles(truth))
+    pair = complex_poles(modes["dominant"])
     w_fit = float(np.sqrt(np.abs(pair[0] * pair[1])))
     result.linearised_limb = limb_impedance(config, condition.level,
                                             (_LOW_FREQUENCY_RAD_S, w_fit, *_GRID_RAD_S))

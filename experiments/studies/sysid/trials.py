@@ -50,9 +50,9 @@ of the device:
     a rigid coupling; with a pad it neglects the pad's own dynamics.
 
 Identification (per trial, level and window)
-    :func:`experiments.analysis.arx.identify`: ARX(2, 2) by least squares (``nk = 1``: the zero-order-hold
-    structure) over ``window_s`` from the first torque step, with the model sampled at
-    ``arx_sample_time_s`` (auto: the largest whole number of servo periods not above
+    :func:`experiments.analysis.arx.identify`: ARX(2, 2) by least squares (``nk = 1``: the
+    zero-order-hold structure) over ``window_s`` from the first torque step, with the model sampled
+    at ``arx_sample_time_s`` (auto: the largest whole number of servo periods not above
     ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for 1 s; at the servo rate the
     quantisation biases the poles badly, see ``tests/test_arx.py``), continuous poles
     ``s = ln(z) / T``, and the seed's equation (1) ``theta / T = K / (s (s tau + 1))`` read from
@@ -112,9 +112,9 @@ mechanical parameters of the system with the magnitude of the perturbations")
     exactly as before.
 
 Grey-box fit (``greybox=true``)
-    :mod:`experiments.studies.sysid.greybox`: the studied joint's stiffness, damping and inertia fitted with
-    ``mujoco.sysid`` to each condition's first ``greybox_trials`` trials (commanded torque in,
-    encoder q1 out) with the coupled scene as the model, from each of ``greybox_starts``;
+    :mod:`experiments.studies.sysid.greybox`: the studied joint's stiffness, damping and inertia
+    fitted with ``mujoco.sysid`` to each condition's first ``greybox_trials`` trials (commanded
+    torque in, encoder q1 out) with the coupled scene as the model, from each of ``greybox_starts``;
     written per condition under ``greybox`` (values, 95 % half-widths, errors against the
     preset when it is the truth, the fitted scene's poles, the limb's linearised effective
     stiffness and damping), with the extra wall time in ``greybox.wall_time_s``. Off by
@@ -138,44 +138,39 @@ by magnitude, each condition's poles with its region drawn from the data, the tr
 
 from __future__ import annotations
 
-import copy
 import math
-import time
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import mujoco
 import numpy as np
-import scipy.linalg
 
 from experiments.analysis.arx import first_step_time, identify, second_order_parameters
+from experiments.analysis.modes import (
+    complex_poles,
+    dominant_modes,
+    pole_pairs,
+    pole_relative_error,
+)
 from experiments.analysis.perturbation import random_torque_steps
 from experiments.framework.config import param
-from experiments.framework.trace import Trace
+from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.runner import simulate
-from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import INTEGRATORS
-from humanarm.limbs import cocontraction_ctrl, limb_ids, limb_model
+from humanarm.limbs import limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
-from humanarm.tendon import tendon_stretch_scalar
 from phantom import coupling, device
 from phantom.encoder import counts_per_rad, quantise
 
-__all__ = ["COMPENSATIONS", "SysidConfig", "Truth", "TrialResult", "ConditionResult",
-           "SysidResult", "dominant_modes", "limb_alone_linearised", "linearise", "settle",
-           "run_condition", "simulate_sysid", "summarise", "run_sysid"]
+__all__ = ["COMPENSATIONS", "GREYBOX_STRUCTURES", "SysidConfig", "Truth", "TrialResult",
+           "ConditionResult", "OperatingPoint", "SysidResult", "condition_label",
+           "device_q1_model", "limb_alone_linearised", "operating_point", "run_condition"]
 
 COMPENSATIONS = ("none", "friction", "full")
 #: Grey-box model structures (:mod:`experiments.studies.sysid.greybox`).
 GREYBOX_STRUCTURES = ("passive", "muscles")
 # The base motor's stall torque (Maxon RE25, phantom.params): the largest sensible step std.
 _STALL_NM = 0.129
-_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _VELOCITY_WINDOW_S = 0.01
-_FD_EPS = 1e-6
-# Below this share of the response in its dominant pair, no second-order model can match the
-# truth, and the fits are compared with a pair that is only part of it.
-_SECOND_ORDER_SHARE = 0.9
 
 
 def _default_limb() -> str:
@@ -228,7 +223,8 @@ class SysidConfig:
     scene_rate_hz: float = param(30.0, "rate of the 3D scene in the Rerun recording",
                                  unit="Hz", gt=0)
     greybox: bool = param(False, "also fit the studied joint's stiffness, damping and inertia "
-                          "with mujoco.sysid (experiments/studies/sysid/greybox.py; needs mujoco[sysid])")
+                          "with mujoco.sysid (experiments/studies/sysid/greybox.py; needs "
+                          "mujoco[sysid])")
     greybox_structure: str = param("passive", "grey-box model: passive (the limb's muscles "
                                    "left out: co-contraction is absorbed into K, B, J) or "
                                    "muscles (driven as recorded)", choices=GREYBOX_STRUCTURES)
@@ -282,7 +278,7 @@ class SysidConfig:
             if self.greybox_trials > self.trials:
                 raise ValueError(f"greybox_trials={self.greybox_trials}: must be <= trials="
                                  f"{self.trials}")
-            from experiments.studies.sysid.greybox import require_sysid
+            from experiments.analysis.mujoco_sysid import require_sysid
             require_sysid()
 
     @property
@@ -318,187 +314,6 @@ def _whole(big: float, small: float) -> bool:
     return abs(n - round(n)) < 1e-6 * max(1.0, n) and round(n) >= 1
 
 
-# --- operating point and linearisation ------------------------------------------------------
-
-
-def _isometric_act(model: mujoco.MjModel, data: mujoco.MjData, excitation: dict) -> None:
-    """Act states of each testbed muscle at its isometric equilibrium at the current pose.
-
-    ``v = 0`` so ``f_hill = 1``; activation ``a`` solves ``a = clip(u - g_gto a, 0, 1)`` (the
-    Golgi tendon organ's steady inhibition, when on; the stretch reflex is silent at the
-    reference posture); the filter and SRS lengths sit at ``L_ce = L_mt - stretch(F_max a)``;
-    the reflex lags carry their steady input. Simulation settles whatever this misses.
-    """
-    mujoco.mj_forward(model, data)
-    for i, u in excitation.items():
-        layout = muscle_act_layout(model, i)
-        gain, dyn = model.actuator_gainprm[i], model.actuator_dynprm[i]
-        g_gto = model.actuator_user[i, 2] if dyn[6] > 0 and model.nuser_actuator >= 3 else 0.0
-        a = min(max(u / (1.0 + g_gto), 0.0), 1.0)           # a = u - g_gto a
-        force = gain[0] * a
-        l_ce = -float(data.actuator_length[i]) - tendon_stretch_scalar(force, int(dyn[3]), dyn[4])
-        for name, index in layout.items():
-            if name in ("w1", "w2", "srs_length", "srs_reference"):
-                data.act[index] = l_ce
-            elif name.startswith("reflex_"):
-                data.act[index] = -g_gto * a
-        data.act[layout["activation"]] = a
-
-
-def _excitations(model: mujoco.MjModel, level: float, prefix: str = "") -> dict[int, float]:
-    names = tuple(prefix + m for m in coupling.MUSCLES)
-    ids = [model.actuator(n).id for n in names]
-    return dict(zip(ids, cocontraction_ctrl(model, level, names).tolist(), strict=True))
-
-
-def settle(model: mujoco.MjModel, ctrl: np.ndarray, excitation: dict, settle_s: float, *,
-           reset=None) -> tuple[np.ndarray, dict]:
-    """Settle ``model`` at constant ``ctrl`` from the isometric act guess; its state and checks.
-
-    ``reset(model, data)`` puts the initial pose (default ``mujoco.mj_resetData``). Returns the
-    ``mjSTATE_INTEGRATION`` state (time set to 0) and ``{"status", "max_abs_qvel",
-    "act_rate_max"}``: how stationary the operating point is.
-    """
-    data = mujoco.MjData(model)
-    (reset or (lambda m, d: mujoco.mj_resetData(m, d)))(model, data)
-    data.ctrl[:] = ctrl
-    _isometric_act(model, data, excitation)
-    n = int(round(settle_s / model.opt.timestep))
-    info = {"status": "ok"}
-    if n:
-        rec = simulate(model, np.tile(ctrl, (n, 1)), data=data, record_every=max(1, n))
-        if rec.diverged:
-            info.update(status="diverged", cause=rec.cause)
-    data.time = 0.0
-    mujoco.mj_forward(model, data)
-    with HillMuscleCallbacks():
-        mujoco.mj_forward(model, data)
-        act_dot = data.act_dot.copy()
-    info["max_abs_qvel"] = float(np.max(np.abs(data.qvel))) if model.nv else 0.0
-    info["act_rate_max"] = float(np.max(np.abs(act_dot))) if model.na else 0.0
-    state = np.empty(mujoco.mj_stateSize(model, _STATE))
-    mujoco.mj_getState(model, data, state, _STATE)
-    return state, info
-
-
-def linearise(model: mujoco.MjModel, state: np.ndarray, ctrl: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """Discrete-time ``(A, B)`` of one physics step at ``state``, Coulomb friction removed.
-
-    ``mujoco.mjd_transitionFD`` with centred differences, on a copy of the model whose
-    ``dof_frictionloss`` is zero, with the muscle callbacks installed. State ``x = (dq, dqvel,
-    dact)`` (``2 nv + na``), input ``ctrl``.
-    """
-    smooth = copy.copy(model)
-    smooth.dof_frictionloss[:] = 0.0
-    data = mujoco.MjData(smooth)
-    mujoco.mj_setState(smooth, data, state, _STATE)
-    data.ctrl[:] = ctrl
-    mujoco.mj_forward(smooth, data)
-    nx = 2 * smooth.nv + smooth.na
-    a = np.zeros((nx, nx))
-    b = np.zeros((nx, smooth.nu))
-    with HillMuscleCallbacks():
-        if smooth.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
-            _transition_fd_rk4(smooth, data, a, b)
-        else:
-            mujoco.mjd_transitionFD(smooth, data, _FD_EPS, True, a, b, None, None)
-    return a, b
-
-
-def _transition_fd_rk4(model: mujoco.MjModel, data: mujoco.MjData, a: np.ndarray,
-                       b: np.ndarray) -> None:
-    """``mjd_transitionFD``'s centred differences of one ``mj_step``, for RK4 (which MuJoCo's
-    own function refuses): the same state ``(dq, dqvel, dact)`` and step ``_FD_EPS``; positions
-    are perturbed in the tangent space (``mj_integratePos``, ``mj_differentiatePos``)."""
-    nv, na = model.nv, model.na
-    start = np.empty(mujoco.mj_stateSize(model, _STATE))
-    mujoco.mj_getState(model, data, start, _STATE)
-    qpos0, qvel0, act0 = data.qpos.copy(), data.qvel.copy(), data.act.copy()
-    ctrl0 = data.ctrl.copy()
-    work = mujoco.MjData(model)
-
-    def step(dx: np.ndarray, du: np.ndarray) -> np.ndarray:
-        mujoco.mj_setState(model, work, start, _STATE)
-        qpos = qpos0.copy()
-        mujoco.mj_integratePos(model, qpos, dx[:nv], 1.0)
-        work.qpos[:] = qpos
-        work.qvel[:] = qvel0 + dx[nv:2 * nv]
-        work.act[:] = act0 + dx[2 * nv:]
-        work.ctrl[:] = ctrl0 + du
-        mujoco.mj_step(model, work)
-        out = np.empty(2 * nv + na)
-        mujoco.mj_differentiatePos(model, out[:nv], 1.0, qpos0, work.qpos)
-        out[nv:2 * nv] = work.qvel
-        out[2 * nv:] = work.act
-        return out
-
-    nx = 2 * nv + na
-    zero_u = np.zeros(model.nu)
-    for j in range(nx):
-        e = np.zeros(nx)
-        e[j] = _FD_EPS
-        a[:, j] = (step(e, zero_u) - step(-e, zero_u)) / (2.0 * _FD_EPS)
-    zero_x = np.zeros(nx)
-    for j in range(model.nu):
-        e = np.zeros(model.nu)
-        e[j] = _FD_EPS
-        b[:, j] = (step(zero_x, e) - step(zero_x, -e)) / (2.0 * _FD_EPS)
-
-
-def dominant_modes(a: np.ndarray, b: np.ndarray, c: np.ndarray, timestep_s: float,
-                   horizon_s: float) -> dict:
-    """Eigenvalues of ``(A, b, c)`` as continuous poles, each weighted by how much it shows.
-
-    Weight of mode ``i``: ``|R_i| sum_{k < N} |z_i|^k`` with ``R_i = (c v_i)(w_i^H b) /
-    (w_i^H v_i)`` its residue in ``c (zI - A)^-1 b`` and ``N = horizon_s / timestep_s``: the
-    envelope of its share of the impulse response summed over the horizon. The dominant pair
-    is the heavier of the heaviest complex-conjugate pair and the two heaviest real modes.
-
-    Returns
-    -------
-    dict
-        ``eigenvalues_1_s`` (all, heaviest first, ``[re, im]``), ``weights``, ``dominant``
-        (the pair, ``[re, im]``, nearer the origin first), ``dominant_share`` (their part of
-        the total weight).
-    """
-    z, left, right = scipy.linalg.eig(a, left=True, right=True)
-    norm = np.einsum("ij,ij->j", left.conj(), right)
-    residue = (c @ right) * (left.conj().T @ b) / norm
-    n = max(1, int(round(horizon_s / timestep_s)))
-    mod = np.abs(z)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        envelope = np.where(np.abs(1.0 - mod) < 1e-12, float(n), (1.0 - mod**n) / (1.0 - mod))
-    weight = np.abs(residue) * envelope
-    with np.errstate(divide="ignore"):
-        s = np.log(z.astype(complex)) / timestep_s
-    order = np.argsort(-weight)
-    s, weight = s[order], weight[order]
-    real = np.abs(s.imag) <= 1e-9 * np.maximum(np.abs(s), 1.0)
-    pair_candidates = [i for i in range(s.size) if not real[i] and s[i].imag > 0]
-    best_pair = None
-    if pair_candidates:
-        i = pair_candidates[0]
-        j = int(np.argmin(np.abs(s - np.conj(s[i])) + np.where(np.arange(s.size) == i, 1e30, 0)))
-        best_pair = ([i, j], weight[i] + weight[j])
-    reals = [i for i in range(s.size) if real[i]][:2]
-    best_real = (reals, weight[reals].sum()) if len(reals) == 2 else None
-    choice = max((c_ for c_ in (best_pair, best_real) if c_ is not None), key=lambda c_: c_[1])
-    pick = sorted(choice[0], key=lambda k: (abs(s[k]), -s[k].imag))
-    total = float(weight[np.isfinite(weight)].sum())
-    return {"eigenvalues_1_s": _pairs(s), "weights": weight.tolist(),
-            "dominant": _pairs(s[pick]), "dominant_share": float(choice[1]) / total if total
-            else math.nan}
-
-
-def _pairs(values) -> list[list[float]]:
-    return [[float(complex(v).real), float(complex(v).imag)] for v in np.atleast_1d(values)]
-
-
-def _complex(pairs) -> np.ndarray:
-    return np.array([complex(re, im) for re, im in pairs])
-
-
 @dataclass
 class Truth:
     """MuJoCo's linearisation at one operating point: the reference for the identified poles.
@@ -516,7 +331,7 @@ class Truth:
     def reference(self, compensation: str) -> np.ndarray:
         """The dominant pair the fits are compared with (``limb_alone`` for ``full``)."""
         modes = self.limb_alone if compensation == "full" else self.coupled
-        return _complex(modes["dominant"])
+        return complex_poles(modes["dominant"])
 
     def linear_response(self, torque_nm: np.ndarray, every: int) -> np.ndarray:
         """q1 of the linearised scene under ``torque_nm`` per physics step (N m at q1), sampled
@@ -539,7 +354,7 @@ def limb_alone_linearised(config: SysidConfig, level: float):
     """
     model = limb_model(config.limb, integrator=config.integrator, timestep_s=config.timestep_s)
     ids = limb_ids(model, config.limb)
-    excitation = _excitations(model, level)
+    excitation = excitations(model, level)
     ctrl = np.zeros(model.nu)
     for i, u in excitation.items():
         ctrl[i] = u
@@ -670,7 +485,7 @@ def _fit(t, torque, angle, window, sample_time, compensation, device_jb):
     poles = np.asarray(idn.continuous_poles)
     so = idn.second_order
     out = {"status": "ok", "window_s": list(idn.window_s), "sample_time_s": idn.sample_time_s,
-           "identified_poles": _pairs(poles), "fit": idn.fit.as_dict()}
+           "identified_poles": pole_pairs(poles), "fit": idn.fit.as_dict()}
     if compensation == "full" and so is not None and np.isfinite(so.inertia):
         j_limb = so.inertia - device_jb[0]
         b_limb = so.damping - device_jb[1]
@@ -682,7 +497,7 @@ def _fit(t, torque, angle, window, sample_time, compensation, device_jb):
             poles = np.array([complex(math.nan, math.nan)] * 2)
     if np.all(np.isfinite(poles)):
         poles = np.array(sorted(poles, key=lambda p: (abs(p), -p.imag)))
-    out["poles"] = _pairs(poles)
+    out["poles"] = pole_pairs(poles)
     params = so.as_dict() if so is not None else {}
     for key in ("model", "natural_frequency_rad_s", "damping_ratio", "inertia", "damping",
                 "stiffness", "integrator_gain", "time_constant_s"):
@@ -691,15 +506,6 @@ def _fit(t, torque, angle, window, sample_time, compensation, device_jb):
     out["K"] = out.pop("integrator_gain")
     out["tau_s"] = out.pop("time_constant_s")
     return out
-
-
-def _relative_error(poles: np.ndarray, truth: np.ndarray) -> float:
-    """Largest relative distance of two poles from two true ones, best pairing."""
-    if poles.size != 2 or not np.all(np.isfinite(poles)):
-        return math.nan
-    errors = [max(abs(poles[0] - truth[i]) / abs(truth[i]),
-                  abs(poles[1] - truth[1 - i]) / abs(truth[1 - i])) for i in (0, 1)]
-    return float(min(errors))
 
 
 def _kinematics(model, layout, qpos):
@@ -726,7 +532,7 @@ def operating_point(config: SysidConfig, model: mujoco.MjModel, level: float
     """Settle the coupled ``model`` at co-contraction ``level`` and linearise it there."""
     layout = coupling.CoupledLayout.from_model(model)
     h = model.opt.timestep
-    excitation = _excitations(model, level, coupling.LIMB_PREFIX)
+    excitation = excitations(model, level, coupling.LIMB_PREFIX)
     ctrl0 = np.zeros(model.nu)
     for i, u in excitation.items():
         ctrl0[i] = u
@@ -778,7 +584,7 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
         controls = np.tile(ctrl0, (n, 1))
         controls[:, layout.yaw_actuator] = command
         data = mujoco.MjData(model)
-        mujoco.mj_setState(model, data, state, _STATE)
+        mujoco.mj_setState(model, data, state, STATE)
         mujoco.mj_forward(model, data)
         rec = simulate(model, controls, data=data, record_every=every,
                        progress=f"{progress} trial {j + 1}/{config.trials}" if progress else None)
@@ -809,10 +615,10 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
                            device_jb)
                 fit["window"] = window
                 fit["linearised_arx_poles"] = lin.get("poles")
-                fit["relative_error"] = _relative_error(_complex(fit["poles"]), reference) \
-                    if fit["status"] == "ok" else None
-                fit["linearised_arx_relative_error"] = _relative_error(
-                    _complex(lin["poles"]), reference) if lin["status"] == "ok" else None
+                fit["relative_error"] = pole_relative_error(
+                    complex_poles(fit["poles"]), reference) if fit["status"] == "ok" else None
+                fit["linearised_arx_relative_error"] = pole_relative_error(
+                    complex_poles(lin["poles"]), reference) if lin["status"] == "ok" else None
                 trial.fits.append(fit)
         trials.append(trial)
     return ConditionResult(level=level, excitation=[excitation[i] for i in sorted(excitation)],
@@ -820,307 +626,4 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
                            perturbation_std_nm=magnitude, state=state.copy(),
                            ctrl=ctrl0.copy())
 
-
-def simulate_sysid(config: SysidConfig, *, progress: bool = False) -> SysidResult:
-    """Every condition and trial of ``config`` (module docstring); no files written.
-
-    Conditions run level by level, each level's magnitudes in the order given (one settled
-    operating point and linearisation per level). With ``greybox`` on, each condition is then
-    fitted by :func:`experiments.studies.sysid.greybox.fit_condition`; its wall time is the result's
-    ``greybox_wall_time_s`` (included in ``wall_time_s``).
-    """
-    config = config.resolved()
-    start = time.perf_counter()
-    model = config.coupled_model()
-    device_jb = device_q1_model(config)
-    several = len(config.magnitudes) > 1
-    conditions = []
-    for level in config.cocontraction:
-        point = operating_point(config, model, level)
-        for magnitude in config.magnitudes:
-            label = condition_label(level, magnitude) if several else f"u={level:g}"
-            conditions.append(run_condition(config, model, level, device_jb=device_jb,
-                                            progress=label if progress else None,
-                                            magnitude=magnitude, point=point))
-    greybox_s = None
-    if config.greybox:
-        from experiments.studies.sysid.greybox import fit_condition
-
-        t0 = time.perf_counter()
-        for cond in conditions:
-            cond.greybox = fit_condition(config, cond, model=model).as_dict()
-        greybox_s = time.perf_counter() - t0
-    return SysidResult(config, conditions, device_jb[0], device_jb[1],
-                       time.perf_counter() - start, model, greybox_wall_time_s=greybox_s)
-
-
-# --- summary ----------------------------------------------------------------------------------
-
-
-def _stats(values) -> dict:
-    v = np.asarray([x for x in values if x is not None], dtype=float)
-    v = v[np.isfinite(v)]
-    if v.size == 0:
-        return {"n": 0, "median": None, "mean": None, "std": None, "min": None, "max": None}
-    return {"n": int(v.size), "median": float(np.median(v)), "mean": float(np.mean(v)),
-            "std": float(np.std(v, ddof=1)) if v.size > 1 else 0.0, "min": float(v.min()),
-            "max": float(v.max())}
-
-
-def _window_summary(fits: list[dict], truth: np.ndarray) -> dict:
-    ok = [f for f in fits if f["status"] == "ok"]
-    out = {"trials_fitted": len(ok), "trials_failed": len(fits) - len(ok)}
-    for k, name in enumerate(("pole_1", "pole_2")):
-        out[name] = {"real": _stats(f["poles"][k][0] for f in ok),
-                     "imag": _stats(f["poles"][k][1] for f in ok),
-                     "modulus": _stats(math.hypot(*f["poles"][k]) for f in ok)}
-    for key in ("K", "tau_s", "natural_frequency_rad_s", "damping_ratio", "inertia",
-                "damping", "stiffness"):
-        out[key] = _stats(f[key] for f in ok)
-    models = [f["model"] for f in ok]
-    out["readings"] = {m: models.count(m) for m in sorted(set(models), key=str)}
-    out["unstable_fits"] = sum(any(p[0] > 0 for p in f["poles"]) for f in ok)
-    errors = [f["relative_error"] for f in ok]
-    lin_errors = [f["linearised_arx_relative_error"] for f in ok]
-    out["agreement"] = {
-        "truth_poles": _pairs(truth),
-        "relative_error": _stats(errors),
-        "linearised_arx_relative_error": _stats(lin_errors),
-        "reading": "relative_error: max over the two poles of |s_fit - s_true| / |s_true| "
-                   "(best pairing); linearised_arx_relative_error: the same for the ARX fit of "
-                   "the linearised scene's response to the same torque (model-order part)",
-    }
-    return out
-
-
-def _second_pole_shift(conditions: list[dict], windows) -> dict | None:
-    """How the pole farther from the origin moves from the lowest level to the highest."""
-    if len(conditions) < 2:
-        return None
-    lo = min(conditions, key=lambda c: c["cocontraction"])
-    hi = max(conditions, key=lambda c: c["cocontraction"])
-    truth_lo = _complex(lo["truth_poles"])[1]
-    truth_hi = _complex(hi["truth_poles"])[1]
-    out = {"from_cocontraction": lo["cocontraction"], "to_cocontraction": hi["cocontraction"],
-           "truth": {"from": _pairs(truth_lo)[0], "to": _pairs(truth_hi)[0],
-                     "modulus_change_1_s": float(abs(truth_hi) - abs(truth_lo)),
-                     "real_part_change_1_s": float(truth_hi.real - truth_lo.real)},
-           "windows": []}
-    for k, w in enumerate(windows):
-        m_lo = lo["windows"][k]["pole_2"]["modulus"]["median"]
-        m_hi = hi["windows"][k]["pole_2"]["modulus"]["median"]
-        r_lo = lo["windows"][k]["pole_2"]["real"]["median"]
-        r_hi = hi["windows"][k]["pole_2"]["real"]["median"]
-        entry = {"window_s": w, "modulus_from": m_lo, "modulus_to": m_hi,
-                 "real_from": r_lo, "real_to": r_hi}
-        if None not in (m_lo, m_hi):
-            entry["modulus_change_1_s"] = m_hi - m_lo
-            entry["same_direction_as_truth"] = bool(
-                np.sign(m_hi - m_lo) == np.sign(abs(truth_hi) - abs(truth_lo)))
-        out["windows"].append(entry)
-    return out
-
-
-def _share(truth: Truth, compensation: str) -> float:
-    modes = truth.limb_alone if compensation == "full" else truth.coupled
-    return float(modes["dominant_share"])
-
-
-def summarise(result: SysidResult) -> dict:
-    """The headline numbers of a run as a JSON-friendly dict (``summary.json``)."""
-    cfg = result.config
-    status = "ok"
-    conditions = []
-    worst: dict[str, float] = {}
-    for cond in result.conditions:
-        reference = cond.truth.reference(cfg.device_compensation)
-        trials = []
-        for trial in cond.trials:
-            if trial.status != "ok":
-                status = "diverged"
-            for key, value in trial.residuals.items():
-                worst[key] = max(worst.get(key, 0.0), value)
-            trials.append({"seed": trial.seed, "status": trial.status, "cause": trial.cause,
-                           "saturated_steps": trial.saturated_steps,
-                           "max_abs_q1_rad": float(np.max(np.abs(trial.q1_rad - trial.q1_rad[0]))),
-                           "max_abs_pad_deflection_m": float(np.max(np.abs(
-                               trial.pad_deflection_m))),
-                           "residuals": trial.residuals, "fits": trial.fits})
-        windows = []
-        for k, w in enumerate(cfg.window_s):
-            fits = [t.fits[k] for t in cond.trials if len(t.fits) > k]
-            windows.append({"window_s": w, "sample_time_s": cfg.sample_times()[k],
-                            **_window_summary(fits, reference)})
-        entry = {
-            "cocontraction": cond.level, "perturbation_std_nm": cond.perturbation_std_nm,
-            "label": cond.label, "excitation": cond.excitation,
-            "operating_point": cond.operating_point,
-            "truth": {"compared_with": "limb_alone" if cfg.device_compensation == "full"
-                      else "coupled", "coupled": cond.truth.coupled,
-                      "limb_alone": cond.truth.limb_alone},
-            "truth_poles": _pairs(reference),
-            "truth_is_second_order": bool(_share(cond.truth, cfg.device_compensation)
-                                          >= _SECOND_ORDER_SHARE),
-            "windows": windows, "trials": trials}
-        if cond.greybox is not None:
-            entry["greybox"] = cond.greybox
-        conditions.append(entry)
-    first = [c for c in conditions if c["perturbation_std_nm"] == cfg.magnitudes[0]]
-    out = {
-        "status": status,
-        "limb": cfg.limb,
-        "device_compensation": cfg.device_compensation,
-        "coupling": "rigid weld" if cfg.pad_stiffness_n_m is None else
-        f"pad {cfg.pad_stiffness_n_m:g} N/m, {cfg.pad_damping_ns_m:g} N s/m",
-        "arx_sample_time_s": list(cfg.sample_times()),
-        "device_q1_inertia_kgm2": result.device_q1_inertia_kgm2,
-        "device_q1_damping_nms": result.device_q1_damping_nms,
-        "encoder_resolution_rad": 1.0 / counts_per_rad(
-            float(result.model.actuator(device.MOTOR_JOINTS[0]).gear[0])),
-        "coupling_residuals_max": worst,
-        "perturbation_std_nm": list(cfg.magnitudes),
-        "second_pole_shift": _second_pole_shift(first, cfg.window_s),
-        "conditions": conditions,
-        "wall_time_s": result.wall_time_s,
-        "units": {"poles": "1/s, [real, imag]", "K": "rad/(N m s) at q1", "tau_s": "s",
-                  "inertia": "kg m^2 at q1", "damping": "N m s/rad at q1",
-                  "stiffness": "N m/rad at q1", "perturbation_std_nm": "N m at the motor shaft"},
-    }
-    if len(cfg.magnitudes) > 1:
-        out["second_pole_shift_reading"] = (
-            f"over the co-contraction levels at perturbation_std_nm={cfg.magnitudes[0]:g}; "
-            "second_pole_shift_by_magnitude has every magnitude")
-        out["second_pole_shift_by_magnitude"] = [
-            {"perturbation_std_nm": m, **(_second_pole_shift(
-                [c for c in conditions if c["perturbation_std_nm"] == m], cfg.window_s) or {})}
-            for m in cfg.magnitudes]
-        out["magnitude_effect"] = _magnitude_effect(conditions, cfg)
-    if result.greybox_wall_time_s is not None:
-        out["greybox"] = {"structure": cfg.greybox_structure, "trials": cfg.greybox_trials,
-                          "duration_s": cfg.greybox_duration_s,
-                          "starts": list(cfg.greybox_starts),
-                          "wall_time_s": result.greybox_wall_time_s,
-                          "units": {"stiffness": "N m/rad", "damping": "N m s/rad",
-                                    "inertia": "kg m^2", "reading": "about the studied hinge"}}
-    return out
-
-
-_MAGNITUDE_KEYS = ("natural_frequency_rad_s", "damping_ratio", "stiffness", "damping",
-                   "inertia", "K", "tau_s")
-
-
-def _magnitude_effect(conditions: list[dict], cfg: SysidConfig) -> list[dict]:
-    """Per level and window: the median fit at each magnitude, and smallest-to-largest ratios.
-
-    The truth (a linearisation at the operating point) is the same for every magnitude; what
-    moves is the fits: friction, quantisation, saturation and the limb's nonlinearity.
-    """
-    out = []
-    for level in dict.fromkeys(c["cocontraction"] for c in conditions):
-        rows = sorted((c for c in conditions if c["cocontraction"] == level),
-                      key=lambda c: c["perturbation_std_nm"])
-        windows = []
-        for k, w in enumerate(cfg.window_s):
-            by = []
-            for c in rows:
-                win = c["windows"][k]
-                entry = {"perturbation_std_nm": c["perturbation_std_nm"],
-                         "pole_2_modulus": win["pole_2"]["modulus"]["median"],
-                         "pole_2_real": win["pole_2"]["real"]["median"],
-                         "relative_error": win["agreement"]["relative_error"]["median"],
-                         "saturated_steps": sum(t["saturated_steps"] for t in c["trials"]),
-                         "max_abs_q1_rad": max(t["max_abs_q1_rad"] for t in c["trials"])}
-                entry.update({key: win[key]["median"] for key in _MAGNITUDE_KEYS})
-                by.append(entry)
-            ratios = {}
-            for key in ("pole_2_modulus", "natural_frequency_rad_s", "stiffness", "damping",
-                        "inertia"):
-                lo, hi = by[0][key], by[-1][key]
-                ratios[key] = hi / lo if lo not in (None, 0) and hi is not None else None
-            windows.append({"window_s": w, "by_magnitude": by,
-                            "largest_over_smallest": ratios})
-        out.append({"cocontraction": level, "truth_poles": rows[0]["truth_poles"],
-                    "windows": windows})
-    return out
-
-
-# --- files --------------------------------------------------------------------------------------
-
-
-def sysid_trace(result: SysidResult) -> Trace:
-    """Every trial's channels on one time base (``c<i>_t<j>_<channel>``, ``i`` the condition:
-    the level, or with several magnitudes the (level, magnitude) pair in run order)."""
-    first = result.conditions[0].trials[0]
-    n = min(t.time_s.size for c in result.conditions for t in c.trials)
-    trace = Trace(first.time_s[:n])
-    several = len(result.config.magnitudes) > 1
-    for i, cond in enumerate(result.conditions):
-        size = f", perturbation std {cond.perturbation_std_nm:g} N m" if several else ""
-        for j, trial in enumerate(cond.trials):
-            tag = f"c{i}_t{j}"
-            what = f"(co-contraction {cond.level:g}{size}, trial {j}, seed {trial.seed})"
-            trace.add(f"{tag}_torque", trial.torque_command_nm[:n], "N m",
-                      f"commanded q1 torque, gear x motor command {what}")
-            trace.add(f"{tag}_torque_estimate", trial.torque_estimate_nm[:n], "N m",
-                      f"torque estimate the fit used {what}")
-            trace.add(f"{tag}_q1_encoder", trial.q1_encoder_rad[:n], "rad",
-                      f"q1 as the encoder reads it, zeroed at the first step {what}")
-            trace.add(f"{tag}_q1", trial.q1_rad[:n], "rad", f"true q1 {what}")
-            trace.add(f"{tag}_limb_angle", trial.limb_angle_rad[:n], "rad",
-                      f"studied hinge angle {what}")
-            trace.add(f"{tag}_pad_deflection", trial.pad_deflection_m[:n], "m",
-                      f"pad stretch along the yaw tangent, contact minus thimble {what}")
-        for name, act in cond.trials[0].activation.items():
-            trace.add(f"c{i}_{name}_activation", act[:n], "1",
-                      f"{name} activation, trial 0 (co-contraction {cond.level:g}{size})")
-    return trace
-
-
-def log_sysid_recording(result: SysidResult, trace: Trace, path: Path, *,
-                        spawn: bool = False) -> None:
-    """Traces grouped per level, and the 3D coupled scene of each level's first trial."""
-    from experiments.framework import rerun_log
-
-    groups: dict[str, list[str]] = {}
-    several = len(result.config.magnitudes) > 1
-    labels = [cond.label if several else f"u={cond.level:g}" for cond in result.conditions]
-    for i, cond in enumerate(result.conditions):
-        label = labels[i]
-        for group, channels in (("torque", ("torque", "torque_estimate")),
-                                ("q1", ("q1_encoder", "q1")), ("limb angle", ("limb_angle",)),
-                                ("pad deflection", ("pad_deflection",))):
-            groups[f"{label} {group}"] = [f"c{i}_t{j}_{channel}" for j in range(len(cond.trials))
-                                          for channel in channels]
-        groups[f"{label} activation"] = [f"c{i}_{m}_activation" for m in coupling.MUSCLES]
-    model = result.model
-    lines = []
-    for muscle in coupling.MUSCLES:
-        a, b = (coupling.LIMB_PREFIX + f"{muscle}_{end}" for end in ("origin", "insertion"))
-        if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) >= 0 for s in (a, b)):
-            lines.append((muscle, a, b))
-    shown = [g for g in groups if g.startswith(labels[0] + " ")]
-    rec = rerun_log.open_recording(path, recording_name="sysid", spawn=spawn)
-    rec.send_blueprint(rerun_log.blueprint(shown, scene_root="scene/c0"))
-    rerun_log.log_trace(rec, trace, groups=groups)
-    n = trace.time_s.size
-    for i, cond in enumerate(result.conditions):
-        trial = cond.trials[0]
-        values = {name: trial.activation[name][:n] for name, _, _ in lines}
-        rerun_log.log_mujoco_scene(rec, model, trace.time_s, trial.qpos[:n],
-                                   root=f"scene/c{i}", rate_hz=result.config.scene_rate_hz,
-                                   lines=lines, line_values=values)
-    rec.flush()
-
-
-def run_sysid(config: SysidConfig, folder: Path, *, spawn: bool = False) -> dict:
-    """Simulate, fit, and write trace, pole map and recording into ``folder``; the summary."""
-    from experiments.studies.sysid.figures import pole_map_figure
-
-    result = simulate_sysid(config, progress=True)
-    summary = summarise(result)
-    trace = sysid_trace(result)
-    trace.save(folder / "trace.npz")
-    pole_map_figure(summary, folder / "pole_map.png")
-    log_sysid_recording(result, trace, folder / "recording.rrd", spawn=spawn)
-    return summary
 
