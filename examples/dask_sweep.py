@@ -1,10 +1,11 @@
 """A sweep on a local Dask cluster: the onset experiment's co-contraction sweep on 2 workers.
 
-``experiments.executors.using("dask", address)`` sends every job of a sweep
-(``experiments.sweep.run_jobs``) to the Dask cluster at ``address``; here that cluster is a
-``distributed.LocalCluster`` of two single-threaded worker processes started by the script
-(on the command line: ``testbed run onset --executor dask --scheduler tcp://HOST:PORT`` with a
-cluster of your own). The results are the same as a local run. Without the ``dask`` extra
+``experiments.framework.executors.using("dask", address)`` sends every job of a sweep
+(``experiments.framework.sweep.run_jobs``) to the Dask cluster at ``address``; here that
+cluster is a ``distributed.LocalCluster`` of two single-threaded worker processes started by
+the script (on the command line: ``testbed run onset --executor dask --scheduler
+tcp://HOST:PORT`` with a cluster of your own). The results are the same as a local run.
+Without the ``dask`` extra
 (``pip install 'haptic-testbed[dask]'``) the script says so and exits 0::
 
     python examples/dask_sweep.py                          # 11 levels, 3 s runs
@@ -19,8 +20,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from experiments import executors
-from experiments.onset import OnsetConfig, run_onset
+from experiments.framework import executors
+from experiments.studies.onset import OnsetConfig, run_onset
 
 
 def main(argv=None) -> int:

@@ -3,7 +3,7 @@
 A controller under test drives the device as it would drive the real one, through the
 interface dm_control users know::
 
-    from experiments import haptic_suite
+    from experiments.scenes import haptic_suite
     env = haptic_suite.load("phantom_wrist", "hold_wall",
                             task_kwargs={"time_limit_s": 2.0, "random": 0})
     step = env.reset()
@@ -41,7 +41,7 @@ Time
 The control step is a whole number of physics steps (``environment_kwargs={"control_timestep":
 ...}``, default the 1 kHz servo period, 1 ms; dm_control's ``compute_n_steps`` refuses a step
 that is not a multiple). The physics default, RK4 at 1 ms, is the step the onset experiment
-found converged for this closed loop (``experiments.onset``). The episode lasts the task's
+found converged for this closed loop (``experiments.studies.onset``). The episode lasts the task's
 ``time_limit_s``, a whole number of control steps.
 
 The muscles
@@ -63,7 +63,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.mujoco import wrapper
@@ -72,7 +71,7 @@ from dm_control.suite import base
 from dm_control.utils import rewards
 from dm_env import specs
 
-from experiments.sysid import settle
+from experiments.scenes.operating_point import STATE, settle
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.limbs import cocontraction_ctrl
 from phantom import coupling, device
@@ -98,7 +97,6 @@ DOMAINS = {f"phantom_{limb}": limb for limb in coupling.available_limbs()}
 DEFAULT_CONTROL_TIMESTEP_S = 1e-3
 """The servo period of the PHANToM's 1 kHz loop: one action per servo tick."""
 
-_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _MUSCLES = tuple(coupling.LIMB_PREFIX + m for m in coupling.MUSCLES)
 
 
@@ -303,8 +301,8 @@ class HapticPhysics(dm_mujoco.Physics):
     def reset_to_operating_point(self, level: float, settle_s: float) -> None:
         """Put the scene at rest at co-contraction ``level``, time 0, motors off.
 
-        The state is :func:`experiments.sysid.settle` from the ``home`` keyframe at constant
-        excitations for ``settle_s`` (cached per level and duration).
+        The state is :func:`experiments.scenes.operating_point.settle` from the ``home``
+        keyframe at constant excitations for ``settle_s`` (cached per level and duration).
         """
         key = (float(level), float(settle_s))
         if key not in self._settled:
@@ -319,7 +317,7 @@ class HapticPhysics(dm_mujoco.Physics):
                 raise control.PhysicsError(f"settling at co-contraction {level}: "
                                            f"{info['status']} ({info.get('cause')})")
             self._settled[key] = state
-        self.set_state(self._settled[key], _STATE)
+        self.set_state(self._settled[key], STATE)
         self.data.ctrl[:] = 0.0
         self.data.ctrl[self._muscles] = self.cocontraction_excitations(level)
 
