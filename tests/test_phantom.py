@@ -7,8 +7,9 @@ device angles; ``_reduced_basis`` recovers the map from ``(q1, q2, q3, gimbal)``
 as the null space of the parallelogram constraint, itself taken from MuJoCo's site Jacobians.
 
 Independent references: the forward kinematics and Jacobian of Cavusoglu et al. (2002)
-(``phantom.kinematics``), their closed-form mass matrix and gravity vector (written out below
-from the paper), and Sensable's published figures. Run with ``-s`` to see the measured numbers.
+(``phantom.kinematics``), their closed-form mass matrix and gravity vector (``phantom.cavusoglu``,
+written out from the paper), and Sensable's published figures. Run with ``-s`` to see the
+measured numbers.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 
 from humanarm.paths import model_path
-from phantom import device, encoder, kinematics
+from phantom import cavusoglu, device, encoder, kinematics
 from phantom.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
 
 PARAMS = PhantomParams()
@@ -236,43 +237,6 @@ def test_kinematics_broadcasts_over_configurations():
 # --- dynamics against Cavusoglu et al. 2002 ---------------------------------------------------
 
 
-def _cavusoglu_mass_and_gravity(q: np.ndarray, g: float) -> tuple[np.ndarray, np.ndarray]:
-    """Closed-form joint-space mass matrix and gravity torques of Cavusoglu et al. 2002."""
-    p = PARAMS
-    ma, mc, mbe, mdf = p.mass_a_kg, p.mass_c_kg, p.mass_be_kg, p.mass_df_kg
-    iaxx, iayy, iazz = p.inertia_a_kgm2
-    icxx, icyy, iczz = p.inertia_c_kgm2
-    ibexx, ibeyy, ibezz = p.inertia_be_kgm2
-    idfxx, idfyy, idfzz = p.inertia_df_kgm2
-    l1, l2, l3, l5, l6 = p.l1_m, p.l2_m, p.l3_m, p.l5_m, p.l6_m
-    _, q2, q3 = q
-    mass = np.zeros((3, 3))
-    # fmt: off
-    mass[0, 0] = (
-        (
-            4 * iayy + 4 * iazz + 8 * p.inertia_base_yaw_kgm2 + 4 * ibeyy + 4 * ibezz
-            + 4 * icyy + 4 * iczz + 4 * idfyy + 4 * idfzz
-            + 4 * l1**2 * ma + l2**2 * ma + l1**2 * mc + 4 * l3**2 * mc
-        ) / 8
-        + (4 * ibeyy - 4 * ibezz + 4 * icyy - 4 * iczz + l1**2 * (4 * ma + mc)) / 8 * np.cos(2 * q2)
-        + (4 * iayy - 4 * iazz + 4 * idfyy - 4 * idfzz - l2**2 * ma - 4 * l3**2 * mc) / 8
-        * np.cos(2 * q3)
-        + l1 * (l2 * ma + l3 * mc) * np.cos(q2) * np.sin(q3)
-    )
-    mass[1, 1] = (4 * (ibexx + icxx + l1**2 * ma) + l1**2 * mc) / 4
-    mass[1, 2] = mass[2, 1] = -0.5 * l1 * (l2 * ma + l3 * mc) * np.sin(q2 - q3)
-    mass[2, 2] = (4 * iaxx + 4 * idfxx + l2**2 * ma + 4 * l3**2 * mc) / 4
-    # fmt: on
-    gravity = np.array(
-        [
-            0.0,
-            0.5 * g * (2 * l1 * ma + 2 * l5 * mbe + l1 * mc) * np.cos(q2),
-            0.5 * g * (l2 * ma + 2 * l3 * mc - 2 * l6 * mdf) * np.sin(q3),
-        ]
-    )
-    return mass, gravity
-
-
 def test_parallelogram_dynamics_match_cavusoglu_closed_form():
     """Without gimbal and rotor inertia, MuJoCo's constrained dynamics are Cavusoglu's model."""
     spec = device.phantom_spec(armature_kgm2=0.0)
@@ -289,7 +253,8 @@ def test_parallelogram_dynamics_match_cavusoglu_closed_form():
         basis = _reduced_basis(arm, data)
         full = np.zeros((arm.nv, arm.nv))
         mujoco.mj_fullM(arm, data, full)
-        mass_ref, gravity_ref = _cavusoglu_mass_and_gravity(q, g)
+        mass_ref = cavusoglu.arm_mass_matrix(q)
+        gravity_ref = cavusoglu.arm_gravity_torque(q, g_m_s2=g)
         np.testing.assert_allclose(basis.T @ full @ basis, mass_ref, rtol=0, atol=1e-12)
         np.testing.assert_allclose(basis.T @ data.qfrc_bias, gravity_ref, rtol=0, atol=1e-12)
 
