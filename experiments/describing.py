@@ -34,7 +34,8 @@ above the linear onset, the quantiser (``N <= 4/pi`` about a tread) also a littl
 not its frequency response: the discrete response is handed to it as an ``FRD``.
 
 A cycle is stable (observed) when the loop's gain falls as the amplitude grows through it
-(``dN/dA < 0`` where ``-1/H`` is crossed from the unstable side, Loeb's criterion): the
+(``dN/dA < 0`` where ``-1/H`` is crossed from the unstable side; Gelb and Vander Velde
+1968, ch. 2): the
 saturation's, and the quantiser's on the falling side of ``N``; friction's is unstable, a
 threshold: below it the joint sticks and the motion decays, above it grows (to saturation).
 
@@ -200,7 +201,7 @@ def series_cycle(loop: LoopModel, limb, nonlinearity, amplitudes: ArrayLike,
 
     Uses ``control.describing_function_response`` on the discrete loop's response as an
     ``FRD`` over ``band_hz``. Returns each intersection's amplitude (the nonlinearity's input,
-    its units), frequency (Hz) and whether it is stable (Loeb: ``N`` falls with ``A`` there).
+    its units), frequency (Hz) and whether it is stable (``N`` falls with ``A`` there).
     """
     omega = 2 * math.pi * np.linspace(band_hz[0], band_hz[1], points)
     h = loop_frequency_response(loop, limb, omega)
@@ -265,7 +266,8 @@ def encoder_cycle(loop: LoopModel, limb, step: float, *, anchor_offset: float = 
     ``b = -P(1) K mean(Q(b + A sin))`` (``P(1)`` the plant's static compliance at q1), and in
     its first harmonic, ``1 + N(A, b) H(e^{jwT}) = 0`` at the phase crossover of ``H``.
     For each ``A`` the mean is solved by bisection, then ``N(A, b(A)) = -1/H`` is located.
-    Returns each solution's amplitude, mean (rad), frequency (Hz) and stability (Loeb).
+    Returns each solution's amplitude, mean (rad), frequency (Hz) and stability (``N``
+    falling with ``A``).
     """
     k = loop.stiffness_nm_rad
     plant = continuous_plant(loop, limb)
