@@ -72,6 +72,7 @@ __all__ = [
     "loop_frequency_response",
     "series_cycle",
     "friction_cycle",
+    "friction_onset",
     "encoder_cycle",
     "sampled_encoder_run",
     "passivity_bounds",
@@ -254,6 +255,27 @@ def friction_cycle(loop: LoopModel, limb_name: str, level: float, friction_nm: f
     amp = 4.0 * friction_nm / (math.pi * 2 * math.pi * f_hz * b_eq)
     return {"exists": True, "reason": None, "stable": False, "equivalent_damping_nms_rad": b_eq,
             "amplitude_rad": amp, "frequency_hz": f_hz}
+
+
+def friction_onset(loop: LoopModel, limb_name: str, friction_nm: float, amplitude_rad: float,
+                   preset=None, *, tolerance: float = 1e-3) -> float | None:
+    """Co-contraction above which an oscillation of ``amplitude_rad`` grows despite friction:
+    the level where :func:`friction_cycle`'s threshold falls to ``amplitude_rad`` (the
+    threshold falls with level above the linear onset). None if it stays above it up to 1.
+
+    This is the onset a run started ``amplitude_rad`` off sees on the device with friction.
+    """
+    def grows(level):
+        c = friction_cycle(loop, limb_name, level, friction_nm, preset, rtol=1e-4)
+        return c["exists"] and c["amplitude_rad"] < amplitude_rad
+
+    if not grows(1.0):
+        return None
+    lo, hi = 0.0, 1.0
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if grows(mid) else (mid, hi)
+    return 0.5 * (lo + hi)
 
 
 def encoder_cycle(loop: LoopModel, limb, step: float, *, anchor_offset: float = 0.0,

@@ -129,3 +129,14 @@ def test_sampled_run_without_encoder_grows_at_the_spectral_radius():
     rho, _ = spectral_radius(loop, "wrist", 0.8)
     early, late = (0.5 * np.ptp(y[i:i + 500]) for i in (4000, 6000))
     assert late / early == pytest.approx(rho ** 2000, rel=0.005)
+
+
+def test_friction_onset_is_where_the_threshold_meets_the_start_amplitude():
+    """From 2 mrad the friction threshold (47 mrad or more) is never reached: no onset, as the
+    simulation finds (issue 12); from 60 mrad the onset is where the threshold is 60 mrad."""
+    loop = LoopModel(stiffness_nm_rad=17.0)
+    assert dfm.friction_onset(loop, "wrist", 0.01, 0.002) is None
+    level = dfm.friction_onset(loop, "wrist", 0.01, 0.06)
+    assert 0.5755 < level < 1.0
+    for x, above in ((level - 2e-3, True), (level + 2e-3, False)):
+        assert (dfm.friction_cycle(loop, "wrist", x, 0.01)["amplitude_rad"] > 0.06) is above
