@@ -1,5 +1,5 @@
-"""Describing functions (``experiments.describing``) against their analytic forms and against
-harmonic balance of the nonlinearity on a sine (python-control's numerical evaluation and a
+"""Describing functions (``experiments.analysis.describing``) against their analytic forms and
+against harmonic balance of the nonlinearity on a sine (python-control's numerical evaluation and a
 midpoint rule of our own)."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import control
 import numpy as np
 import pytest
 
-from experiments import describing as dfm
-from experiments.phantom_theory import LoopModel, spectral_radius
+from experiments.analysis import describing as dfm
+from experiments.references.phantom import LoopModel, spectral_radius
 
 
 def _gelb_quantiser(a: float, d: float) -> float:

@@ -1,8 +1,8 @@
-"""The independent PHANToM onset theory (``experiments.phantom_theory``).
+"""The independent PHANToM onset theory (``experiments.references.phantom``).
 
 References that share no machinery with it: the 1-DOF sampled theory of
-``experiments.sampled_theory`` (its own closed-loop matrix, no python-control feedback) for the
-passive limb; finite differences of the Hill muscle's own law (``humanarm.muscle``) for the
+``experiments.analysis.sampled_theory`` (its own closed-loop matrix, no python-control feedback)
+for the passive limb; finite differences of the Hill muscle's own law (``humanarm.muscle``) for the
 analytic linearisation; the onset of MuJoCo's linearisation kept in the baselines.
 """
 
@@ -14,10 +14,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments import phantom_theory as pt
+from experiments.analysis.sampled_theory import WallLoop
+from experiments.analysis.sampled_theory import spectral_radius as wall_spectral_radius
+from experiments.references import phantom as pt
 from experiments.regress import BASELINES
-from experiments.sampled_theory import WallLoop
-from experiments.sampled_theory import spectral_radius as wall_spectral_radius
 from humanarm.limbs import LIMBS, default_preset
 from humanarm.muscle import muscle_act_dot_state, muscle_force_state
 from humanarm.tendon import tendon_stretch

@@ -2,15 +2,15 @@
 
 For each default onset scenario of :mod:`experiments.regress` this computes
 
-* ``independent``: :func:`experiments.phantom_theory.independent_onset` (published device
+* ``independent``: :func:`experiments.references.phantom.independent_onset` (published device
   equations, analytic muscle linearisation, python-control; no MuJoCo);
-* ``mujoco_linearisation``: the onset of :mod:`experiments.onset`'s theory (finite differences
-  of the MuJoCo step, held over the period), bisected here to ``tolerance`` rather than the
-  experiment's 0.01 so that a 2 % difference is resolved;
+* ``mujoco_linearisation``: the onset of :mod:`experiments.studies.onset`'s theory (finite
+  differences of the MuJoCo step, held over the period), bisected here to ``tolerance`` rather
+  than the experiment's 0.01 so that a 2 % difference is resolved;
 * ``simulation``: the simulated onset kept in the scenario's baseline
   (``experiments/baselines/<scenario>.json``), bracket 1/160.
 
-``python -m experiments.theory_comparison [--tolerance 1e-4]`` prints the table written into
+``python -m experiments.studies.theory_comparison [--tolerance 1e-4]`` prints the table written into
 ``docs/theory.md``.
 """
 
@@ -19,10 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 
-from experiments.config import build_config
-from experiments.onset import OnsetConfig, theory_at
-from experiments.phantom_theory import LoopModel, independent_onset
+from experiments.framework.config import build_config
+from experiments.references.phantom import LoopModel, independent_onset
 from experiments.regress import BASELINES, SCENARIOS
+from experiments.studies.onset import OnsetConfig, theory_at
 
 __all__ = ["loop_model", "mujoco_onset", "compare", "main"]
 

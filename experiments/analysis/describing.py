@@ -1,6 +1,6 @@
 """Describing functions of the real PHANToM's nonlinearities, and the limit cycles they predict.
 
-The sampled loop of :mod:`experiments.phantom_theory` is linear; the device is not. Three
+The sampled loop of :mod:`experiments.references.phantom` is linear; the device is not. Three
 nonlinearities, each with its describing function ``N(A)`` (the first harmonic of its output
 for the input ``b + A sin wt``, over ``A``; Gelb and Vander Velde 1968, ch. 2):
 
@@ -41,7 +41,7 @@ threshold: below it the joint sticks and the motion decays, above it grows (to s
 
 Bounds of the literature, in the loop's units (joint torque per radian at q1): Colgate and
 Schenkel (1997) ``b > K T / 2 + |B|``, Abbott and Okamura (2005) ``K <= min(2 b / T, 2 f_c /
-D)`` (:func:`passivity_bounds`, from :mod:`experiments.sampled_theory`).
+D)`` (:func:`passivity_bounds`, from :mod:`experiments.analysis.sampled_theory`).
 """
 
 from __future__ import annotations
@@ -53,13 +53,13 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from experiments.phantom_theory import (
+from experiments.analysis.sampled_theory import abbott_okamura_bound, passivity_bound
+from experiments.references.phantom import (
     LoopModel,
-    _controller,
     continuous_plant,
+    servo_law,
     spectral_radius,
 )
-from experiments.sampled_theory import abbott_okamura_bound, passivity_bound
 
 __all__ = [
     "QUANTISER_KINDS",
@@ -192,7 +192,7 @@ def loop_frequency_response(loop: LoopModel, limb, omega_rad_s: ArrayLike
                             ) -> NDArray[np.complex128]:
     """``H(e^{jwT}) = C P``: the discrete loop gain (servo law with delay, ZOH plant)."""
     plant = control.sample_system(continuous_plant(loop, limb), loop.period_s, method="zoh")
-    gain = _controller(loop) * plant
+    gain = servo_law(loop) * plant
     return np.asarray(gain(np.exp(1j * np.asarray(omega_rad_s) * loop.period_s))).ravel()
 
 
@@ -333,7 +333,7 @@ def encoder_cycle(loop: LoopModel, limb, step: float, *, anchor_offset: float = 
 def sampled_encoder_run(loop: LoopModel, limb, step: float, duration_s: float, *,
                         offset_rad: float = 0.002, anchor_offset: float = 0.0) -> NDArray:
     """q1 (rad, from the anchor) of the independent sampled loop with the floor encoder, tick by
-    tick: the exact nonlinear response of :func:`experiments.phantom_theory.continuous_plant`
+    tick: the exact nonlinear response of :func:`experiments.references.phantom.continuous_plant`
     under the zero-order hold, ``tau_k = -z^-d (K + B (1 - z^-1)/T) Q(q1_k)`` (no MuJoCo).
     ``step = 0`` is the linear loop. Starts at rest with q1 displaced by ``offset_rad``."""
     plant = control.sample_system(continuous_plant(loop, limb), loop.period_s, method="zoh")

@@ -1,7 +1,7 @@
 """An onset theory of the PHANToM holding a co-contracting limb that shares nothing with MuJoCo.
 
-:mod:`experiments.onset` predicts the onset from a finite-difference linearisation of the same
-MuJoCo step it simulates: their agreement shows that servo, integrator and detector are
+:mod:`experiments.studies.onset` predicts the onset from a finite-difference linearisation of
+the same MuJoCo step it simulates: their agreement shows that servo, integrator and detector are
 consistent, not that device and limb are modelled right. This module builds the same loop from
 the published equations instead, as ``python-control`` state space, and calls no MuJoCo
 function (``tests/test_phantom_theory.py`` runs it with MuJoCo's model, data and step functions
@@ -37,7 +37,7 @@ Coupling
 Servo
     The plant from joint torque to q1 is sampled with a zero-order hold at the servo period
     ``T`` (``control.sample_system(..., "zoh")``) and closed by the spring-damper of
-    :mod:`experiments.onset`, ``tau_k = -z^-d (K + B (1 - z^-1) / T) q1_k``
+    :mod:`experiments.studies.onset`, ``tau_k = -z^-d (K + B (1 - z^-1) / T) q1_k``
     (``control.feedback``). The onset is the co-contraction at which the closed loop's spectral
     radius crosses 1 (:func:`independent_onset`).
 
@@ -71,6 +71,7 @@ __all__ = [
     "muscle_impedance",
     "limb_impedance",
     "continuous_plant",
+    "servo_law",
     "sampled_closed_loop",
     "spectral_radius",
     "independent_onset",
@@ -279,7 +280,7 @@ def continuous_plant(loop: LoopModel, limb: LimbLinear) -> control.StateSpace:
     return control.ss(a, b, c, [[0.0]])
 
 
-def _controller(loop: LoopModel) -> control.TransferFunction:
+def servo_law(loop: LoopModel) -> control.TransferFunction:
     """``z^-d (K + B (1 - z^-1) / T) = ((K + B/T) z - B/T) / z^(d+1)``: the joint torque
     resisting q1 (backward-difference velocity)."""
     k, bt = loop.stiffness_nm_rad, loop.damping_nms_rad / loop.period_s
@@ -292,7 +293,7 @@ def sampled_closed_loop(loop: LoopModel, limb: LimbLinear) -> control.StateSpace
     """The sampled loop: :func:`continuous_plant` under a zero-order hold at ``T``, closed by the
     servo's spring-damper with its delay; input a torque added to the command, output q1."""
     plant = control.sample_system(continuous_plant(loop, limb), loop.period_s, method="zoh")
-    return control.feedback(plant, _controller(loop))
+    return control.feedback(plant, servo_law(loop))
 
 
 def spectral_radius(loop: LoopModel, limb_name: str, level: float,

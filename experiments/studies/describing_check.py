@@ -1,28 +1,30 @@
 """Describing-function predictions for the real PHANToM against its MuJoCo simulation.
 
-Default wrist scenario of :mod:`experiments.onset` (behind the 200 N/m pad, spring K = 17 N m/rad
-on q1, T = 1 ms, d = 1), each nonlinearity switched on alone in the simulation
+Default wrist scenario of :mod:`experiments.studies.onset` (behind the 200 N/m pad, spring
+K = 17 N m/rad on q1, T = 1 ms, d = 1), each nonlinearity switched on alone in the simulation
 (:func:`simulate`: the onset experiment's operating point and compiled servo, with
 ``device_friction_nm`` and the servo's ``encoder_resolution``; the motor limit, 0.129 N m, is
 always on):
 
 ``saturation``
     frictionless, exact encoder, started 0.15 rad off: the cycle's amplitude and frequency over
-    the last seconds against :func:`experiments.describing.series_cycle` with
+    the last seconds against :func:`experiments.analysis.describing.series_cycle` with
     ``control.saturation_nonlinearity``;
 ``friction``
     0.01 N m on every device joint, exact encoder: bisection on the initial offset between a
     run that decays and one that grows (first second against the last), the oscillation's
     amplitude in [0.5, 1.5] s of the two runs bracketing the threshold against
-    :func:`experiments.describing.friction_cycle`;
+    :func:`experiments.analysis.describing.friction_cycle`;
 ``encoder``
     frictionless, 4096 counts a motor turn: the settled cycle against
-    :func:`experiments.describing.encoder_cycle` and against the independent sampled loop run
-    tick by tick with the quantiser (:func:`experiments.describing.sampled_encoder_run`);
+    :func:`experiments.analysis.describing.encoder_cycle` and against the independent sampled
+    loop run tick by tick with the quantiser
+    (:func:`experiments.analysis.describing.sampled_encoder_run`);
 ``encoder+friction``
     both: whether friction suppresses the encoder's cycle.
 
-``python -m experiments.describing_check`` prints JSON lines; ``docs/theory.md`` tabulates them.
+``python -m experiments.studies.describing_check`` prints JSON lines; ``docs/theory.md``
+tabulates them.
 """
 
 from __future__ import annotations
@@ -34,10 +36,10 @@ import sys
 import control
 import numpy as np
 
-from experiments import describing as dfm
-from experiments.config import build_config
-from experiments.onset import OnsetConfig, operating_point, start_closed_loop
-from experiments.phantom_theory import LoopModel
+from experiments.analysis import describing as dfm
+from experiments.framework.config import build_config
+from experiments.references.phantom import LoopModel
+from experiments.studies.onset import OnsetConfig, operating_point, start_closed_loop
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom.compiled_servo import make_servo
 from phantom.params import PhantomParams
