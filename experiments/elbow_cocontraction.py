@@ -96,8 +96,8 @@ class ElbowCocontractionConfig:
                                    "limit-cycle analysis", unit="s", ge=0)
     lc_edge_s: float = param(0.25, "end of the record left out after high-pass filtering",
                              unit="s", ge=0)
-    lc_growth_tolerance: float = param(0.1, "relative amplitude change over a piece still "
-                                       "counted as sustained", gt=0, lt=1)
+    lc_rate_tolerance_per_s: float = param(0.05, "largest |growth rate| of an oscillation "
+                                           "still counted as sustained", unit="1/s", gt=0)
     lc_min_angle_rad: float = param(1e-4, "smallest angle oscillation counted as a limit cycle",
                                     unit="rad", gt=0)
     lc_min_force_n: float = param(10.0, "smallest muscle-force oscillation counted (forced "
@@ -260,7 +260,7 @@ def _detect(config, trace: Trace, channel: str, pieces, min_amplitude, unit):
         v = detect_limit_cycle(trace.time_s, trace[channel], window=window,
                                min_amplitude=min_amplitude, highpass_hz=config.highpass_hz,
                                edge_s=config.lc_edge_s,
-                               growth_tolerance=config.lc_growth_tolerance, unit=unit)
+                               rate_tolerance_per_s=config.lc_rate_tolerance_per_s, unit=unit)
         saturated = best is not None and best[1].status == "diverged" \
             and v.status == "limit_cycle"
         key = (_VERDICT_RANK[v.status], v.amplitude if np.isfinite(v.amplitude) else np.inf)

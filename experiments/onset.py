@@ -39,7 +39,8 @@ simulation
     the closed loop is run for ``duration_s`` from the settled state with ``q1`` displaced by
     ``initial_offset_rad``; :func:`experiments.limit_cycle.detect_limit_cycle` on ``q1`` over
     ``[verdict_settle_s, duration_s]`` gives the verdict (unstable: ``limit_cycle`` or
-    ``diverged``, i.e. not decaying by more than ``growth_tolerance``), amplitude and
+    ``diverged``, i.e. not decaying faster than ``growth_rate_tolerance_per_s``), amplitude, growth
+    rate and
     frequency. A coarse sweep over ``points`` levels (parallel jobs of
     :func:`experiments.sweep.run_jobs`) then bisection between the last stable and the first
     unstable level to ``tolerance`` give ``onset_sim``.
@@ -132,8 +133,10 @@ class OnsetConfig:
                                     unit="s", ge=0)
     initial_offset_rad: float = param(0.002, "initial displacement of q1 from the operating "
                                       "point (into the wall)", unit="rad", gt=0, le=0.2)
-    growth_tolerance: float = param(0.01, "relative amplitude change over the window still "
-                                    "counted as sustained", gt=0, lt=1)
+    growth_rate_tolerance_per_s: float = param(0.001, "largest |growth rate| of an oscillation "
+                                               "still counted as sustained (0.001 1/s: a "
+                                               "spectral radius within 1e-6 of 1 per 1 ms "
+                                               "tick)", unit="1/s", gt=0)
     min_amplitude_rad: float = param(1e-6, "smallest oscillation counted as motion",
                                      unit="rad", gt=0)
     workers: int = param(2, "parallel processes of the coarse sweep", ge=1, le=64)
@@ -296,12 +299,14 @@ def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
                                      window=(config.verdict_settle_s, float(t[-1])),
                                      min_amplitude=config.min_amplitude_rad,
                                      divergence_amplitude=1.0,
-                                     growth_tolerance=config.growth_tolerance, unit="rad")
+                                     rate_tolerance_per_s=config.growth_rate_tolerance_per_s,
+                                     unit="rad")
     v = verdict.as_dict()
     return {"level": float(level), "status": v["status"],
             "unstable": v["status"] in ("limit_cycle", "diverged"),
             "amplitude_rad": v["amplitude"], "frequency_hz": v["frequency_hz"],
-            "growth_ratio": v["growth_ratio"], "cause": v["cause"],
+            "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
+            "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
             "amplitude_end_rad": _end_amplitude(rec, point.q1_rad),
             "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= model.
                                                     actuator_ctrlrange[layout.yaw_actuator, 1]

@@ -16,11 +16,11 @@ value too, for the reader.
 Tolerances: the co-contraction onset is found by bisection to a bracket of 0.01 (in practice
 1/160 = 0.00625 with 11 coarse points), so two honest runs can differ by one bracket: 0.01;
 ``k_crit_sim`` by bisection to 0.2 % relative, so 0.5 %. Against the theory: the simulated
-verdict counts a decay slower than ``growth_tolerance`` over the window as sustained, which
-moves the simulated onset below the theory's by ``ln(1 + growth_tolerance) / N / (d rho / d
-level)`` (``N`` ticks in the verdict window, ``d rho / d level`` the slope of the spectral
-radius at the onset): at most 0.004 in the scenarios here (the finger behind the pad, where the
-radius is flattest, 1.2e-3 per unit level), plus one bracket each side, so 0.015; the 1-DOF
+verdict counts a decay slower than ``growth_rate_tolerance_per_s`` (``r``) as sustained, which
+moves the simulated onset below the theory's by ``r T / (d rho / d level)`` (``T`` the servo
+period, ``d rho / d level`` the slope of the spectral radius at the onset): at most 0.001 in
+the scenarios here (the finger behind the pad, where the radius is flattest, 1.2e-3 per unit
+level), plus one bracket each side, so 0.015; the 1-DOF
 wall's ``k_crit_sim`` agrees with ``k_crit_theory`` within 2 % (issue 4's criterion).
 
 The onset scenarios (``experiments.onset``, spring on ``q1``, 1 kHz, one sample of delay, RK4

@@ -140,14 +140,14 @@ _PHANTOM_ONLY = ("limb", "controller", PHANTOM_K, "damping_nms_rad", "pad_mass_k
                  "cocontraction", "operating_point_settle_s")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
-           "integrator", "duration_s", "growth_tolerance", "workers")
+           "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
 _MAP_KEYS = ("scene", "x_param", "y_param", "x_values", "x_range", "x_points", "x_scale",
              "y_values", "y_range", "y_points", "y_scale", "boundary_margin", "settle_s",
              "scene_rate_hz")
 
 _SCENE_DEFAULTS = {
     "1dof": dict(delay_samples=0, pad_stiffness_n_m=2000.0, timestep_s=2e-4, integrator="rk4",
-                 duration_s=4.0, settle_s=2.0, growth_tolerance=0.2,
+                 duration_s=4.0, settle_s=2.0, growth_rate_tolerance_per_s=0.1,
                  x_param="limb_stiffness_n_m", y_param=WALL, x_points=10, y_points=10),
     "phantom": dict(delay_samples=_ONSET_FIELDS["delay_samples"].default,
                     pad_stiffness_n_m=_ONSET_FIELDS["pad_stiffness_n_m"].default,
@@ -157,9 +157,10 @@ _SCENE_DEFAULTS = {
                     settle_s=_ONSET_FIELDS["verdict_settle_s"].default,
                     # far above the boundary the motor saturates and the relay-like limit
                     # cycle's amplitude wanders by a few per cent (1.3 % at co-contraction 0.6,
-                    # K = 48); 5 % misjudges only decays slower than a spectral radius of
-                    # 1 - 2.6e-5 per tick over the 2 s window, i.e. points at the boundary
-                    growth_tolerance=0.05,
+                    # K = 48); 0.025 1/s (5 % over the 2 s window) misjudges only decays
+                    # slower than a spectral radius of 1 - 2.5e-5 per tick, i.e. points at
+                    # the boundary
+                    growth_rate_tolerance_per_s=0.025,
                     x_param="cocontraction", y_param=PHANTOM_K, x_points=11, y_points=8),
 }
 _1DOF_AXIS_AUTO = {"x": ((30.0, 1e5), "log"), "y": ((1000.0, 3e4), "log")}
@@ -200,9 +201,10 @@ class StabilityMapConfig(VirtualWallConfig):
     The 1-DOF verdict settings differ from the virtual-wall search's: far above the critical
     stiffness the device bounces off the unilateral wall and the bounce's amplitude wanders by
     10-15 % over a second or two, which the search's 0.2 % tolerance over ``[0.5, 2.5] s``
-    calls a decaying transient; the map judges ``[2, 4] s`` with 20 %. The PHANToM's spring
-    keeps the onset's 1 % over ``[1, 3] s``: its loop is the theory's, and growth resolves the
-    spectral radius to about ``ln(1.01) / 2000`` = 5e-6 per servo period once the start's
+    calls a decaying transient; the map judges ``[2, 4] s`` with 0.1 1/s (20 % over the 2 s).
+    The PHANToM's spring uses 0.025 1/s over ``[1, 3] s``; the onset experiment, whose loop is
+    the theory's, uses 0.001 1/s, which resolves the spectral radius to about 1e-6 per servo
+    period once the start's
     faster modes have decayed (measured: at co-contraction 0.9 and K = 32 N m/rad, radius
     1 + 1e-4, ``[0.8, 2] s`` still saw the decay of the start and called it stable).
     """
@@ -222,8 +224,9 @@ class StabilityMapConfig(VirtualWallConfig):
                                      unit="s", gt=0)
     settle_s: float | None = _auto("settle_s", "start of each run left out of the verdict",
                                    unit="s", ge=0)
-    growth_tolerance: float | None = _auto("growth_tolerance", "relative amplitude change over "
-                                           "the window still counted as sustained", gt=0, lt=1)
+    growth_rate_tolerance_per_s: float | None = _auto(
+        "growth_rate_tolerance_per_s", "largest |growth rate| of an oscillation still counted "
+        "as sustained", unit="1/s", gt=0)
 
     limb: str = _from_onset("limb")
     controller: str = _from_onset("controller", "controller on q1: the virtual spring (default, "
@@ -411,7 +414,9 @@ def _map_point(job) -> tuple[dict, None]:
     margin = k / crit.stiffness_n_m if crit.stiffness_n_m > 0 else math.inf
     return {"i": i, "j": j, "x": x, "y": y, "wall_stiffness_n_m": k, "status": v.status,
             "amplitude_m": v.amplitude if v.status == "limit_cycle" else math.nan,
-            "frequency_hz": v.frequency_hz, "growth_ratio": v.growth_ratio, "cause": v.cause,
+            "frequency_hz": v.frequency_hz, "growth_ratio": v.growth_ratio,
+            "growth_rate_per_s": v.growth_rate_per_s,
+            "growth_rate_se_per_s": v.growth_rate_se_per_s, "cause": v.cause,
             "k_crit_theory": crit.stiffness_n_m, "frequency_theory_hz": crit.frequency_hz,
             "spectral_radius": rho, "predicted_unstable": predicted, "sim_unstable": sim,
             "agrees": predicted == sim, "stiffness_over_critical": margin,

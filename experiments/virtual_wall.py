@@ -17,7 +17,7 @@ compliant pad). It reports:
     brackets), on the verdict of :func:`experiments.limit_cycle.detect_limit_cycle` on the
     device position over ``[settle_s, duration_s]``. Each run starts at the static equilibrium
     with the device deeper by ``initial_offset_fraction`` of it; a run is *unstable* when the
-    oscillation does not decay by more than ``growth_tolerance`` over the window (verdict
+    oscillation does not decay faster than ``growth_rate_tolerance_per_s`` over the window (verdict
     ``limit_cycle`` or ``diverged``). The search stops when the bracket is narrower than
     ``search_tolerance`` (relative) and reports its geometric centre. With ``friction_n = 0``
     and ``encoder_resolution_m = 0`` the model is the theory's (linear while the wall stays
@@ -166,8 +166,10 @@ class VirtualWallConfig:
                                     gt=0, lt=0.5)
     search_bracket: float = param(1.25, "initial bracket: k_crit_theory divided and multiplied "
                                   "by this", gt=1, le=10)
-    growth_tolerance: float = param(0.002, "relative amplitude change over the window still "
-                                    "counted as sustained", gt=0, lt=1)
+    growth_rate_tolerance_per_s: float = param(0.001, "largest |growth rate| of an oscillation "
+                                               "still counted as sustained (0.001 1/s: 0.2 % "
+                                               "over the default 2 s window)", unit="1/s",
+                                               gt=0)
     min_amplitude_m: float = param(1e-7, "smallest oscillation counted as motion", unit="m",
                                    gt=0)
     below_factor: float = param(0.8, "stiffness of the 'below' run, relative to k_crit_sim",
@@ -382,11 +384,13 @@ def _initial_state(config: VirtualWallConfig, model, data, stiffness: float) -> 
 
 
 def simulate_wall(config: VirtualWallConfig, stiffness_n_m: float, duration_s: float, *,
-                  window: tuple[float, float] | None = None, growth_tolerance: float | None = None,
+                  window: tuple[float, float] | None = None,
+                  rate_tolerance_per_s: float | None = None,
                   model: mujoco.MjModel | None = None) -> WallRun:
     """Run the servo-rendered wall at ``stiffness_n_m`` for ``duration_s``; the run and the
     verdict of :func:`detect_limit_cycle` on the device position over ``window`` (default
-    ``[settle_s, end]``) with ``growth_tolerance`` (default the config's)."""
+    ``[settle_s, end]``) with ``rate_tolerance_per_s`` (1/s; default the config's
+    ``growth_rate_tolerance_per_s``)."""
     config = config.resolved()
     model = model if model is not None else config.model()
     data = mujoco.MjData(model)
@@ -404,14 +408,16 @@ def simulate_wall(config: VirtualWallConfig, stiffness_n_m: float, duration_s: f
     t = record.time_s
     if window is None:
         window = (config.settle_s, float(t[-1]) if t.size else duration_s)
-    tol = config.growth_tolerance if growth_tolerance is None else growth_tolerance
+    tol = config.growth_rate_tolerance_per_s if rate_tolerance_per_s is None \
+        else rate_tolerance_per_s
     if record.status != "ok" or t.size < 32 or window[0] >= t[-1]:
         verdict = LimitCycleVerdict("diverged", math.nan, math.nan, math.nan,
                                     record.cause or "run too short to analyse")
     else:
         verdict = detect_limit_cycle(t, record.position[:, 0], window=window,
                                      min_amplitude=config.min_amplitude_m,
-                                     divergence_amplitude=0.05, growth_tolerance=tol, unit="m")
+                                     divergence_amplitude=0.05, rate_tolerance_per_s=tol,
+                                     unit="m")
     return WallRun(float(stiffness_n_m), record, verdict, wall)
 
 
@@ -443,6 +449,8 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
         run = simulate_wall(config, k, config.duration_s, model=model)
         runs.append({"stiffness_n_m": k, "status": run.verdict.status,
                      "growth_ratio": run.verdict.growth_ratio,
+                     "growth_rate_per_s": run.verdict.growth_rate_per_s,
+                     "growth_rate_se_per_s": run.verdict.growth_rate_se_per_s,
                      "frequency_hz": run.verdict.frequency_hz, "wall_time_s": run.wall_time_s})
         if run.unstable:
             unstable_at[k] = run.verdict
@@ -573,14 +581,15 @@ def _limit_cycle_summary(run: WallRun) -> dict:
     v = run.verdict.as_dict()
     return {"wall_stiffness_n_m": run.stiffness_n_m, "status": v["status"],
             "amplitude_m": v["amplitude"], "frequency_hz": v["frequency_hz"],
-            "growth_ratio": v["growth_ratio"], "cause": v["cause"],
+            "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
+            "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
             "wall_time_s": run.wall_time_s}
 
 
 def _long_run(config: VirtualWallConfig, k: float, model) -> WallRun:
     d = config.limit_cycle_duration_s
     return simulate_wall(config, k, d, window=(0.6 * d, d - config.period_s),
-                         growth_tolerance=0.1, model=model)
+                         rate_tolerance_per_s=0.05, model=model)
 
 
 def _pair_trace(below: WallRun, above: WallRun) -> Trace:

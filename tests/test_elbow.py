@@ -157,3 +157,31 @@ def test_linearised_quartic_tendon_equals_linear_tendon_of_its_tangent_stiffness
     a = np.array(linear_stability(quartic.preset(), 1.0)["eigenvalues_1_s"])
     b = np.array(linear_stability(linear.preset(), 1.0)["eigenvalues_1_s"])
     np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-4)
+
+
+@pytest.mark.parametrize("timestep_s", [0.008, 0.009])
+def test_euler_coarse_steps_ramp_response_is_no_divergence(timestep_s):
+    """The seed's elbow (linear tendon) under Euler at 8 and 9 ms, full co-contraction: the
+    torque ramp's corner at 16.5 s used to leak backwards through the zero-phase 1 Hz
+    high-pass into the 14-16.5 s piece, which the old detector called a growing 1.65 Hz
+    oscillation ("diverged"). The high-pass is causal now and the rate a fit over the piece:
+    the angle is not diverging in any piece (the joint's own 2.25 Hz mode decays at 1.9 1/s,
+    eigenvalues of :func:`experiments.elbow_linear.linear_stability`). At 9 ms the muscle
+    forces do blow up at the Nyquist frequency (55.6 Hz) from about 17.3 s: explicit Euler is
+    past its linear stability bound there (6.6 ms), so that phase stays diverged, from the
+    forces."""
+    cfg = ElbowCocontractionConfig(integrator="euler", timestep_s=timestep_s).resolved()
+    run = simulate_elbow(cfg)
+    assert run.status == "ok", run.cause
+    last = analyse_phases(cfg, run.trace, run.diverged_at_s)[-1]
+    assert last["linear_stability"]["oscillatory_mode_hz"] == pytest.approx(2.25, abs=0.01)
+    angle = last["limit_cycle"]["angle"]
+    assert angle["status"] != "diverged", angle["cause"]
+    if timestep_s == 0.008:
+        assert last["verdict"] == "stable"
+    else:
+        assert last["linear_stability"]["euler_max_timestep_s"] < timestep_s
+        force = last["limit_cycle"]["flexor_force"]
+        assert last["verdict"] == force["status"] == "diverged", force["cause"]
+        assert force["frequency_hz"] > 0.95 * 0.5 / timestep_s
+        assert force["growth_rate_per_s"] > 0.5

@@ -3,8 +3,9 @@
 References written here, none of them the detector's own output:
 
 - synthetic signals whose amplitude, frequency and envelope are known in closed form (sines,
-  exponentially growing and decaying sines, whose growth ratio between the first and last
-  quarters of a window of length ``W`` is ``exp(3 sigma W / 4)``);
+  exponentially growing and decaying sines ``exp(sigma t) sin(w t)``, whose growth rate is
+  ``sigma`` and growth ratio over a window of length ``W`` is ``exp(sigma W)``; beats, square
+  waves, transients);
 - the Hopf normal form ``r' = r (mu - r**2)``, ``theta' = omega``: for ``mu > 0`` its limit cycle
   is the circle ``r = sqrt(mu)`` travelled at exactly ``omega / (2 pi)`` Hz; for ``mu < 0`` the
   origin is a stable focus;
@@ -37,9 +38,10 @@ def sine(t, amplitude, frequency_hz, phase=0.4, offset=0.0):
     return offset + amplitude * np.sin(2.0 * np.pi * frequency_hz * t + phase)
 
 
-def quarter_growth(sigma, t):
-    """Growth of ``exp(sigma t)`` between the first and last quarters of the default window."""
-    return math.exp(sigma * 0.75 * 0.5 * (t[-1] - t[0]))
+def window_growth(sigma, t):
+    """Growth of ``exp(sigma t)`` over the samples of the default window (second half of ``t``)."""
+    inside = t[t >= 0.5 * (t[0] + t[-1])]
+    return math.exp(sigma * (inside[-1] - inside[0]))
 
 
 def hopf_radius(mu, r0, t):
@@ -116,22 +118,23 @@ def test_sine_on_slow_ramp_needs_the_highpass(amplitude, frequency_hz, highpass_
     (0.6, "diverged", "growing"),
 ])
 def test_exponential_envelope(sigma, status, word):
-    """``exp(sigma t) sin(w t)``: the ranges of the first and last quarters of the window are
-    set by the envelope at their growing ends, ``3 W / 4`` apart, to within the envelope's change
-    over half a period, ``|sigma| P / 2``."""
+    """``exp(sigma t) sin(w t)``: the fitted rate is ``sigma`` (the model is exact, so to
+    rounding), the growth ratio ``exp(sigma W)`` and the amplitude of a decay its envelope at
+    the window's end."""
     frequency_hz = 7.3
     t = np.arange(0.0, 20.0, 1e-3)
     x = np.exp(sigma * t) * sine(t, 0.05, frequency_hz)
     v = detect_limit_cycle(t, x, min_amplitude=1e-4)
     assert v.status == status, v.cause
     assert word in v.cause
-    rtol = abs(sigma) / frequency_hz
-    assert v.growth_ratio == pytest.approx(quarter_growth(sigma, t), rel=rtol)
+    assert v.growth_rate_per_s == pytest.approx(sigma, abs=1e-9)
+    assert v.growth_rate_se_per_s < 1e-9
+    assert v.growth_ratio == pytest.approx(window_growth(sigma, t), rel=1e-6)
     assert v.frequency_hz == pytest.approx(frequency_hz, rel=SINE_FREQUENCY_RTOL)
     if status == "diverged":
         assert math.isnan(v.amplitude)
-    else:                                       # the range of the last quarter, 17.5-20 s
-        assert v.amplitude == pytest.approx(0.05 * math.exp(sigma * 17.5), rel=rtol)
+    else:
+        assert v.amplitude == pytest.approx(0.05 * math.exp(sigma * t[-1]), rel=1e-6)
 
 
 @pytest.mark.parametrize("std", [1e-6, 1e-5])
@@ -221,6 +224,10 @@ def test_broadband_motion_is_flagged():
     t = np.arange(0.0, 10.0, 1e-3)
     v = detect_limit_cycle(t, 1e-2 * rng.standard_normal(t.size), min_amplitude=1e-4)
     assert "irregular" in v.cause
+    # damped sinusoids explain little of white noise: the rate is the extrema's, close to 0
+    assert "from the extrema" in v.cause
+    assert v.status == "limit_cycle"
+    assert abs(v.growth_rate_per_s) < 3.0 * v.growth_rate_se_per_s
 
 
 # --- oscillators with known limit cycles ---------------------------------------------------
@@ -248,18 +255,19 @@ def test_hopf_limit_cycle(mu, frequency_hz, start):
 @pytest.mark.parametrize(("mu", "word"), [(-0.5, "below min_amplitude"), (-0.05, "decaying")])
 def test_hopf_stable_focus(mu, word):
     """From ``r0 = 1`` the exact radius is under 1e-4 throughout the window (20-40 s) for
-    mu = -0.5 and still ringing down for mu = -0.05, where the quarter ranges are set by the
-    radius at the quarters' starts, 20 s and 35 s, to within its change over half a period."""
+    mu = -0.5 and still ringing down for mu = -0.05, where ``r' = r (mu - r**2)`` makes the
+    local rate ``mu - r**2``, between its values at the window's ends."""
     frequency_hz = 2.0
     t, x = integrate(hopf(mu, 2.0 * np.pi * frequency_hz), [1.0, 0.0], 40.0, 5e-3)
     v = detect_limit_cycle(t, x, min_amplitude=1e-4)
     assert v.status == "stable", v.cause
     assert word in v.cause
     if mu == -0.05:
-        r_first, r_last = hopf_radius(mu, 1.0, np.array([20.0, 35.0]))
-        rtol = abs(mu) / frequency_hz
-        assert v.growth_ratio == pytest.approx(r_last / r_first, rel=rtol)
-        assert v.amplitude == pytest.approx(r_last, rel=rtol)
+        r_first, r_last = hopf_radius(mu, 1.0, np.array([20.0, 40.0]))
+        assert mu - r_first**2 < v.growth_rate_per_s < mu - r_last**2
+        # one exponential through an envelope whose rate changes by r_first**2 - r_last**2
+        # (0.0065 1/s) over the window W = 20 s: off at its end by about that times W / 8
+        assert v.amplitude == pytest.approx(hopf_radius(mu, 1.0, t[-1]), rel=0.02)
         assert v.frequency_hz == pytest.approx(frequency_hz, rel=1e-5)
     else:
         assert v.amplitude < hopf_radius(mu, 1.0, 20.0)
@@ -294,10 +302,12 @@ def test_as_dict_is_json(x):
     t = np.arange(x.size) * 1e-3
     v = detect_limit_cycle(t, x, min_amplitude=1e-4)
     d = v.as_dict()
-    assert set(d) == {"status", "amplitude", "frequency_hz", "growth_ratio", "cause"}
+    assert set(d) == {"status", "amplitude", "frequency_hz", "growth_ratio", "cause",
+                      "growth_rate_per_s", "growth_rate_se_per_s"}
     assert d["status"] in STATUSES
     json.dumps(d, allow_nan=False)
-    for key in ("amplitude", "frequency_hz", "growth_ratio"):
+    for key in ("amplitude", "frequency_hz", "growth_ratio", "growth_rate_per_s",
+                "growth_rate_se_per_s"):
         value = getattr(v, key)
         assert d[key] == (value if math.isfinite(value) else None)
 
@@ -343,15 +353,16 @@ def jittered():
     (T, X, {"min_amplitude": "1e-4"}, "got '1e-4'"),
     (T, X, {"divergence_amplitude": 1e-5}, "divergence_amplitude must be a number above "
                                            "min_amplitude (0.0001), got 1e-05"),
-    (T, X, {"growth_tolerance": 0.0}, "growth_tolerance must be a positive finite number, got 0.0"),
-    (T, X, {"growth_tolerance": -0.25}, "got -0.25"),
+    (T, X, {"rate_tolerance_per_s": 0.0}, "rate_tolerance_per_s must be a positive finite "
+                                          "number (1/s), got 0.0"),
+    (T, X, {"rate_tolerance_per_s": -0.25}, "got -0.25"),
     (T, X, {"min_cycles": 0}, "min_cycles must be an integer of at least 1, got 0"),
     (T, X, {"min_cycles": 2.5}, "got 2.5"),
     (T, X, {"min_cycles": True}, "got True"),
     (T, X, {"highpass_hz": 0.0}, "highpass_hz must be a number between 0 and the Nyquist "
                                  "frequency 500 Hz, got 0.0"),
     (T, X, {"highpass_hz": 600.0}, "got 600.0"),
-    (T, X, {"highpass_hz": 0.5}, "highpass_hz=0.5 leaves 0 samples"),
+    (T, X, {"highpass_hz": 0.25}, "highpass_hz=0.25 leaves 0 samples"),
 ])
 def test_bad_arguments_name_the_value(t, x, kwargs, message):
     kwargs = {"min_amplitude": 1e-4, **kwargs}
@@ -366,3 +377,126 @@ def test_min_amplitude_is_required_and_unknown_keywords_raise():
         detect_limit_cycle(T, X, min_amplitud=1e-4)
     with pytest.raises(TypeError):
         detect_limit_cycle(T, X, 1e-4)
+
+
+# --- growth rates: the issue's cases, and each threshold at its edge -----------------------
+
+T4 = np.arange(0.0, 4.0, 1e-3)                 # the issue's record: 4 s at 1 kHz
+
+
+@pytest.mark.parametrize(("sigma", "status", "word"), [
+    (0.1, "diverged", "growing"),
+    (-0.1, "stable", "decaying"),
+    (0.0, "limit_cycle", "sustained"),
+])
+def test_a_rate_of_a_tenth_per_second_is_resolved(sigma, status, word):
+    """A 12 Hz sine on the default window (2 s) of a 4 s record: the rate is exact."""
+    v = detect_limit_cycle(T4, np.exp(sigma * T4) * sine(T4, 0.01, 12.0), min_amplitude=1e-4)
+    assert v.status == status, v.cause
+    assert word in v.cause
+    assert v.growth_rate_per_s == pytest.approx(sigma, abs=1e-9)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+@pytest.mark.parametrize(("rate", "sustained"), [(0.07, False), (0.035, True)])
+def test_rate_tolerance_at_its_edge(sign, rate, sustained):
+    """The default tolerance 0.05 1/s sits between 0.035 (sustained) and 0.07 (growing or
+    decaying): doubling it (0.1) calls 0.07 sustained, halving it (0.025) calls 0.035 not."""
+    x = np.exp(sign * rate * T4) * sine(T4, 0.01, 12.0)
+    v = detect_limit_cycle(T4, x, min_amplitude=1e-4)
+    expected = "limit_cycle" if sustained else ("diverged" if sign > 0 else "stable")
+    assert v.status == expected, v.cause
+
+
+@pytest.mark.parametrize("duration_s", [2.0, 4.0, 16.0])
+@pytest.mark.parametrize(("rate", "status"), [(0.07, "diverged"), (0.035, "limit_cycle"),
+                                              (-0.07, "stable")])
+def test_verdict_does_not_depend_on_the_window_length(duration_s, rate, status):
+    """Windows of 1, 2 and 8 s: the amplitude changes by 3.6 % to 75 % over them, the verdict
+    not at all (the old relative tolerance called all 1 s windows sustained)."""
+    t = np.arange(0.0, duration_s, 1e-3)
+    v = detect_limit_cycle(t, np.exp(rate * t) * sine(t, 0.01, 12.0), min_amplitude=1e-4)
+    assert v.status == status, v.cause
+    assert v.growth_rate_per_s == pytest.approx(rate, abs=1e-9)
+
+
+@pytest.mark.parametrize(("ratio", "status"), [(0.14, "diverged"), (0.07, "limit_cycle")])
+def test_mode_fraction_at_its_edge(ratio, status):
+    """A 12 Hz limit cycle with a 20 Hz mode growing at 0.2 1/s that ends at ``ratio`` of it:
+    judged (growing) at 14 % of the largest mode, ignored at 7 %; with ``_MODE_FRACTION``
+    doubled (0.2) the 14 % mode is ignored, halved (0.05) the 7 % one is judged."""
+    growing = ratio * 0.01 * np.exp(0.2 * (T4 - T4[-1])) * sine(T4, 1.0, 20.0, phase=0.1)
+    v = detect_limit_cycle(T4, sine(T4, 0.01, 12.0) + growing, min_amplitude=1e-4)
+    assert v.status == status, v.cause
+
+
+@pytest.mark.parametrize(("amplitude", "status"), [(1.4e-3, "limit_cycle"), (0.7e-3, "stable")])
+def test_min_amplitude_at_its_edge(amplitude, status):
+    v = detect_limit_cycle(T4, sine(T4, amplitude, 12.0), min_amplitude=1e-3)
+    assert v.status == status, v.cause
+
+
+@pytest.mark.parametrize(("second_hz", "second"), [(13.0, 1.0), (14.5, 0.6), (31.0, 0.3)])
+def test_beats_of_undamped_tones_are_sustained(second_hz, second):
+    """Two undamped tones 1 to 19 Hz apart, equal or not: two modes of rate 0."""
+    x = sine(T4, 0.01, 12.0) + sine(T4, 0.01 * second, second_hz, phase=2.0)
+    v = detect_limit_cycle(T4, x, min_amplitude=1e-4)
+    assert v.status == "limit_cycle", v.cause
+    assert abs(v.growth_rate_per_s) < 1e-6
+
+
+def test_beats_of_decaying_modes_decay():
+    x = np.exp(-0.3 * T4) * (sine(T4, 0.01, 12.0) + sine(T4, 0.01, 13.0, phase=2.0))
+    v = detect_limit_cycle(T4, x, min_amplitude=1e-4)
+    assert v.status == "stable" and "decaying" in v.cause, v.cause
+    assert v.growth_rate_per_s == pytest.approx(-0.3, abs=1e-6)
+
+
+@pytest.mark.parametrize("transient_hz", [5.0, 12.0, 30.0])
+def test_limit_cycle_under_a_decaying_transient(transient_hz):
+    """A 12 Hz cycle of 0.01 under a transient 20x larger at the start, decaying at 3 1/s
+    (at the window's start 0.05 of its size, at its end 1e-4): the cycle is found, with its
+    amplitude to 1 % once the transient mode is subtracted."""
+    transient = 0.2 * np.exp(-3.0 * T4) * sine(T4, 1.0, transient_hz, phase=1.0)
+    v = detect_limit_cycle(T4, sine(T4, 0.01, 12.0) + transient, min_amplitude=1e-4)
+    assert v.status == "limit_cycle", v.cause
+    assert v.amplitude == pytest.approx(0.01, rel=0.01)
+    assert v.frequency_hz == pytest.approx(12.0, rel=SINE_FREQUENCY_RTOL)
+
+
+def test_square_cycle_is_sustained():
+    """A relay-like (saturated) cycle: odd harmonics 1/3, 1/5, ... are modes of rate 0. (The
+    parabolic refinement over-reads the corner of a flat top by about 1 %.)"""
+    x = 0.01 * np.clip(4.0 * np.sin(2.0 * np.pi * 12.0 * T4), -1.0, 1.0)
+    v = detect_limit_cycle(T4, x, min_amplitude=1e-4)
+    assert v.status == "limit_cycle", v.cause
+    assert v.amplitude == pytest.approx(0.01, rel=0.02)
+    assert abs(v.growth_rate_per_s) < 0.01
+
+
+def damped_ramp_response(t, ramp_s, frequency_hz=2.25, zeta=0.13):
+    """Exact response of ``x'' + 2 zeta w x' + w**2 x = w**2 u`` to a triangle ``u`` of unit
+    height and half-period ``ramp_s`` (superposed ramp responses, Ogata 2010 sec. 5-3)."""
+    w = 2.0 * np.pi * frequency_hz
+    wd = w * math.sqrt(1.0 - zeta**2)
+
+    def ramp(tt):                 # response to u = tt (tt >= 0), zero before
+        tt = np.clip(tt, 0.0, None)
+        phi = 2.0 * math.atan2(wd, -zeta * w)
+        return tt - 2.0 * zeta / w + np.exp(-zeta * w * tt) * np.sin(wd * tt + phi) / wd
+    out = np.zeros_like(t)
+    for k, c in enumerate([1.0, -2.0, 2.0, -2.0, 2.0]):
+        out += c * ramp(t - k * ramp_s) / ramp_s
+    return out
+
+
+@pytest.mark.parametrize("highpass_hz", [None, 1.0])
+def test_forced_response_to_a_slow_ramp_is_no_limit_cycle(highpass_hz):
+    """A lightly damped 2.25 Hz mode (the seed's elbow at full co-contraction) driven by a
+    triangle of 3 s half-period, the window ending at a corner: each corner rings the mode,
+    which decays; no limit cycle, no divergence, with or without the high-pass."""
+    t = np.arange(0.0, 9.0, 1e-3)
+    x = 0.2 * damped_ramp_response(t, 3.0)
+    v = detect_limit_cycle(t, x, min_amplitude=1e-4, window=(3.5, 6.0), highpass_hz=highpass_hz,
+                           edge_s=0.25 if highpass_hz else None)
+    assert v.status == "stable", v.cause

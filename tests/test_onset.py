@@ -2,9 +2,9 @@
 
 Tolerance sim vs theory (measured): with the defaults both bisections stop at a bracket of
 width 1/160 < ``tolerance`` = 0.01 and land on the same bracket [0.575, 0.581]; the simulated
-verdict resolves the spectral radius to about ``ln(1 + growth_tolerance) / N`` = 5e-6 (``N`` =
-2000 ticks in the verdict window), and the radius changes by 2.9e-3 per unit of co-contraction
-at the onset, so the verdict's own blur is ~0.002 in level. The test allows ``tolerance``.
+verdict resolves the spectral radius to about ``growth_rate_tolerance_per_s * T`` = 1e-6 (``T`` =
+1 ms the servo period), and the radius changes by 2.9e-3 per unit of co-contraction
+at the onset, so the verdict's own blur is ~0.0003 in level. The test allows ``tolerance``.
 """
 
 import dataclasses

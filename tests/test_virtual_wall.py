@@ -83,7 +83,8 @@ def test_verdicts_on_either_side_of_the_critical_stiffness():
     assert simulate_wall(config, 0.97 * k, 1.5).verdict.status == "stable"
     assert simulate_wall(config, 1.03 * k, 1.5).unstable
     # far above: the oscillation grows until the device leaves the wall and bounces: bounded
-    run = simulate_wall(config, 1.5 * k, 8.0, window=(5.0, 7.99), growth_tolerance=0.1)
+    run = simulate_wall(config, 1.5 * k, 8.0, window=(5.0, 7.99),
+                        rate_tolerance_per_s=0.05)
     assert run.verdict.status == "limit_cycle"
     assert run.record.position[:, 0].min() < 0.0 < run.record.position[:, 0].max()
 
@@ -104,7 +105,7 @@ def test_pad_non_monotonic_dependence_in_theory_and_simulation():
 def test_passivity_controller_stabilises_an_unstable_wall():
     base = VirtualWallConfig(coupling="none", delay_samples=1, **FAST)
     k = 1.5 * critical_stiffness(base.loop()).stiffness_n_m
-    window = dict(window=(3.0, 3.99), growth_tolerance=0.1)
+    window = dict(window=(3.0, 3.99), rate_tolerance_per_s=0.1)
     assert simulate_wall(base, k, 4.0, **window).verdict.status == "limit_cycle"
     guarded = VirtualWallConfig(coupling="none", delay_samples=1, passivity_control=True, **FAST)
     run = simulate_wall(guarded, k, 4.0, **window)
