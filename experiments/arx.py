@@ -589,7 +589,7 @@ def first_step_time(t, torque) -> float:
 
 
 def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s=None,
-             origin_ratio=0.1) -> ArxIdentification:
+             origin_ratio=0.1, estimator="ls") -> ArxIdentification:
     """Fit an ARX model of angle against torque over a window and read its poles.
 
     Parameters
@@ -616,6 +616,10 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
         sensitivity to measurement noise.
     origin_ratio : float, optional
         Passed to :func:`second_order_parameters`.
+    estimator : {"ls", "iv", "oe"}, optional
+        How the model is fitted (:mod:`experiments.estimators`): equation-error least squares
+        (:func:`fit_arx`, default), instrumental variables, or output error. Noise on the
+        angle biases least squares; the other two are consistent.
 
     Returns
     -------
@@ -648,8 +652,12 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     >>> round(so.inertia, 9), round(so.damping, 9), round(so.stiffness, 9)
     (0.003, 0.05, 1.0)
     """
+    from experiments.estimators import ESTIMATORS, fit_model
+
     if not (is_real(origin_ratio) and 0.0 <= origin_ratio < 1.0):
         raise ValueError(f"origin_ratio must be a number in [0, 1), got {origin_ratio!r}")
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
     t = _signal("t", t)
     torque = _signal("torque", torque)
     angle = _signal("angle", angle)
@@ -696,7 +704,7 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     if not np.any(torque[index]):
         raise ValueError(f"torque is 0 throughout window_s ({start:.9g}, {stop:.9g}) s: "
                          f"there is no input to identify a model from")
-    fit = fit_arx(torque[index], angle[index], na=na, nb=nb, nk=nk)
+    fit = fit_model(estimator, torque[index], angle[index], na=na, nb=nb, nk=nk)
     rows = index[lag:]
     zd = fit.discrete_poles()
     with np.errstate(divide="ignore"):

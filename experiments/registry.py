@@ -24,6 +24,7 @@ class Experiment:
 
 
 def _experiments() -> dict[str, Experiment]:
+    from experiments.arx_noise_study import ArxNoiseStudyConfig, run_arx_noise_study
     from experiments.elbow_cocontraction import ElbowCocontractionConfig, run_elbow_cocontraction
     from experiments.integrator_study import IntegratorStudyConfig, run_integrator_study
     from experiments.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
@@ -33,6 +34,9 @@ def _experiments() -> dict[str, Experiment]:
     from experiments.virtual_wall import VirtualWallConfig, run_virtual_wall
 
     items = [
+        Experiment("arx-noise-study",
+                   "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
+                   ArxNoiseStudyConfig, run_arx_noise_study),
         Experiment("elbow-cocontraction",
                    "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
                    ElbowCocontractionConfig, run_elbow_cocontraction),

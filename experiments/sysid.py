@@ -50,11 +50,12 @@ of the device:
     a rigid coupling; with a pad it neglects the pad's own dynamics.
 
 Identification (per trial, level and window)
-    :func:`experiments.arx.identify`: ARX(2, 2) by least squares (``nk = 1``: the zero-order-hold
-    structure) over ``window_s`` from the first torque step, with the model sampled at
-    ``arx_sample_time_s`` (auto: the largest whole number of servo periods not above
-    ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for 1 s; at the servo rate the
-    quantisation biases the poles badly, see ``tests/test_arx.py``), continuous poles
+    :func:`experiments.arx.identify`: ARX(2, 2) by ``estimator`` (least squares by default;
+    ``iv`` and ``oe``, :mod:`experiments.estimators`, are not biased by the angle's noise;
+    ``nk = 1``: the zero-order-hold structure) over ``window_s`` from the first torque step,
+    with the model sampled at ``arx_sample_time_s`` (auto: the largest whole number of servo
+    periods not above ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for 1 s; at the servo
+    rate the quantisation biases the poles badly, see ``tests/test_arx.py``), continuous poles
     ``s = ln(z) / T``, and the seed's equation (1) ``theta / T = K / (s (s tau + 1))`` read from
     them (``K``, ``tau``; defined when both poles are real), with the mass-spring-damper reading
     (``J``, ``B``, ``k``, natural frequency, damping ratio) beside it.
@@ -150,6 +151,7 @@ import scipy.linalg
 
 from experiments.arx import first_step_time, identify, second_order_parameters
 from experiments.config import param
+from experiments.estimators import ESTIMATORS
 from experiments.perturbation import random_torque_steps
 from experiments.runner import simulate
 from experiments.trace import Trace
@@ -222,6 +224,9 @@ class SysidConfig:
     device_compensation: str = param("none", "what the torque estimate subtracts: none, "
                                      "friction, full (friction, then the device's inertia and "
                                      "damping)", choices=COMPENSATIONS)
+    estimator: str = param("ls", "how the ARX model is fitted: ls (least squares, biased by "
+                           "angle noise), iv (instrumental variables), oe (output error)",
+                           choices=ESTIMATORS)
     arx_sample_time_s: tuple[float, ...] | None = param(
         None, "ARX model period per window (auto: min(10 ms, window/50) in servo periods)",
         unit="s", gt=0)
@@ -660,11 +665,12 @@ def _torque_estimate(command_nm: np.ndarray, encoder_rad: np.ndarray, servo_s: f
     return command_nm - friction_nm * sign
 
 
-def _fit(t, torque, angle, window, sample_time, compensation, device_jb):
+def _fit(t, torque, angle, window, sample_time, compensation, device_jb, estimator="ls"):
     """One window's ARX fit as a JSON-friendly dict (poles nearer the origin first)."""
     try:
         with np.errstate(divide="ignore", invalid="ignore"):   # z = 0 or a Nyquist pole
-            idn = identify(t, torque, angle, window_s=window, sample_time_s=sample_time)
+            idn = identify(t, torque, angle, window_s=window, sample_time_s=sample_time,
+                           estimator=estimator)
     except ValueError as exc:
         return {"status": "failed", "cause": str(exc)}
     poles = np.asarray(idn.continuous_poles)
@@ -803,10 +809,10 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
             for window, sample_time in zip(config.window_s, config.sample_times(), strict=True):
                 span = (t1, t1 + window)
                 fit = _fit(t, tau_est, encoder, span, sample_time, config.device_compensation,
-                           device_jb)
+                           device_jb, config.estimator)
                 lin = _fit(t, tau_cmd, linear, span, sample_time,
                            "full" if config.device_compensation == "full" else "none",
-                           device_jb)
+                           device_jb, config.estimator)
                 fit["window"] = window
                 fit["linearised_arx_poles"] = lin.get("poles")
                 fit["relative_error"] = _relative_error(_complex(fit["poles"]), reference) \

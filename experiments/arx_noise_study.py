@@ -1,0 +1,174 @@
+"""How much does angle noise bias each ARX estimator? Pole errors against an exact truth.
+
+``testbed run arx-noise-study`` identifies a known second-order joint ``J th'' + B th' + K th =
+T`` (by default ``J`` = 3e-3 kg m^2, ``B`` = 0.05 N m s/rad, ``K`` = 1 N m/rad: poles
+``-8.33 +- 16.24j`` rad/s, 2.9 Hz, damping ratio 0.46, a relaxed joint seen through the
+device) from the seed's perturbation (random torque steps every 0.1 s, standard deviation
+``torque_std_nm`` = 0.01 N m, so that the angle moves by about 1e-2 rad) with white Gaussian
+noise of standard deviation ``noise_rad`` added to the angle. The angle is the plant's exact
+zero-order-hold response at the ``sample_period_s`` record rate (python-control
+``sample_system(..., "zoh")`` and ``forced_response``), so the only error is the noise's. Per
+estimator (:mod:`experiments.estimators`: ``ls``, ``iv``, ``oe``), noise level, window from the
+first step (the seed's 0.1 s and 1 s) and seed, :func:`experiments.arx.identify` gives the
+continuous poles (model period as ``testbed run sysid``'s default: ``min(10 ms, window / 50)``
+in record periods, 2 ms and 10 ms), and the pole error is the largest relative distance of
+the two identified poles from the true ones (best pairing; a fit with a non-finite pole, e.g.
+at the Nyquist frequency, counts as failed). Seed ``j`` draws both the steps and the noise
+from ``SeedSequence([seed, j])``.
+
+Writes ``summary.json`` (per estimator, window and noise: median, 10th and 90th percentiles
+and the share of failed fits, over the seeds; and the medians at the issue's target condition,
+1e-4 rad in a 1 s window) and ``noise_study.png`` (median pole error against the
+noise, one panel per window, the 10-90 % band shaded).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import control
+import numpy as np
+
+from experiments.arx import first_step_time, identify
+from experiments.config import param
+from experiments.estimators import ESTIMATORS
+from experiments.perturbation import random_torque_steps
+
+__all__ = ["ArxNoiseStudyConfig", "pole_error", "run_arx_noise_study", "study"]
+
+
+@dataclass(frozen=True)
+class ArxNoiseStudyConfig:
+    """Parameters of the noise study (SI units)."""
+
+    estimators: tuple[str, ...] = param(ESTIMATORS, "estimators compared", choices=ESTIMATORS)
+    noise_rad: tuple[float, ...] = param((1e-6, 1e-5, 1e-4, 1e-3), "standard deviations of "
+                                         "the white noise on the angle", unit="rad", gt=0)
+    window_s: tuple[float, ...] = param((0.1, 1.0), "analysis windows from the first step",
+                                        unit="s", gt=0)
+    seeds: int = param(20, "seeds (trials) per condition", ge=1, le=1000)
+    seed: int = param(0, "seed j draws its steps and noise from SeedSequence([seed, j])", ge=0)
+    inertia_kg_m2: float = param(3e-3, "true inertia J", unit="kg m^2", gt=0)
+    damping_nms_rad: float = param(0.05, "true damping B", unit="N m s/rad", gt=0)
+    stiffness_nm_rad: float = param(1.0, "true stiffness K", unit="N m/rad", gt=0)
+    torque_std_nm: float = param(0.01, "standard deviation of the torque steps", unit="N m",
+                                 gt=0)
+    step_period_s: float = param(0.1, "period of the torque steps", unit="s", gt=0)
+    sample_period_s: float = param(0.001, "record (servo) period", unit="s", gt=0, le=0.01)
+    lead_s: float = param(0.05, "rest before the first step", unit="s", ge=0)
+
+    def truth(self) -> np.ndarray:
+        """The true continuous poles (rad/s)."""
+        return np.roots([self.inertia_kg_m2, self.damping_nms_rad, self.stiffness_nm_rad])
+
+    def model_period_s(self, window: float) -> float:
+        n = max(1, int(math.floor(min(0.01, window / 50.0) / self.sample_period_s + 1e-9)))
+        return n * self.sample_period_s
+
+
+def pole_error(poles, truth) -> float:
+    """Largest relative distance ``|p - p_true| / |p_true|`` of two poles from two true ones,
+    best pairing; nan when a pole is not finite or there are not two."""
+    poles = np.asarray(poles, dtype=complex)
+    if poles.size != 2 or not np.all(np.isfinite(poles)):
+        return math.nan
+    pairings = ((0, 1), (1, 0))
+    return float(min(max(abs(poles[i] - truth[j]) / abs(truth[j]) for i, j in enumerate(p))
+                     for p in pairings))
+
+
+def study(config: ArxNoiseStudyConfig) -> dict:
+    """Every fit of the study: ``{(estimator, window, noise): [error per seed]}``."""
+    truth = config.truth()
+    dt = config.sample_period_s
+    plant = control.sample_system(
+        control.tf([1.0], [config.inertia_kg_m2, config.damping_nms_rad,
+                           config.stiffness_nm_rad]), dt, method="zoh")
+    duration = max(config.window_s) + config.step_period_s
+    errors: dict[tuple, list[float]] = {}
+    for j in range(config.seeds):
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, j]))
+        steps = random_torque_steps(duration, period_s=config.step_period_s,
+                                    std=config.torque_std_nm, seed=int(rng.integers(2**31)),
+                                    dt=dt)
+        torque = np.concatenate([np.zeros(round(config.lead_s / dt)), steps.samples])
+        t = np.arange(torque.size) * dt
+        clean = control.forced_response(plant, t, torque).outputs
+        unit_noise = rng.standard_normal(t.size)
+        t1 = first_step_time(t, torque)
+        for noise in config.noise_rad:
+            angle = clean + noise * unit_noise
+            for window in config.window_s:
+                for estimator in config.estimators:
+                    try:
+                        with np.errstate(divide="ignore", invalid="ignore"):
+                            idn = identify(t, torque, angle, window_s=(t1, t1 + window),
+                                           sample_time_s=config.model_period_s(window),
+                                           estimator=estimator)
+                        err = pole_error(idn.continuous_poles, truth)
+                    except (ValueError, np.linalg.LinAlgError):
+                        err = math.nan
+                    errors.setdefault((estimator, window, noise), []).append(err)
+    return errors
+
+
+def summarise(config: ArxNoiseStudyConfig, errors: dict) -> dict:
+    """Median, 90th percentile and failed share of the pole error per condition."""
+    rows = []
+    for (estimator, window, noise), values in errors.items():
+        v = np.asarray(values, dtype=float)
+        ok = v[np.isfinite(v)]
+        rows.append({"estimator": estimator, "window_s": window, "noise_rad": noise,
+                     "median_pole_error": float(np.median(ok)) if ok.size else None,
+                     "p10_pole_error": float(np.percentile(ok, 10)) if ok.size else None,
+                     "p90_pole_error": float(np.percentile(ok, 90)) if ok.size else None,
+                     "failed_share": float(1.0 - ok.size / v.size), "trials": int(v.size)})
+    truth = config.truth()
+    target = {r["estimator"]: r["median_pole_error"] for r in rows
+              if r["noise_rad"] == 1e-4 and r["window_s"] == 1.0}
+    return {"status": "ok", "truth_poles": [[float(p.real), float(p.imag)] for p in truth],
+            "median_pole_error_at_1e-4_rad_1_s": target or None, "rows": rows}
+
+
+def noise_figure(summary: dict, path: Path) -> None:
+    """Median pole error against angle noise, one panel per window, 10-90 % band shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    windows = sorted({r["window_s"] for r in summary["rows"]})
+    fig, axes = plt.subplots(1, len(windows), figsize=(5.0 * len(windows), 4.0), sharey=True,
+                             squeeze=False)
+    for ax, window in zip(axes[0], windows, strict=True):
+        for estimator in ESTIMATORS:
+            rows = sorted((r for r in summary["rows"] if r["window_s"] == window
+                           and r["estimator"] == estimator), key=lambda r: r["noise_rad"])
+            if not rows:
+                continue
+            x = [r["noise_rad"] for r in rows]
+            med = [np.nan if r["median_pole_error"] is None else r["median_pole_error"]
+                   for r in rows]
+            lo = [np.nan if r["p10_pole_error"] is None else r["p10_pole_error"] for r in rows]
+            hi = [np.nan if r["p90_pole_error"] is None else r["p90_pole_error"] for r in rows]
+            line, = ax.loglog(x, med, "o-", label=estimator)
+            ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15)
+        ax.axhline(0.05, color="k", lw=0.8, ls="--", label="5 %")
+        ax.set_title(f"window {window:g} s")
+        ax.set_xlabel("angle noise (rad)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("relative pole error (median, 10-90 %)")
+    axes[0][0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_arx_noise_study(config: ArxNoiseStudyConfig, folder: Path, *, spawn: bool = False
+                        ) -> dict:
+    """Run the study and write ``noise_study.png``; the summary (written by the runner)."""
+    summary = summarise(config, study(config))
+    noise_figure(summary, folder / "noise_study.png")
+    return summary
