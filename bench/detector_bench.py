@@ -4,8 +4,8 @@
     python bench/detector_bench.py --list     # also print every misclassified signal
 
 Each signal is a record (4 s at 1 kHz unless said otherwise) analysed by
-:func:`experiments.limit_cycle.detect_limit_cycle` with its defaults (the second half of the
-record, ``rate_tolerance_per_s`` 0.05 1/s) and ``min_amplitude`` 1e-3 of the signal's scale.
+:func:`experiments.analysis.limit_cycle.detect_limit_cycle` with its defaults (the second half
+of the record, ``rate_tolerance_per_s`` 0.05 1/s) and ``min_amplitude`` 1e-3 of the signal's scale.
 Truth, from the construction or the ODE's theory, is one of
 
 ``growing``      an oscillation whose envelope grows at 0.1 1/s or faster;
@@ -25,7 +25,7 @@ alone; forced responses of a lightly damped (the seed's elbow: 2.25 Hz, damping 
 and of a well-damped second-order system to triangle ramps, in closed form; Van der Pol and
 Hopf normal-form oscillators integrated with ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-9),
 whose cycles (``mu > 0``) or foci (``mu < 0``) are known analytically. Not part of the test
-suite; the tests of :mod:`experiments.limit_cycle` hold the thresholds at their edges.
+suite; the tests of :mod:`experiments.analysis.limit_cycle` hold the thresholds at their edges.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from experiments.limit_cycle import detect_limit_cycle  # noqa: E402
+from experiments.analysis.limit_cycle import detect_limit_cycle  # noqa: E402
 
 CLASSES = ("growing", "sustained", "decaying", "no_cycle")
 RATE_HZ = 1000.0

@@ -1,6 +1,6 @@
 """The elbow experiment in MuJoCo against independent references.
 
-References: the scipy ``solve_ivp`` solution of the same equations (experiments.reference),
+References: the scipy ``solve_ivp`` solution of the same equations (experiments.references.elbow),
 cross-checked between integrators; python-control's linear response for the relaxed elbow;
 and the convergence order of each MuJoCo integrator.
 """
@@ -9,8 +9,12 @@ import control
 import numpy as np
 import pytest
 
-from experiments.elbow_cocontraction import ElbowCocontractionConfig, analyse_phases, simulate_elbow
-from experiments.reference import elbow_reference
+from experiments.references.elbow import elbow_reference
+from experiments.studies.elbow_cocontraction import (
+    ElbowCocontractionConfig,
+    analyse_phases,
+    simulate_elbow,
+)
 
 SHORT = dict(cocontraction=(0.0, 0.5, 1.0), phase_duration_s=3.0, ramp_period_s=3.0,
              settle_s=1.0)
@@ -147,7 +151,7 @@ def test_stiffness_rises_with_cocontraction():
 
 def test_linearised_quartic_tendon_equals_linear_tendon_of_its_tangent_stiffness():
     """At an operating point the tendon law enters only through its tangent stiffness."""
-    from experiments.elbow_linear import linear_stability
+    from experiments.references.elbow_linear import linear_stability
     from humanarm.tendon import tendon_stiffness
 
     quartic = ElbowCocontractionConfig(tendon="quartic").resolved()
@@ -166,7 +170,7 @@ def test_euler_coarse_steps_ramp_response_is_no_divergence(timestep_s):
     high-pass into the 14-16.5 s piece, which the old detector called a growing 1.65 Hz
     oscillation ("diverged"). The high-pass is causal now and the rate a fit over the piece:
     the angle is not diverging in any piece (the joint's own 2.25 Hz mode decays at 1.9 1/s,
-    eigenvalues of :func:`experiments.elbow_linear.linear_stability`). At 9 ms the muscle
+    eigenvalues of :func:`experiments.references.elbow_linear.linear_stability`). At 9 ms the muscle
     forces do blow up at the Nyquist frequency (55.6 Hz) from about 17.3 s: explicit Euler is
     past its linear stability bound there (6.6 ms), so that phase stays diverged, from the
     forces."""

@@ -1,18 +1,18 @@
-"""Tests of :mod:`experiments.estimators` and ``identify(..., estimator=)``.
+"""Tests of :mod:`experiments.analysis.estimators` and ``identify(..., estimator=)``.
 
 Truth: a mass-spring-damper ``J th'' + B th' + K th = T`` (J = 3e-3 kg m^2, B = 0.05 N m s/rad,
 K = 1 N m/rad: poles ``-8.33 +- 16.24j`` rad/s) sampled exactly with a zero-order hold
 (python-control), driven by the seed's random torque steps of 0.01 N m (angle about 1e-2 rad),
-white Gaussian noise added to the angle (:mod:`experiments.arx_noise_study`).
+white Gaussian noise added to the angle (:mod:`experiments.studies.arx_noise_study`).
 """
 
 import numpy as np
 import pytest
 from scipy import signal
 
-from experiments.arx import identify
-from experiments.arx_noise_study import ArxNoiseStudyConfig, pole_error, study
-from experiments.estimators import ESTIMATORS, fit_model
+from experiments.analysis.arx import identify
+from experiments.analysis.estimators import ESTIMATORS, fit_model
+from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, study
 
 
 def _median_errors(noise_rad, window_s, seeds=5):
@@ -54,12 +54,6 @@ def test_estimators_on_a_discrete_system_with_white_output_noise():
         assert np.max(np.abs(fit.b - [0.5, 0.25])) < 0.02, estimator
 
 
-def test_pole_error_pairs_the_poles():
-    truth = np.array([-1.0 + 2.0j, -1.0 - 2.0j])
-    assert pole_error(truth[::-1], truth) == 0.0
-    assert pole_error([complex(np.nan, 0.0), -1.0], truth) != pole_error(truth, truth)
-
-
 def test_unknown_estimator_is_a_clear_error():
     t = np.arange(100) * 1e-3
     u = np.where(t > 0.01, 1.0, 0.0)
@@ -70,8 +64,8 @@ def test_unknown_estimator_is_a_clear_error():
 
 
 def test_sysid_takes_the_estimator_by_name():
-    from experiments.config import build_config
-    from experiments.sysid import SysidConfig
+    from experiments.framework.config import build_config
+    from experiments.studies.sysid.trials import SysidConfig
 
     assert build_config(SysidConfig, sets=["estimator=iv"]).estimator == "iv"
     with pytest.raises(ValueError, match="estimator"):

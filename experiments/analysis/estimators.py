@@ -1,11 +1,11 @@
 """Estimators of the ARX/OE model ``y = B(q) / A(q) u + v`` that measurement noise does not bias.
 
-:func:`experiments.arx.fit_arx` solves the equation-error problem ``A(q) y = B(q) u + e`` by
-least squares (``"ls"``). When the noise is on the measured output, ``y = x + v`` with ``x``
-the noise-free response, the equation error is ``A(q) v``: coloured and correlated with the
-lagged outputs in the regressor, so least squares is biased, the more so the closer the poles
-crowd to ``z = 1`` (Söderström and Stoica, *System Identification*, 1989, sec. 7.3 and 8.1).
-Two estimators that remain consistent:
+:func:`experiments.analysis.arx.fit_arx` solves the equation-error problem
+``A(q) y = B(q) u + e`` by least squares (``"ls"``). When the noise is on the measured
+output, ``y = x + v`` with ``x`` the noise-free response, the equation error is ``A(q) v``:
+coloured and correlated with the lagged outputs in the regressor, so least squares is biased, the
+more so the closer the poles crowd to ``z = 1`` (Söderström and Stoica, *System Identification*,
+1989, sec. 7.3 and 8.1). Two estimators that remain consistent:
 
 ``"iv"``
     Instrumental variables with simulated-output instruments (Söderström and Stoica 1989,
@@ -25,9 +25,10 @@ Two estimators that remain consistent:
     started from whichever of the least-squares and instrumental-variable estimates has the
     smaller output error. With white ``v`` it is the maximum-likelihood estimate.
 
-Each returns an :class:`experiments.arx.ArxFit`, so that :func:`experiments.arx.identify`
-reads its poles in the same way whatever the estimator; ``residual_rms`` is that estimator's
-own residual (the equation error for ``"ls"`` and ``"iv"``, the output error for ``"oe"``).
+Each returns an :class:`experiments.analysis.arx.ArxFit`, so that
+:func:`experiments.analysis.arx.identify` reads its poles in the same way whatever the
+estimator; ``residual_rms`` is that estimator's own residual (the equation error for ``"ls"``
+and ``"iv"``, the output error for ``"oe"``).
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
-from experiments.arx import ArxFit, fit_arx
+from experiments.analysis.arx import ArxFit, fit_arx
 
 __all__ = ["ESTIMATORS", "fit_model", "fit_iv", "fit_oe"]
 
@@ -54,10 +55,10 @@ def fit_model(estimator: str, u, y, *, na=2, nb=2, nk=1) -> ArxFit:
     Parameters
     ----------
     estimator : {"ls", "iv", "oe"}
-        Least squares (:func:`experiments.arx.fit_arx`), instrumental variables
+        Least squares (:func:`experiments.analysis.arx.fit_arx`), instrumental variables
         (:func:`fit_iv`) or output error (:func:`fit_oe`).
     u, y, na, nb, nk
-        As :func:`experiments.arx.fit_arx`.
+        As :func:`experiments.analysis.arx.fit_arx`.
 
     Returns
     -------
@@ -121,7 +122,7 @@ def _fit_from(theta: np.ndarray, na: int, nk: int, residual: np.ndarray, base: A
 def fit_iv(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
     """Instrumental-variable ARX fit with simulated-output instruments (module docstring).
 
-    Parameters and errors as :func:`experiments.arx.fit_arx`.
+    Parameters and errors as :func:`experiments.analysis.arx.fit_arx`.
 
     Examples
     --------
@@ -159,7 +160,7 @@ def fit_iv(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
 def fit_oe(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
     """Output-error fit: least squares on the simulated output (module docstring).
 
-    Parameters and errors as :func:`experiments.arx.fit_arx`.
+    Parameters and errors as :func:`experiments.analysis.arx.fit_arx`.
 
     Examples
     --------

@@ -59,7 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from experiments.checks import is_real, positive
+from experiments.framework.checks import is_real, positive
 
 __all__ = [
     "MODELS",
@@ -617,9 +617,9 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     origin_ratio : float, optional
         Passed to :func:`second_order_parameters`.
     estimator : {"ls", "iv", "oe"}, optional
-        How the model is fitted (:mod:`experiments.estimators`): equation-error least squares
-        (:func:`fit_arx`, default), instrumental variables, or output error. Noise on the
-        angle biases least squares; the other two are consistent.
+        How the model is fitted (:mod:`experiments.analysis.estimators`): equation-error
+        least squares (:func:`fit_arx`, default), instrumental variables, or output error.
+        Noise on the angle biases least squares; the other two are consistent.
 
     Returns
     -------
@@ -640,7 +640,7 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     A mass-spring-damper sampled with a zero-order hold, driven by the seed's perturbation:
 
     >>> import control
-    >>> from experiments.perturbation import random_torque_steps
+    >>> from experiments.analysis.perturbation import random_torque_steps
     >>> J, B, K, T = 3e-3, 0.05, 1.0, 1e-3
     >>> plant = control.sample_system(control.tf([1.0], [J, B, K]), T, method="zoh")
     >>> steps = random_torque_steps(2.0, std=0.1, seed=7, dt=T)
@@ -652,7 +652,7 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     >>> round(so.inertia, 9), round(so.damping, 9), round(so.stiffness, 9)
     (0.003, 0.05, 1.0)
     """
-    from experiments.estimators import ESTIMATORS, fit_model
+    from experiments.analysis.estimators import ESTIMATORS, fit_model
 
     if not (is_real(origin_ratio) and 0.0 <= origin_ratio < 1.0):
         raise ValueError(f"origin_ratio must be a number in [0, 1), got {origin_ratio!r}")

@@ -8,13 +8,13 @@ device) from the seed's perturbation (random torque steps every 0.1 s, standard 
 noise of standard deviation ``noise_rad`` added to the angle. The angle is the plant's exact
 zero-order-hold response at the ``sample_period_s`` record rate (python-control
 ``sample_system(..., "zoh")`` and ``forced_response``), so the only error is the noise's. Per
-estimator (:mod:`experiments.estimators`: ``ls``, ``iv``, ``oe``), noise level, window from the
-first step (the seed's 0.1 s and 1 s) and seed, :func:`experiments.arx.identify` gives the
-continuous poles (model period as ``testbed run sysid``'s default: ``min(10 ms, window / 50)``
-in record periods, 2 ms and 10 ms), and the pole error is the largest relative distance of
-the two identified poles from the true ones (best pairing; a fit with a non-finite pole, e.g.
-at the Nyquist frequency, counts as failed). Seed ``j`` draws both the steps and the noise
-from ``SeedSequence([seed, j])``.
+estimator (:mod:`experiments.analysis.estimators`: ``ls``, ``iv``, ``oe``), noise level,
+window from the first step (the seed's 0.1 s and 1 s) and seed,
+:func:`experiments.analysis.arx.identify` gives the continuous poles (model period as
+``testbed run sysid``'s default: ``min(10 ms, window / 50)`` in record periods, 2 ms and 10 ms),
+and the pole error is the largest relative distance of the two identified poles from the true ones
+(best pairing; a fit with a non-finite pole, e.g. at the Nyquist frequency, counts as failed). Seed
+``j`` draws both the steps and the noise from ``SeedSequence([seed, j])``.
 
 Writes ``summary.json`` (per estimator, window and noise: median, 10th and 90th percentiles
 and the share of failed fits, over the seeds; and the medians at the issue's target condition,
@@ -31,12 +31,13 @@ from pathlib import Path
 import control
 import numpy as np
 
-from experiments.arx import first_step_time, identify
-from experiments.config import param
-from experiments.estimators import ESTIMATORS
-from experiments.perturbation import random_torque_steps
+from experiments.analysis.arx import first_step_time, identify
+from experiments.analysis.estimators import ESTIMATORS
+from experiments.analysis.modes import pole_relative_error
+from experiments.analysis.perturbation import random_torque_steps
+from experiments.framework.config import param
 
-__all__ = ["ArxNoiseStudyConfig", "pole_error", "run_arx_noise_study", "study"]
+__all__ = ["ArxNoiseStudyConfig", "run_arx_noise_study", "study", "summarise"]
 
 
 @dataclass(frozen=True)
@@ -68,17 +69,6 @@ class ArxNoiseStudyConfig:
         return n * self.sample_period_s
 
 
-def pole_error(poles, truth) -> float:
-    """Largest relative distance ``|p - p_true| / |p_true|`` of two poles from two true ones,
-    best pairing; nan when a pole is not finite or there are not two."""
-    poles = np.asarray(poles, dtype=complex)
-    if poles.size != 2 or not np.all(np.isfinite(poles)):
-        return math.nan
-    pairings = ((0, 1), (1, 0))
-    return float(min(max(abs(poles[i] - truth[j]) / abs(truth[j]) for i, j in enumerate(p))
-                     for p in pairings))
-
-
 def study(config: ArxNoiseStudyConfig) -> dict:
     """Every fit of the study: ``{(estimator, window, noise): [error per seed]}``."""
     truth = config.truth()
@@ -107,7 +97,7 @@ def study(config: ArxNoiseStudyConfig) -> dict:
                             idn = identify(t, torque, angle, window_s=(t1, t1 + window),
                                            sample_time_s=config.model_period_s(window),
                                            estimator=estimator)
-                        err = pole_error(idn.continuous_poles, truth)
+                        err = pole_relative_error(np.asarray(idn.continuous_poles), truth)
                     except (ValueError, np.linalg.LinAlgError):
                         err = math.nan
                     errors.setdefault((estimator, window, noise), []).append(err)

@@ -70,7 +70,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import optimize, signal
 
-from experiments.checks import is_real
+from experiments.framework.checks import is_real
 
 __all__ = ["STATUSES", "DEFAULT_RATE_TOLERANCE_PER_S", "LimitCycleVerdict",
            "detect_limit_cycle"]
