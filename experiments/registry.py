@@ -8,6 +8,7 @@ __all__ = ["Experiment", "EXPERIMENTS", "get_experiment"]
 
 
 def _experiments() -> dict[str, Experiment]:
+    from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, run_arx_noise_study
     from experiments.studies.elbow_cocontraction import (
         ElbowCocontractionConfig,
         run_elbow_cocontraction,
@@ -21,6 +22,9 @@ def _experiments() -> dict[str, Experiment]:
     from experiments.studies.virtual_wall import VirtualWallConfig, run_virtual_wall
 
     items = [
+        Experiment("arx-noise-study",
+                   "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
+                   ArxNoiseStudyConfig, run_arx_noise_study),
         Experiment("elbow-cocontraction",
                    "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
                    ElbowCocontractionConfig, run_elbow_cocontraction),
