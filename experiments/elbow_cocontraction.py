@@ -6,7 +6,11 @@ configured tendon law, eccentric reading, integrator and timestep, applies the s
 
 ``effective_stiffness_nm_rad``
     least-squares slope of applied torque against elbow angle over the phase after ``settle_s``
-    (the "gradient of the position" the seed reads off Fig 3);
+    (the "gradient of the position" the seed reads off Fig 3). A dynamic stiffness, not a
+    static one: without a force-length relation (``HillMuscle.force_length``, off in the
+    seed's configuration) the isometric force does not depend on length and the static
+    stiffness is KP at every co-contraction; the slope sees the Hill damper (behind the
+    velocity filter) in series with the tendon at the ramp's frequency (1/6 Hz by default);
 ``peak_excursion_rad``
     largest ``|angle|`` in the phase;
 ``limit_cycle``
@@ -209,7 +213,7 @@ def elbow_trace(preset: ElbowPreset, rec, model=None) -> Trace:
         layout = muscle_act_layout(model, name)
         w1, w2, a = (rec.act[:, layout[k]] for k in ("w1", "w2", "activation"))
         v = pole * (w1 - w2)
-        if m.actdim == 3:
+        if m.actdim == 3 and not m.force_length:
             force = m.max_force_n * a * hill_force_factor(v, m.vmax_m_s, m.hill_af,
                                                           m.eccentric_p, m.eccentric)
         else:

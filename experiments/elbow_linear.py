@@ -28,9 +28,10 @@ import numpy as np
 from experiments.protocols import ElbowProtocol
 from experiments.reference import elbow_rhs
 from humanarm.elbow import ElbowPreset
+from humanarm.hill import force_length_factor
 from humanarm.tendon import tendon_stretch
 
-__all__ = ["elbow_jacobian", "linear_stability"]
+__all__ = ["elbow_jacobian", "linear_stability", "isometric_force_n", "static_stiffness"]
 
 _STATES = [0, 1, 2, 3, 5, 6]   # th, w, w1_f, w2_f, w1_e, w2_e in the reference's state
 
@@ -42,11 +43,32 @@ def _check_seed_mechanisms(preset: ElbowPreset) -> None:
                          "experiments.limb_reference.LimbEquations.linearise")
 
 
+def isometric_force_n(muscle, level: float) -> float:
+    """Tendon force (N) of a muscle held at the reference posture at activation ``level``.
+
+    ``level F_max`` without the force-length relation; with it the root of
+    ``F = level F_max f_L(w1)`` with ``w1 = -stretch(F)`` (the fibre shortens by the tendon's
+    stretch), unique because the right-hand side's value lies in ``[0, level F_max]``.
+    """
+    from scipy.optimize import brentq
+
+    top = level * muscle.max_force_n
+    if not muscle.force_length or top <= 0:
+        return top
+    g, p = muscle.gainprm(), muscle.dynprm()
+
+    def gap(force):
+        w1 = -float(tendon_stretch(force, muscle.tendon, muscle.tendon_k))
+        return force - top * force_length_factor(w1, g[9], p[8])
+
+    return float(brentq(gap, 0.0, top, xtol=1e-12, rtol=1e-14)) if gap(top) > 0 else top
+
+
 def elbow_jacobian(preset: ElbowPreset, level: float, *, eps: float = 1e-7) -> np.ndarray:
     """6x6 Jacobian at the isometric equilibrium with both activations at ``level``."""
     _check_seed_mechanisms(preset)
     m = preset.muscle
-    s = float(tendon_stretch(level * m.max_force_n, m.tendon, m.tendon_k))
+    s = float(tendon_stretch(isometric_force_n(m, level), m.tendon, m.tendon_k))
     y0 = np.array([0.0, 0.0, -s, -s, level, -s, -s, level])
     rhs = elbow_rhs(preset, ElbowProtocol(cocontraction=(level,), torque_amplitude_nm=0.0))
     jac = np.empty((6, 6))
@@ -77,3 +99,18 @@ def linear_stability(preset: ElbowPreset, level: float) -> dict:
         else float(-least.real / abs(least)),
         "euler_max_timestep_s": euler,
     }
+
+
+def static_stiffness(preset: ElbowPreset, level: float) -> float:
+    """Static (zero-frequency) joint stiffness ``1 / G(0)`` of the linearised elbow (N m/rad).
+
+    ``G(s)`` is the transfer function from applied torque to angle at the isometric
+    equilibrium. Without a force-length relation the isometric force does not depend on length,
+    so this is the passive ``KP`` at every co-contraction; with it each muscle adds its
+    force-length slope in series with its tendon (``tests/test_force_length.py`` checks the
+    closed form).
+    """
+    jac = elbow_jacobian(preset, level)
+    b = np.zeros(len(jac))
+    b[1] = 1.0 / preset.inertia_kg_m2
+    return float(1.0 / np.linalg.solve(-jac, b)[0])

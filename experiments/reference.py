@@ -53,7 +53,7 @@ def elbow_rhs(preset: ElbowPreset, protocol: ElbowProtocol):
     p = preset.muscle.dynprm().tolist()
     r, inertia = preset.moment_arm_m, preset.inertia_kg_m2
     kp, bp = preset.stiffness_nm_rad, preset.damping_nms_rad
-    if preset.muscle.actdim != MUSCLE_ACTDIM:
+    if preset.muscle.actdim != MUSCLE_ACTDIM or preset.muscle.force_length:
         return _elbow_rhs_state(preset, protocol)
 
     def rhs(t, y, u):

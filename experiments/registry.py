@@ -28,6 +28,7 @@ def _experiments() -> dict[str, Experiment]:
     from experiments.integrator_study import IntegratorStudyConfig, run_integrator_study
     from experiments.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
     from experiments.onset import OnsetConfig, run_onset
+    from experiments.seed_map import SeedMapConfig, run_seed_map
     from experiments.stability_map import StabilityMapConfig, run_stability_map
     from experiments.sysid import SysidConfig, run_sysid
     from experiments.virtual_wall import VirtualWallConfig, run_virtual_wall
@@ -49,6 +50,10 @@ def _experiments() -> dict[str, Experiment]:
         Experiment("stability-map",
                    "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
                    StabilityMapConfig, run_stability_map),
+        Experiment("seed-map",
+                   "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small "
+                   "amount' of stiffening and a clean RK4 hold, over F_max x k x filter x step",
+                   SeedMapConfig, run_seed_map),
         Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth", SysidConfig, run_sysid),
         Experiment("virtual-wall",
                    "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",

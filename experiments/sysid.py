@@ -151,11 +151,12 @@ import scipy.linalg
 from experiments.arx import first_step_time, identify, second_order_parameters
 from experiments.config import param
 from experiments.perturbation import random_torque_steps
+from experiments.pole_direction import describe_direction
 from experiments.runner import simulate
 from experiments.trace import Trace
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import INTEGRATORS
-from humanarm.limbs import cocontraction_ctrl, limb_ids, limb_model
+from humanarm.limbs import cocontraction_ctrl, default_preset, limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
 from humanarm.tendon import tendon_stretch_scalar
 from phantom import coupling, device
@@ -195,6 +196,10 @@ class SysidConfig:
         (0.0075,), "standard deviation of the torque steps at the base motor shaft (x13.3 at "
         "q1), each in (0, 0.129]; several: one condition per (co-contraction, magnitude)",
         unit="N m")
+    limb_damping_nms_rad: float | None = param(
+        None, "passive damping BP of the splinted joint (auto: the limb preset's; the wrist's "
+        "0.03 is underdamped, about 0.12 and above overdamped: the seed's side, see "
+        "experiments.pole_direction)", unit="N m s/rad", ge=0)
     step_period_s: float = param(0.1, "period of the random torque steps", unit="s", gt=0)
     trials: int = param(10, "trials per condition (co-contraction level and magnitude)", ge=1,
                         le=1000)
@@ -255,6 +260,9 @@ class SysidConfig:
             raise ValueError(f"perturbation_std_nm={shown}: {what} must be in (0, {_STALL_NM}]")
         if len(set(magnitudes)) != len(magnitudes):
             raise ValueError(f"perturbation_std_nm={shown}: values must be distinct")
+        if self.greybox and self.limb_damping_nms_rad is not None:
+            raise ValueError(f"limb_damping_nms_rad={self.limb_damping_nms_rad}: not with "
+                             "greybox=true (the grey-box truth is the limb preset's)")
         if self.limb not in coupling.available_limbs():
             raise ValueError(f"limb={self.limb}: must be one of "
                              f"{', '.join(coupling.available_limbs())}")
@@ -305,9 +313,16 @@ class SysidConfig:
         """This config with the automatic ARX model periods written in."""
         return replace(self, arx_sample_time_s=self.sample_times())
 
+    def limb_preset(self):
+        """The limb's preset, with ``limb_damping_nms_rad`` written in when given."""
+        preset = default_preset(self.limb)
+        if self.limb_damping_nms_rad is None:
+            return preset
+        return replace(preset, damping_nms_rad=self.limb_damping_nms_rad)
+
     def coupled_model(self) -> mujoco.MjModel:
         return coupling.coupled_model(
-            self.limb, pad_stiffness_n_m=self.pad_stiffness_n_m,
+            self.limb, limb_preset=self.limb_preset(), pad_stiffness_n_m=self.pad_stiffness_n_m,
             pad_damping_ns_m=self.pad_damping_ns_m, pad_mass_kg=self.pad_mass_kg,
             integrator=self.integrator, timestep_s=self.timestep_s,
             device_friction_nm=self.device_friction_nm)
@@ -537,7 +552,8 @@ def limb_alone_linearised(config: SysidConfig, level: float):
     Returns ``(model, ids, a, b)``: the compiled limb, its :func:`humanarm.limbs.limb_ids` and
     the discrete-time ``mjd_transitionFD`` matrices.
     """
-    model = limb_model(config.limb, integrator=config.integrator, timestep_s=config.timestep_s)
+    model = limb_model(config.limb, config.limb_preset(), integrator=config.integrator,
+                       timestep_s=config.timestep_s)
     ids = limb_ids(model, config.limb)
     excitation = _excitations(model, level)
     ctrl = np.zeros(model.nu)
@@ -905,6 +921,8 @@ def _second_pole_shift(conditions: list[dict], windows) -> dict | None:
            "truth": {"from": _pairs(truth_lo)[0], "to": _pairs(truth_hi)[0],
                      "modulus_change_1_s": float(abs(truth_hi) - abs(truth_lo)),
                      "real_part_change_1_s": float(truth_hi.real - truth_lo.real)},
+           "direction": describe_direction(_complex(lo["truth_poles"]),
+                                           _complex(hi["truth_poles"])),
            "windows": []}
     for k, w in enumerate(windows):
         m_lo = lo["windows"][k]["pole_2"]["modulus"]["median"]

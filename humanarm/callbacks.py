@@ -43,13 +43,13 @@ import importlib.util
 import mujoco
 
 from humanarm.muscle import (
-    MUSCLE_ACTDIM,
     is_testbed_muscle,
     muscle_act_dot,
     muscle_act_dot_state,
     muscle_act_exact,
     muscle_force,
     muscle_gain_state,
+    uses_state_law,
 )
 
 __all__ = ["BACKENDS", "DEFAULT_BACKEND", "HillMuscleCallbacks", "muscle_act_dyn",
@@ -77,7 +77,7 @@ def muscle_act_dyn(model, data, i: int) -> float:
     dynprm = model.actuator_dynprm[i].tolist()
     length_mt = -float(data.actuator_length[i])
     u = _excitation(model, data, i)
-    if n != MUSCLE_ACTDIM:
+    if uses_state_law(gainprm, dynprm, n):
         x = data.act[adr:adr + n].tolist()
         user = model.actuator_user[i].tolist() if dynprm[6] > 0.0 else (0.0, 0.0, 0.0)
         data.act_dot[adr:adr + n] = muscle_act_dot_state(
@@ -101,7 +101,7 @@ def muscle_act_gain(model, data, i: int) -> float:
     """
     adr = int(model.actuator_actadr[i])
     n = int(model.actuator_actnum[i])
-    if n != MUSCLE_ACTDIM:
+    if uses_state_law(model.actuator_gainprm[i], model.actuator_dynprm[i], n):
         return muscle_gain_state(model.actuator_gainprm[i].tolist(),
                                  model.actuator_dynprm[i].tolist(),
                                  data.act[adr:adr + n].tolist(),

@@ -175,14 +175,15 @@ _LAW_MODULES = ("hill", "tendon", "dynamics", "muscle")
 def _register_laws() -> None:
     """Make the reference's scalar laws callable from numba code (they stay plain Python)."""
     for module, names in (
-            (hill, ("hill_factor",)),
+            (hill, ("hill_factor", "force_length_factor")),
             (tendon, ("tendon_stretch_scalar",)),
             (dynamics, ("filter_derivative", "filter_velocity", "filter_exact_step",
                         "activation_time_constant", "activation_derivative",
                         "activation_exact_step")),
             (muscle, ("muscle_force", "_contractile_length", "muscle_act_dot",
                       "muscle_act_exact", "_clip", "_hill_gain", "srs_contractile_length",
-                      "muscle_gain_state", "muscle_act_dot_state"))):
+                      "muscle_gain_state", "muscle_act_dot_state", "fl_contractile_length",
+                      "uses_state_law"))):
         for name in names:
             register_jitable(getattr(module, name))
 
@@ -261,7 +262,7 @@ if numba is not None:
         out = _act(o, m, d, i, _ACT_DOT)
         length_mt = -_array(d, o[_LENGTH], i + 1, np.float64)[i]
         u = _excitation(o, m, d, i)
-        if x.size != muscle.MUSCLE_ACTDIM:
+        if muscle.uses_state_law(gainprm, dynprm, x.size):
             user = np.zeros(3)
             if dynprm[6] > 0.0:
                 nuser = _scalar(m, o[_NUSER], np.int32)
@@ -291,7 +292,7 @@ if numba is not None:
         if not _is_muscle(o, m, i, gainprm, dynprm):
             return 1.0
         x = _act(o, m, d, i, _ACT)
-        if x.size != muscle.MUSCLE_ACTDIM:
+        if muscle.uses_state_law(gainprm, dynprm, x.size):
             length_mt = -_array(d, o[_LENGTH], i + 1, np.float64)[i]
             return muscle.muscle_gain_state(gainprm, dynprm, x, length_mt)
         return muscle.muscle_force(gainprm, dynprm, x[0], x[1], 1.0)

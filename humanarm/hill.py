@@ -31,6 +31,8 @@ clipped at zero, which is what the actuators use.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -40,6 +42,8 @@ __all__ = [
     "hill_force_factor",
     "hill_factor",
     "eccentric_cubic_coefficient",
+    "force_length",
+    "force_length_factor",
 ]
 
 #: Readings of the seed's shaping parameter ``p``, by name; the value is the code stored in the
@@ -128,3 +132,32 @@ def hill_force_velocity(v, vmax: float, af: float, p: float, reading: str = "pla
 def hill_force_factor(v, vmax: float, af: float, p: float, reading: str = "plateau"):
     """:func:`hill_force_velocity` clipped at zero: a muscle pulls, it never pushes."""
     return np.maximum(hill_force_velocity(v, vmax, af, p, reading), 0.0)
+
+
+def force_length(normalised_length, width):
+    """Active force-length relation ``f_L = exp(-(l - 1)**2 / width)`` (dimensionless).
+
+    ``l = L_fibre / L0`` is the fibre length normalised by the optimal fibre length; ``width``
+    is the shape factor ``gamma`` of Thelen (2003, J Biomech Eng 125:70, eq. 4: ``gamma = 0.45``),
+    a Gaussian fit of the Gordon-Huxley-Julian active curve. ``f_L(1) = 1``; it halves at
+    ``l = 1 +- sqrt(gamma ln 2)``. Its slope ``-2 (l - 1) / gamma f_L`` is positive on the
+    ascending limb (``l < 1``), where a stretched muscle pulls harder: a static stiffness.
+    """
+    x = np.asarray(normalised_length, dtype=float) - 1.0
+    out = np.exp(-x * x / width)
+    return out if np.ndim(out) else float(out)
+
+
+def force_length_factor(w1: float, width_m2: float, offset_m: float) -> float:
+    """Scalar core of :func:`force_length` as the muscle uses it (numba-compilable).
+
+    ``w1`` is the contractile length relative to the reference posture as the seed's velocity
+    filter holds it (its first lag, m); ``offset_m = (1 - l_ref) L0`` is how far the fibre sits
+    below its optimum at the reference posture and ``width_m2 = gamma L0**2``, so that
+    ``l - 1 = (w1 - offset_m) / L0``. ``width_m2 <= 0`` switches the relation off (factor 1),
+    which is the seed's configuration.
+    """
+    if width_m2 <= 0.0:
+        return 1.0
+    x = w1 - offset_m
+    return math.exp(-x * x / width_m2)

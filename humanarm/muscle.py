@@ -45,6 +45,23 @@ Mechanisms, each switchable from :class:`HillMuscle` and stored in the compiled 
     relaxes once it stops. Seen through the tendon, the short-range force relaxes with
     ``tau_adapt (1 + a k_srs / k_t)``.
 
+(d) an active force-length relation (``force_length``), off in the seed's configuration:
+    the Hill gain is multiplied by Thelen's (2003) Gaussian
+    (:func:`humanarm.hill.force_length_factor`) of the contractile length itself,
+    ``l = l_ref + L_ce / L0``::
+
+        F = a G_hill f_L(L_ce),     L_ce = L_mt - stretch(F)       (solved together)
+
+    As with SRS the loop through the tendon is solved exactly inside the pure force function
+    (:func:`fl_contractile_length`), not lagged: the filter's lagged length (``w1``, 0.13 s
+    behind at the seed's 5 rad/s) makes a lagged spring, and with a physiological tendon that
+    negative damping destabilised the elbow at co-contraction 0.5 (measured). ``F - a G f_L(L_mt
+    - stretch(F))`` is increasing in ``F`` on the ascending limb, where the root is unique; a
+    bracketing Newton-bisection finds it. Without the relation the model's force at rest does
+    not depend on length, so its static stiffness is the passive KP at every co-contraction;
+    with it, on the ascending limb (``l_ref < 1``), each muscle adds its force-length slope
+    ``a F_max f_L'(l) / L0`` in series with its tendon. Not combined with SRS.
+
 (c) reflexes (``stretch_reflex``, ``gto``) with a neural delay. The neural signal::
 
         s = u (g_len L_mt + g_vel L_mt') - g_gto F / F_max
@@ -88,6 +105,7 @@ gainprm[5]     SRS stiffness ``k_srs`` at full activation (N/m); 0: SRS off
 gainprm[6]     SRS yield stretch ``delta`` (m)
 gainprm[7]     SRS reference adaptation time constant ``tau_adapt`` (s)
 gainprm[8]     SRS slip time constant ``tau_slip`` beyond the yield (s)
+gainprm[9]     force-length width ``gamma L0**2`` (m^2); 0: force-length off (the seed)
 dynprm[0]      velocity-filter double pole (rad/s)
 dynprm[1]      activation time constant (s)
 dynprm[2]      deactivation time constant (s)
@@ -96,13 +114,14 @@ dynprm[4]      tendon stiffness ``k`` (N/m or N/m^4)
 dynprm[5]      act update code (:data:`humanarm.dynamics.ACT_UPDATES`)
 dynprm[6]      number ``n`` of lags of the reflex delay; 0: reflexes off
 dynprm[7]      reflex delay ``tau_d`` (s)
+dynprm[8]      force-length offset ``(1 - l_ref) L0`` (m) of the reference posture
 dynprm[9]      :data:`MUSCLE_TAG`, which marks the actuator as a testbed muscle
 user[0]        stretch-reflex length gain ``g_len`` (excitation per metre per unit ``u``)
 user[1]        stretch-reflex velocity gain ``g_vel`` (excitation per m/s per unit ``u``)
 user[2]        Golgi tendon organ gain ``g_gto`` (excitation per unit ``F / F_max``)
 =============  ==========================================================================
 
-``gainprm[9]`` and ``dynprm[8]`` are free. The ``user`` entries are read only when reflexes are
+The ``user`` entries are read only when reflexes are
 on; a model with reflexes must declare ``nuser_actuator >= 3`` (the testbed's limb models do).
 """
 
@@ -123,7 +142,7 @@ from humanarm.dynamics import (
     filter_pole,
     filter_velocity,
 )
-from humanarm.hill import ECCENTRIC_READINGS, hill_factor
+from humanarm.hill import ECCENTRIC_READINGS, force_length_factor, hill_factor
 from humanarm.tendon import TENDON_LAWS, tendon_stretch_scalar
 
 __all__ = [
@@ -137,10 +156,12 @@ __all__ = [
     "muscle_act_exact",
     "muscle_gain_state",
     "srs_contractile_length",
+    "fl_contractile_length",
     "muscle_force_state",
     "muscle_act_dot_state",
     "act_layout",
     "muscle_actdim",
+    "uses_state_law",
     "muscle_act_layout",
     "muscle_mechanisms",
     "is_testbed_muscle",
@@ -176,7 +197,10 @@ class HillMuscle:
     * stretch reflex: ``g_len = stretch_gain / L0`` (excitation per unit fibre strain, per
       unit background excitation), ``g_vel = stretch_velocity_gain_s / L0``;
     * Golgi tendon organ: ``gto_gain`` (excitation per unit ``F / F_max``);
-    * both reflexes: delay ``reflex_delay_s`` as ``reflex_lags`` first-order lags.
+    * both reflexes: delay ``reflex_delay_s`` as ``reflex_lags`` first-order lags;
+    * force-length (``force_length``): Thelen's (2003) shape factor ``fl_width`` (gamma, 0.45)
+      and the normalised fibre length at the reference posture, ``fl_rest_length`` (a testbed
+      choice: 0.9, on the ascending limb, where the relation gives a positive stiffness).
     """
 
     max_force_n: float = 5000.0
@@ -203,12 +227,15 @@ class HillMuscle:
     gto_gain: float = 0.5
     reflex_delay_s: float = 0.025
     reflex_lags: int = 4
+    force_length: bool = False
+    fl_width: float = 0.45
+    fl_rest_length: float = 0.9
 
     def __post_init__(self):
         for name in ("max_force_n", "vmax_m_s", "hill_af", "eccentric_p", "filter_cutoff_rad_s",
                      "tau_act_s", "tau_deact_s", "tendon_k", "optimal_fibre_length_m",
                      "srs_gamma", "srs_yield_strain", "srs_adapt_s", "srs_slip_s",
-                     "reflex_delay_s"):
+                     "reflex_delay_s", "fl_width", "fl_rest_length"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name}={value!r}: must be a finite number > 0")
@@ -216,7 +243,7 @@ class HillMuscle:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name}={value!r}: must be a finite number >= 0")
-        for name in ("srs", "stretch_reflex", "gto"):
+        for name in ("srs", "stretch_reflex", "gto", "force_length"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name}={getattr(self, name)!r}: must be True or False")
         if (isinstance(self.reflex_lags, bool) or not isinstance(self.reflex_lags, int)
@@ -226,9 +253,13 @@ class HillMuscle:
                               ("act_update", ACT_UPDATES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r}: allowed {sorted(allowed)}")
-        if self.act_update == "exact" and (self.srs or self.reflexes):
+        if self.act_update == "exact" and (self.srs or self.reflexes or self.force_length):
             raise ValueError("act_update='exact' is implemented for the seed's mechanisms only;"
-                             " switch srs, stretch_reflex and gto off or use 'explicit'")
+                             " switch srs, stretch_reflex, gto and force_length off or use "
+                             "'explicit'")
+        if self.srs and self.force_length:
+            raise ValueError("srs=True with force_length=True: not implemented together; "
+                             "switch one off")
 
     @property
     def reflexes(self) -> bool:
@@ -262,6 +293,8 @@ class HillMuscle:
         if self.srs:
             g[5:9] = (self.srs_stiffness_n_m, self.srs_yield_m, self.srs_adapt_s,
                       self.srs_slip_s)
+        if self.force_length:
+            g[9] = self.fl_width * self.optimal_fibre_length_m**2
         return g
 
     def dynprm(self) -> np.ndarray:
@@ -270,6 +303,8 @@ class HillMuscle:
                  TENDON_LAWS[self.tendon], self.tendon_k, ACT_UPDATES[self.act_update])
         if self.reflexes:
             d[6:8] = (self.reflex_lags, self.reflex_delay_s)
+        if self.force_length:
+            d[8] = (1.0 - self.fl_rest_length) * self.optimal_fibre_length_m
         d[9] = MUSCLE_TAG
         return d
 
@@ -329,6 +364,13 @@ def act_layout(gainprm, dynprm) -> dict[str, int]:
     names += [f"reflex_{k + 1}" for k in range(int(dynprm[6]))]
     names.append("activation")
     return {name: k for k, name in enumerate(names)}
+
+
+def uses_state_law(gainprm, dynprm, actnum: int) -> bool:
+    """Whether a muscle needs the general law (:func:`muscle_gain_state`,
+    :func:`muscle_act_dot_state`) rather than the seed's three-state arithmetic: more act
+    states than three, or the force-length relation on (``gainprm[9] > 0``)."""
+    return actnum != MUSCLE_ACTDIM or gainprm[9] > 0.0
 
 
 def muscle_actdim(gainprm, dynprm) -> int:
@@ -393,10 +435,47 @@ def srs_contractile_length(gainprm, dynprm, hill_gain: float, a: float, length_m
     return length_mt - tendon_stretch_scalar(force, law, k_t)
 
 
+def fl_contractile_length(gainprm, dynprm, hill_gain: float, a: float,
+                          length_mt: float) -> float:
+    """Contractile length ``L_ce`` where the tendon carries ``a G_hill f_L(L_ce)``.
+
+    Solves ``F = a G_hill f_L(L_mt - stretch(F))`` (module docstring, (d)) on ``[0, a G_hill]``
+    (``f_L <= 1``) by Newton steps kept inside a shrinking bracket, as
+    :func:`srs_contractile_length`.
+    """
+    width, offset = gainprm[9], dynprm[8]
+    law, k_t = int(dynprm[3]), dynprm[4]
+    top = a * hill_gain
+    if top <= 0.0:
+        return length_mt
+    lo, hi = 0.0, top
+    force = top
+    for _ in range(100):
+        stretch = tendon_stretch_scalar(force, law, k_t)
+        l_ce = length_mt - stretch
+        fl = force_length_factor(l_ce, width, offset)
+        phi = force - top * fl
+        if phi > 0.0:
+            hi = force
+        else:
+            lo = force
+        if force > 0.0:
+            dstretch = 1.0 / k_t if law == 0 else stretch / (4.0 * force)
+            slope = 1.0 - top * fl * 2.0 * (l_ce - offset) / width * dstretch
+        else:
+            slope = 1.0
+        step = force - phi / slope if slope > 0.0 else -1.0
+        force = step if lo < step < hi else 0.5 * (lo + hi)
+        if hi - lo <= 1e-13 * max(hi, 1.0):
+            break
+    return length_mt - tendon_stretch_scalar(force, law, k_t)
+
+
 def muscle_gain_state(gainprm, dynprm, x, length_mt: float = 0.0) -> float:
     """Force per unit activation (N), MuJoCo's gain, from the act vector ``x`` of any layout.
 
-    ``length_mt`` (the muscle-tendon lengthening, m) matters only with SRS on.
+    ``length_mt`` (the muscle-tendon lengthening, m) matters only with SRS or the force-length
+    relation on.
     """
     gain = _hill_gain(gainprm, dynprm, x)
     if gainprm[5] > 0.0:
@@ -404,6 +483,9 @@ def muscle_gain_state(gainprm, dynprm, x, length_mt: float = 0.0) -> float:
         l_ce = srs_contractile_length(gainprm, dynprm, gain, a, length_mt, x[2])
         delta = gainprm[6]
         gain = max(gain + gainprm[5] * _clip(l_ce - x[2], -delta, delta), 0.0)
+    elif gainprm[9] > 0.0:
+        l_ce = fl_contractile_length(gainprm, dynprm, gain, x[len(x) - 1], length_mt)
+        gain = gain * force_length_factor(l_ce, gainprm[9], dynprm[8])
     return gain
 
 

@@ -1,0 +1,491 @@
+"""Where each of the seed's statements about its elbow (Fig 3, Fig 4) holds.
+
+``testbed run seed-map`` maps, over muscle strength ``F_max`` x quartic tendon ``k`` x the
+velocity filter's cut-off x the integrator and its step, four statements of the seed:
+
+``fig3_cycle``
+    Fig 3 (linear tendon): "at high levels of co-contraction a high frequency limit cycle is
+    induced" under the seed's explicit Euler at ``seed_timestep_s``: the step's spectral radius
+    exceeds 1 at full co-contraction and not at 0 and 0.5.
+``fig4_suppressed``
+    Fig 4: "the non-linear tendon suppresses the limit cycle": with the quartic tendon the
+    continuous linearisation is stable and the Euler step's spectral radius is below 1 at every
+    level.
+``small_stiffening``
+    "the stiffness does increase by a small amount" (linear tendon, co-contraction 0.5), read as
+    a stiffening ratio ``K(0.5) / K(0)`` of at most ``small_stiffening_max``; and for Fig 4
+    "results are similar ... with possibly slightly more change in stiffness": the quartic
+    tendon's ratio within a factor ``similar_max`` of the linear tendon's (the seed's
+    "possibly" does not make "more" a claim).
+``rk4_clean``
+    the suspected artefact is the integrator's: both tendons' linearisations are stable at every
+    level and RK4 at ``rk4_timestep_s`` has spectral radius below 1.
+
+Linear theory. At each point the elbow is linearised at its isometric equilibrium per level
+(:func:`experiments.elbow_linear.elbow_jacobian`, activation held), ``x' = A x + b T``. The
+integrators are applied to ``A`` as MuJoCo applies them:
+
+* MuJoCo's ``euler``: act states by explicit Euler, the joint velocity with the joint damping
+  implicit, the position from the new velocity (semi-implicit)::
+
+      v+ = v + h J / (J + h BP) (A_v x),   act+ = act + h (A_act x),   th+ = th + h v+
+
+  an exact linear map ``Phi_E(h)``, whose spectral radius decides;
+* ``rk4``: the classical method on the whole state, ``Phi = R(hA)`` with
+  ``R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24``, so its eigenvalues are ``R(h lambda)``.
+
+Both maps are checked against MuJoCo's own one-step Jacobian (centred differences of
+``mj_step`` with the testbed's callbacks, :func:`mujoco_transition`) at the sampled points.
+
+Stiffness. The seed reads stiffness off the slope of torque against angle during a ramp. Here it
+is the least-squares slope of the applied torque against the linear model's periodic response to
+the protocol's triangle (period ``ramp_period_s``), fitted over the same window as the
+experiment's (after ``settle_s`` in the phase), computed exactly by Fourier series. The model has
+no force-length relation, so its static stiffness is KP at every level: what the slope sees is
+the Hill damper (force-velocity slope ``F_act f'(0)``, behind the velocity filter) in series with
+the tendon, at the ramp's 0.17 Hz.
+
+Simulation. At ``samples`` (``F_max:k:cutoff``) the elbow experiment
+(:mod:`experiments.elbow_cocontraction`) is run with both tendons under Euler at the seed's step
+and RK4 at ``rk4_timestep_s``; its per-phase verdicts and stiffness are set against the
+prediction.
+
+Default set. Among the grid points where every statement holds the run picks the one with the
+smallest filter cut-off (the seed's 5 rad/s is the reference), then the strength nearest
+(logarithmically) the physiological ``physiological_strength_n``, then the middle (in ``log
+k``) of the feasible k at that strength; or it reports that none holds, with the numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from experiments.config import param
+from experiments.elbow_linear import elbow_jacobian
+from experiments.protocols import triangle_wave
+from humanarm.elbow import ElbowPreset
+
+__all__ = ["SeedMapConfig", "STATEMENTS", "euler_map", "rk4_map", "spectral_radius",
+           "effective_stiffness", "point_theory", "seed_map", "choose_default",
+           "mujoco_transition", "run_seed_map"]
+
+#: The seed's statements the map checks, in order.
+STATEMENTS = ("fig3_cycle", "fig4_suppressed", "small_stiffening", "rk4_clean")
+_LEVELS = (0.0, 0.5, 1.0)
+
+
+def _parse_sample(text: str) -> tuple[float, float, float]:
+    parts = text.split(":")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(np.isfinite(v) and v > 0 for v in values):
+        raise ValueError(f"samples={text}: must be F_max:k:cutoff, three numbers > 0 "
+                         "(N, N/m^4, rad/s), e.g. 5000:128:5")
+    return values
+
+
+@dataclass(frozen=True)
+class SeedMapConfig:
+    """Parameters of the seed map (SI units); the elbow's are Table 1's."""
+
+    strengths_n: tuple[float, ...] = param(
+        tuple(float(f"{x:.3g}") for x in np.logspace(2, 4, 21)),
+        "muscle strengths F_max", unit="N", gt=0)
+    quartic_k: tuple[float, ...] = param(
+        tuple(float(f"{x:.3g}") for x in np.logspace(0, 8, 17)),
+        "quartic tendon constants k", unit="N/m^4", gt=0)
+    filter_cutoffs_rad_s: tuple[float, ...] = param((5.0, 10.0, 20.0, 50.0),
+                                                    "velocity-filter -3 dB cut-offs",
+                                                    unit="rad/s", gt=0)
+    timesteps_s: tuple[float, ...] = param((0.001, 0.002, 0.005, 0.0065, 0.008, 0.01, 0.015,
+                                            0.02), "integrator steps mapped", unit="s", gt=0,
+                                           le=0.05)
+    seed_timestep_s: float = param(0.01, "the seed's explicit-Euler step (Fig 3, Fig 4)",
+                                   unit="s", gt=0, le=0.05)
+    rk4_timestep_s: float = param(0.01, "RK4 step of the rk4_clean statement", unit="s", gt=0,
+                                  le=0.05)
+    small_stiffening_max: float = param(2.0, "largest K(0.5)/K(0) read as 'a small amount'",
+                                        gt=1)
+    similar_max: float = param(1.5, "largest factor between the quartic and linear "
+                               "stiffening ratios read as 'similar ... slightly more'", gt=1)
+    physiological_strength_n: float = param(1500.0, "strength the default set is chosen "
+                                            "nearest", unit="N", gt=0)
+    linear_tendon_k: float = param(2000.0, "linear tendon stiffness (Table 1)", unit="N/m",
+                                   gt=0)
+    ramp_period_s: float = param(6.0, "period of the torque triangle", unit="s", gt=0)
+    phase_duration_s: float = param(6.0, "duration of each phase", unit="s", gt=0)
+    settle_s: float = param(2.0, "start of each phase left out of the stiffness fit",
+                            unit="s", ge=0)
+    samples: tuple[str, ...] = param(
+        ("5000:128:5", "5000:32:5", "5000:128:10", "1500:128:5", "3400:128:5"),
+        "points simulated to confirm the theory, F_max:k:cutoff (the chosen default is added)")
+    simulate: bool = param(True, "run the sampled simulations")
+
+    def __post_init__(self):
+        for text in self.samples:
+            _parse_sample(text)
+        if self.settle_s >= self.phase_duration_s:
+            raise ValueError(f"settle_s={self.settle_s}: must be < phase_duration_s="
+                             f"{self.phase_duration_s}")
+        for name in ("seed_timestep_s", "rk4_timestep_s"):
+            if getattr(self, name) not in self.timesteps_s:
+                raise ValueError(f"{name}={getattr(self, name)}: must be one of timesteps_s "
+                                 f"({', '.join(map(str, self.timesteps_s))})")
+
+    def preset(self, strength_n: float, tendon: str, k: float, cutoff: float) -> ElbowPreset:
+        return ElbowPreset().with_muscle(
+            max_force_n=strength_n, tendon=tendon,
+            tendon_k=self.linear_tendon_k if tendon == "linear" else k,
+            filter_cutoff_rad_s=cutoff)
+
+
+# --- integrators applied to the linearisation --------------------------------------------------
+
+def euler_map(jac: np.ndarray, h: float, inertia: float, damping: float) -> np.ndarray:
+    """One step of MuJoCo's Euler on ``x' = jac x`` (states ``[th, w, act...]``, module
+    docstring): explicit act, implicit joint damping, position from the new velocity."""
+    n = jac.shape[0]
+    eye = np.eye(n)
+    phi = eye + h * jac
+    phi[1] = eye[1] + h * inertia / (inertia + h * damping) * jac[1]
+    phi[0] = eye[0] + h * phi[1]
+    return phi
+
+
+def rk4_map(jac: np.ndarray, h: float) -> np.ndarray:
+    """One classical RK4 step on ``x' = jac x``: ``R(h jac)``."""
+    z = h * jac
+    z2 = z @ z
+    return np.eye(len(z)) + z + z2 / 2 + z2 @ z / 6 + z2 @ z2 / 24
+
+
+def spectral_radius(phi: np.ndarray, h: float) -> tuple[float, float]:
+    """``(rho, frequency_hz)`` of the discrete map's largest eigenvalue."""
+    ev = np.linalg.eigvals(phi)
+    i = int(np.argmax(np.abs(ev)))
+    return float(abs(ev[i])), float(abs(np.angle(ev[i])) / (2 * np.pi * h))
+
+
+# --- stiffness seen by the ramp --------------------------------------------------------------
+
+def effective_stiffness(jac: np.ndarray, inertia: float, *, period_s: float, window_s: tuple,
+                        n: int = 1024) -> float:
+    """Slope of torque against the linear model's periodic angle over ``window_s`` (N m/rad).
+
+    The triangle torque (unit amplitude, the protocol's shape) is expanded in its Fourier series
+    on ``n`` points; each harmonic goes through ``G(jw) = e_th (jw I - jac)^-1 e_w / J``. ``nan``
+    when the linearisation is unstable (no periodic response).
+    """
+    if np.max(np.linalg.eigvals(jac).real) >= 0:
+        return float("nan")
+    t = np.arange(n) * period_s / n
+    torque = -triangle_wave(t, period_s)
+    spec = np.fft.rfft(torque)
+    w = 2 * np.pi * np.fft.rfftfreq(n, period_s / n)
+    m = len(jac)
+    b = np.zeros(m)
+    b[1] = 1.0 / inertia
+    resolvent = 1j * w[:, None, None] * np.eye(m) - jac[None]
+    g = np.linalg.solve(resolvent, np.broadcast_to(b, (len(w), m))[..., None])[:, 0, 0]
+    angle = np.fft.irfft(spec * g, n)
+    keep = (t >= window_s[0]) & (t < window_s[1])
+    return float(np.polyfit(angle[keep], torque[keep], 1)[0])
+
+
+def point_theory(config: SeedMapConfig, strength_n: float, tendon: str, k: float,
+                 cutoff: float) -> dict:
+    """Per level: continuous eigenvalues, effective stiffness, Euler and RK4 spectral radii."""
+    preset = config.preset(strength_n, tendon, k, cutoff)
+    window = (config.settle_s % config.ramp_period_s,
+              config.phase_duration_s % config.ramp_period_s or config.ramp_period_s)
+    out = {}
+    for level in _LEVELS:
+        jac = elbow_jacobian(preset, level)
+        ev = np.linalg.eigvals(jac)
+        real = ev[np.abs(ev.imag) <= 1e-9].real
+        row = {"max_real_1_s": float(ev.real.max()),
+               "fast_real_1_s": float(real.min()) if real.size else None,
+               "stiffness_nm_rad": effective_stiffness(jac, preset.inertia_kg_m2,
+                                                       period_s=config.ramp_period_s,
+                                                       window_s=window)}
+        for name, make in (("euler", lambda h, j=jac: euler_map(
+                j, h, preset.inertia_kg_m2, preset.damping_nms_rad)),
+                           ("rk4", lambda h, j=jac: rk4_map(j, h))):
+            radii = [spectral_radius(make(h), h) for h in config.timesteps_s]
+            row[f"{name}_rho"] = [r for r, _ in radii]
+            row[f"{name}_hz"] = [f for _, f in radii]
+        out[level] = row
+    return out
+
+
+def _statements(config: SeedMapConfig, lin: dict, quart: dict) -> dict:
+    """The four statements (module docstring) from the theory of both tendons at one point."""
+    hs = list(config.timesteps_s)
+    ie, ir = hs.index(config.seed_timestep_s), hs.index(config.rk4_timestep_s)
+    k_lin = lin[0.5]["stiffness_nm_rad"] / lin[0.0]["stiffness_nm_rad"]
+    k_q = quart[0.5]["stiffness_nm_rad"] / quart[0.0]["stiffness_nm_rad"]
+    stable = all(t[lv]["max_real_1_s"] < 0 for t in (lin, quart) for lv in _LEVELS)
+    return {
+        "fig3_cycle": bool(lin[1.0]["euler_rho"][ie] > 1 and lin[0.5]["euler_rho"][ie] <= 1
+                           and lin[0.0]["euler_rho"][ie] <= 1),
+        "fig4_suppressed": bool(all(quart[lv]["max_real_1_s"] < 0
+                                    and quart[lv]["euler_rho"][ie] <= 1 for lv in _LEVELS)),
+        "small_stiffening": bool(k_lin <= config.small_stiffening_max
+                                 and abs(np.log(k_q / k_lin)) <= np.log(config.similar_max)),
+        "rk4_clean": bool(stable and all(t[lv]["rk4_rho"][ir] <= 1 for t in (lin, quart)
+                                         for lv in _LEVELS)),
+        "stiffening_linear": float(k_lin),
+        "stiffening_quartic": float(k_q),
+        "stiffening_linear_full": float(lin[1.0]["stiffness_nm_rad"]
+                                        / lin[0.0]["stiffness_nm_rad"]),
+    }
+
+
+def seed_map(config: SeedMapConfig, *, progress: bool = False) -> dict:
+    """The theory over the whole grid: arrays indexed ``[cutoff, strength, k]``.
+
+    Returns a dict of numpy arrays: each statement (bool), ``all`` (bool), the two stiffening
+    ratios, the linear tendon's Euler step limits at levels 0.5 and 1 (largest mapped step with
+    spectral radius <= 1, by bisection on the map), and the quartic tendon's largest real part
+    at full co-contraction.
+    """
+    shape = (len(config.filter_cutoffs_rad_s), len(config.strengths_n), len(config.quartic_k))
+    out = {s: np.zeros(shape, bool) for s in STATEMENTS}
+    out.update(stiffening_linear=np.zeros(shape), stiffening_quartic=np.zeros(shape),
+               stiffening_linear_full=np.zeros(shape),
+               quartic_max_real_1_s=np.zeros(shape),
+               linear_euler_limit_s=np.zeros(shape[:2] + (2,)),
+               linear_fast_real_1_s=np.zeros(shape[:2]))
+    for ic, cutoff in enumerate(config.filter_cutoffs_rad_s):
+        for i_f, strength in enumerate(config.strengths_n):
+            lin = point_theory(config, strength, "linear", 0.0, cutoff)
+            preset = config.preset(strength, "linear", 0.0, cutoff)
+            for j, level in enumerate((0.5, 1.0)):
+                out["linear_euler_limit_s"][ic, i_f, j] = euler_limit(preset, level)
+            out["linear_fast_real_1_s"][ic, i_f] = lin[1.0]["fast_real_1_s"]
+            for ik, k in enumerate(config.quartic_k):
+                quart = point_theory(config, strength, "quartic", k, cutoff)
+                st = _statements(config, lin, quart)
+                for key, value in st.items():
+                    out[key][ic, i_f, ik] = value
+                out["quartic_max_real_1_s"][ic, i_f, ik] = quart[1.0]["max_real_1_s"]
+            if progress:
+                print(f"seed-map: cutoff {cutoff} rad/s, F_max {strength} N", flush=True)
+    out["all"] = np.logical_and.reduce([out[s] for s in STATEMENTS])
+    return out
+
+
+def euler_limit(preset: ElbowPreset, level: float, *, h_max: float = 0.1) -> float:
+    """Largest step of MuJoCo's Euler with spectral radius <= 1 at ``level`` (s), by bisection.
+
+    Taken as the first crossing from small steps; ``h_max`` when none below it.
+    """
+    jac = elbow_jacobian(preset, level)
+
+    def rho(h):
+        return spectral_radius(euler_map(jac, h, preset.inertia_kg_m2,
+                                         preset.damping_nms_rad), h)[0]
+
+    hs = np.geomspace(1e-4, h_max, 60)
+    bad = [h for h in hs if rho(h) > 1]
+    if not bad:
+        return h_max
+    hi = bad[0]
+    lo = hs[max(0, int(np.searchsorted(hs, hi)) - 1)]
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if rho(mid) <= 1 else (lo, mid)
+    return float(lo)
+
+
+def choose_default(config: SeedMapConfig, grid: dict) -> dict | None:
+    """The default set (module docstring) or ``None`` when no grid point has every statement."""
+    ok = grid["all"]
+    if not ok.any():
+        return None
+    ic = int(np.argmax(ok.any(axis=(1, 2))))
+    strengths = np.asarray(config.strengths_n)
+    feasible_f = np.flatnonzero(ok[ic].any(axis=1))
+    i_f = int(feasible_f[np.argmin(np.abs(np.log(strengths[feasible_f])
+                                          - np.log(config.physiological_strength_n)))])
+    ks = np.flatnonzero(ok[ic, i_f])
+    ik = int(ks[len(ks) // 2])
+    return {"filter_cutoff_rad_s": config.filter_cutoffs_rad_s[ic],
+            "muscle_strength_n": config.strengths_n[i_f],
+            "quartic_tendon_k": config.quartic_k[ik],
+            "feasible_k": [config.quartic_k[i] for i in ks],
+            "index": [ic, i_f, ik]}
+
+
+# --- MuJoCo's own transition Jacobian ----------------------------------------------------------
+
+def mujoco_transition(preset: ElbowPreset, level: float, integrator: str,
+                      timestep_s: float, *, eps: float = 1e-7) -> np.ndarray:
+    """MuJoCo's one-step Jacobian at the isometric equilibrium, by centred differences of
+    ``mj_step`` with the testbed's callbacks, reduced to ``[th, w, w1_f, w2_f, w1_e, w2_e]``
+    (activation is decoupled from them). ``mjd_transitionFD`` would do the same but refuses
+    RK4."""
+    import mujoco
+
+    from experiments.elbow_linear import isometric_force_n
+    from humanarm.callbacks import HillMuscleCallbacks
+    from humanarm.elbow import elbow_model
+    from humanarm.muscle import muscle_act_layout
+    from humanarm.tendon import tendon_stretch
+
+    model = elbow_model(preset, integrator=integrator, timestep_s=timestep_s)
+    base = mujoco.MjData(model)
+    m = preset.muscle
+    s = float(tendon_stretch(isometric_force_n(m, level), m.tendon, m.tendon_k))
+    act_keep = []
+    for name in ("flexor", "extensor"):
+        lay = muscle_act_layout(model, name)
+        base.act[lay["w1"]] = base.act[lay["w2"]] = -s
+        base.act[lay["activation"]] = level
+        act_keep += [lay["w1"], lay["w2"]]
+    base.ctrl[:] = [0.0, level, level]
+
+    def state(d):
+        return np.concatenate([d.qpos, d.qvel, d.act[act_keep]])
+
+    def step_from(x):
+        d = mujoco.MjData(model)
+        mujoco.mj_copyData(d, model, base)
+        d.qpos[:], d.qvel[:] = x[:1], x[1:2]
+        d.act[act_keep] = x[2:]
+        mujoco.mj_step(model, d)
+        return state(d)
+
+    x0 = state(base)
+    out = np.empty((len(x0), len(x0)))
+    with HillMuscleCallbacks():
+        for j in range(len(x0)):
+            e = np.zeros(len(x0))
+            e[j] = eps * max(1.0, abs(x0[j]))
+            out[:, j] = (step_from(x0 + e) - step_from(x0 - e)) / (2 * e[j])
+    return out
+
+
+# --- simulation at sampled points ----------------------------------------------------------------
+
+def _simulate_sample(config: SeedMapConfig, strength, k, cutoff) -> dict:
+    from experiments.elbow_cocontraction import (
+        ElbowCocontractionConfig,
+        analyse_phases,
+        simulate_elbow,
+    )
+    out = {}
+    for tendon in ("linear", "quartic"):
+        for integrator, h in (("euler", config.seed_timestep_s), ("rk4", config.rk4_timestep_s)):
+            cfg = ElbowCocontractionConfig(
+                tendon=tendon, integrator=integrator, timestep_s=h, muscle_strength_n=strength,
+                quartic_tendon_k=k, filter_cutoff_rad_s=cutoff,
+                linear_tendon_k=config.linear_tendon_k, phase_duration_s=config.phase_duration_s,
+                ramp_period_s=config.ramp_period_s, settle_s=config.settle_s,
+                sample_rate_hz=min(1000.0, 1.0 / h))
+            run = simulate_elbow(cfg)
+            phases = analyse_phases(cfg, run.trace, run.diverged_at_s)
+            out[f"{tendon}_{integrator}"] = {
+                "status": run.status,
+                "verdicts": [p["verdict"] for p in phases],
+                "stiffness_nm_rad": [p.get("effective_stiffness_nm_rad") for p in phases],
+                "peak_excursion_rad": [p.get("peak_excursion_rad") for p in phases],
+                "max_abs_angle_rad": float(np.max(np.abs(run.trace["angle"]))),
+            }
+    return out
+
+
+def _predicted_verdicts(lin_or_q: dict, h_index: int, key: str) -> list[str]:
+    out = []
+    for lv in _LEVELS:
+        row = lin_or_q[lv]
+        unstable = row["max_real_1_s"] > 0 or row[key][h_index] > 1
+        out.append("oscillates" if unstable else "stable")
+    return out
+
+
+def sample_report(config: SeedMapConfig, strength, k, cutoff) -> dict:
+    """Theory, MuJoCo's transition Jacobian and (optionally) simulation at one point."""
+    hs = list(config.timesteps_s)
+    ie, ir = hs.index(config.seed_timestep_s), hs.index(config.rk4_timestep_s)
+    lin = point_theory(config, strength, "linear", k, cutoff)
+    quart = point_theory(config, strength, "quartic", k, cutoff)
+    rep = {"muscle_strength_n": strength, "quartic_tendon_k": k, "filter_cutoff_rad_s": cutoff,
+           "statements": _statements(config, lin, quart), "theory": {}, "mujoco_check": {}}
+    for tendon, th in (("linear", lin), ("quartic", quart)):
+        preset = config.preset(strength, tendon, k, cutoff)
+        rep["theory"][tendon] = {
+            "stiffness_nm_rad": [th[lv]["stiffness_nm_rad"] for lv in _LEVELS],
+            "max_real_1_s": [th[lv]["max_real_1_s"] for lv in _LEVELS],
+            "euler_rho": [th[lv]["euler_rho"][ie] for lv in _LEVELS],
+            "euler_hz": [th[lv]["euler_hz"][ie] for lv in _LEVELS],
+            "rk4_rho": [th[lv]["rk4_rho"][ir] for lv in _LEVELS],
+            "predicted_euler": _predicted_verdicts(th, ie, "euler_rho"),
+            "predicted_rk4": _predicted_verdicts(th, ir, "rk4_rho"),
+            "euler_limit_s_at_1": euler_limit(preset, 1.0),
+        }
+        checks = []
+        for integrator, h, key, ih in (("euler", config.seed_timestep_s, "euler_rho", ie),
+                                       ("rk4", config.rk4_timestep_s, "rk4_rho", ir)):
+            a = mujoco_transition(preset, 1.0, integrator, h)
+            rho_mj = spectral_radius(a, h)[0]
+            checks.append({"integrator": integrator, "timestep_s": h, "level": 1.0,
+                           "rho_theory": th[1.0][key][ih], "rho_mujoco": rho_mj})
+        rep["mujoco_check"][tendon] = checks
+    if config.simulate:
+        rep["simulation"] = _simulate_sample(config, strength, k, cutoff)
+    return rep
+
+
+def run_seed_map(config: SeedMapConfig, folder: Path, *, spawn: bool = False) -> dict:
+    """Map, choose, confirm; write ``map.npz``, ``seed_map.png`` and ``report.md``."""
+    from experiments.plots_seed import seed_map_figure
+    from experiments.seed_report import write_report
+
+    grid = seed_map(config, progress=True)
+    chosen = choose_default(config, grid)
+    points = [_parse_sample(s) for s in config.samples]
+    if chosen is not None:
+        points.append((chosen["muscle_strength_n"], chosen["quartic_tendon_k"],
+                       chosen["filter_cutoff_rad_s"]))
+    samples = [sample_report(config, *p) for p in points]
+    np.savez_compressed(folder / "map.npz", strengths_n=np.asarray(config.strengths_n),
+                        quartic_k=np.asarray(config.quartic_k),
+                        filter_cutoffs_rad_s=np.asarray(config.filter_cutoffs_rad_s), **grid)
+    seed_map_figure(config, grid, chosen, folder / "seed_map.png")
+    counts = {s: int(grid[s].sum()) for s in (*STATEMENTS, "all")}
+    mismatch = _mismatches(samples)
+    summary = {"status": "ok", "grid_points": int(grid["all"].size), "holds_at_points": counts,
+               "chosen_default": chosen,
+               "no_set_holds": chosen is None,
+               "samples": samples, "theory_simulation_mismatches": mismatch}
+    write_report(config, grid, chosen, samples, folder / "report.md")
+    return summary
+
+
+def _mismatches(samples: list[dict]) -> list[str]:
+    """Sampled runs whose simulated verdicts disagree with the linear prediction."""
+    out = []
+    for s in samples:
+        for tendon in ("linear", "quartic"):
+            for integ in ("euler", "rk4"):
+                sim = s.get("simulation", {}).get(f"{tendon}_{integ}")
+                if sim is None:
+                    continue
+                pred = s["theory"][tendon][f"predicted_{integ}"]
+                got = ["stable" if v == "stable" else "oscillates" for v in sim["verdicts"]]
+                if got != pred:
+                    out.append(f"{s['muscle_strength_n']:g}:{s['quartic_tendon_k']:g}:"
+                               f"{s['filter_cutoff_rad_s']:g} {tendon} {integ}: predicted "
+                               f"{pred}, simulated {sim['verdicts']}")
+    return out
+
+
+def with_samples(config: SeedMapConfig, *samples: str) -> SeedMapConfig:
+    """``config`` with its sampled points replaced (tests, quick runs)."""
+    return replace(config, samples=tuple(samples))
