@@ -16,7 +16,7 @@ _COLOURS = {"fig3_cycle": "tab:orange", "fig4_suppressed": "tab:blue",
             "small_stiffening": "tab:purple", "rk4_clean": "tab:grey"}
 _LABELS = {"fig3_cycle": "Fig 3: Euler cycle at u=1 only (linear)",
            "fig4_suppressed": "Fig 4: quartic stable, no Euler cycle",
-           "small_stiffening": "'a small amount' / 'slightly more' stiffening",
+           "small_stiffening": "'a small amount' (linear), quartic 'similar'",
            "rk4_clean": "RK4 clean, physics stable"}
 
 

@@ -405,7 +405,7 @@ def _predicted_verdicts(lin_or_q: dict, h_index: int, key: str) -> list[str]:
     for lv in _LEVELS:
         row = lin_or_q[lv]
         unstable = row["max_real_1_s"] > 0 or row[key][h_index] > 1
-        out.append("oscillates" if unstable else "stable")
+        out.append("unstable" if unstable else "stable")
     return out
 
 
@@ -478,7 +478,7 @@ def _mismatches(samples: list[dict]) -> list[str]:
                 if sim is None:
                     continue
                 pred = s["theory"][tendon][f"predicted_{integ}"]
-                got = ["stable" if v == "stable" else "oscillates" for v in sim["verdicts"]]
+                got = ["stable" if v == "stable" else "unstable" for v in sim["verdicts"]]
                 if got != pred:
                     out.append(f"{s['muscle_strength_n']:g}:{s['quartic_tendon_k']:g}:"
                                f"{s['filter_cutoff_rad_s']:g} {tendon} {integ}: predicted "

@@ -125,9 +125,11 @@ def write_report(config, grid: dict, chosen: dict | None, samples: list[dict],
                   f"{chosen['quartic_tendon_k']:g}`).", ""]
     lines += ["## Sampled points: theory, MuJoCo's own step Jacobian, simulation", ""]
     lines += _sample_rows(samples)
-    lines += ["", "Verdicts per phase (u = 0, 0.5, 1): 'oscillates' is the theory's spectral "
-              "radius above 1 (or the continuous linearisation unstable); the simulated ones "
-              "are the elbow experiment's detector.", ""]
+    lines += ["", "Verdicts per phase (u = 0, 0.5, 1): 'unstable' is the theory's spectral "
+              "radius above 1 or the continuous linearisation unstable (a real eigenvalue "
+              "above 1, as RK4's at h |lambda| > 2.785, grows without oscillating and "
+              "saturates on the Hill curve: the detector, which looks for oscillations, need "
+              "not see it); the simulated ones are the elbow experiment's detector.", ""]
     lines += _account(config, grid, samples)
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -45,23 +45,6 @@ Mechanisms, each switchable from :class:`HillMuscle` and stored in the compiled 
     relaxes once it stops. Seen through the tendon, the short-range force relaxes with
     ``tau_adapt (1 + a k_srs / k_t)``.
 
-(d) an active force-length relation (``force_length``), off in the seed's configuration:
-    the Hill gain is multiplied by Thelen's (2003) Gaussian
-    (:func:`humanarm.hill.force_length_factor`) of the contractile length itself,
-    ``l = l_ref + L_ce / L0``::
-
-        F = a G_hill f_L(L_ce),     L_ce = L_mt - stretch(F)       (solved together)
-
-    As with SRS the loop through the tendon is solved exactly inside the pure force function
-    (:func:`fl_contractile_length`), not lagged: the filter's lagged length (``w1``, 0.13 s
-    behind at the seed's 5 rad/s) makes a lagged spring, and with a physiological tendon that
-    negative damping destabilised the elbow at co-contraction 0.5 (measured). ``F - a G f_L(L_mt
-    - stretch(F))`` is increasing in ``F`` on the ascending limb, where the root is unique; a
-    bracketing Newton-bisection finds it. Without the relation the model's force at rest does
-    not depend on length, so its static stiffness is the passive KP at every co-contraction;
-    with it, on the ascending limb (``l_ref < 1``), each muscle adds its force-length slope
-    ``a F_max f_L'(l) / L0`` in series with its tendon. Not combined with SRS.
-
 (c) reflexes (``stretch_reflex``, ``gto``) with a neural delay. The neural signal::
 
         s = u (g_len L_mt + g_vel L_mt') - g_gto F / F_max
@@ -82,6 +65,23 @@ Mechanisms, each switchable from :class:`HillMuscle` and stored in the compiled 
     delay up to ``w tau_d = 1`` (5 Hz at 30 ms) and keeps the chain's poles (``n / tau_d``,
     133 1/s at 30 ms) slow enough for explicit Euler at 1 ms. One chain carries both reflexes:
     the lags are linear, so the delayed sum is the sum of the delayed signals.
+
+(d) an active force-length relation (``force_length``), off in the seed's configuration:
+    the Hill gain is multiplied by Thelen's (2003) Gaussian
+    (:func:`humanarm.hill.force_length_factor`) of the contractile length itself,
+    ``l = l_ref + L_ce / L0``::
+
+        F = a G_hill f_L(L_ce),     L_ce = L_mt - stretch(F)       (solved together)
+
+    As with SRS the loop through the tendon is solved exactly inside the pure force function
+    (:func:`fl_contractile_length`), not lagged: the filter's lagged length (``w1``, 0.13 s
+    behind at the seed's 5 rad/s) makes a lagged spring, and with a physiological tendon that
+    negative damping destabilised the elbow at co-contraction 0.5 (measured). ``F - a G f_L(L_mt
+    - stretch(F))`` is increasing in ``F`` on the ascending limb, where the root is unique; a
+    bracketing Newton-bisection finds it. Without the relation the model's force at rest does
+    not depend on length, so its static stiffness is the passive KP at every co-contraction;
+    with it, on the ascending limb (``l_ref < 1``), each muscle adds its force-length slope
+    ``a F_max f_L'(l) / L0`` in series with its tendon. Not combined with SRS.
 
 State, in ``act`` (MuJoCo multiplies the gain by the *last* act element, so every extra state
 goes before activation)::
