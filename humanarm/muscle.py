@@ -182,9 +182,11 @@ MECHANISMS = ("hill", "tendon", "srs", "stretch_reflex", "gto")
 class HillMuscle:
     """Parameters of one Hill muscle (SI units); defaults from the seed's Table 1.
 
-    ``max_force_n`` is not given by the seed; 5 kN is the strength at which the seed's reported
-    behaviour is reproduced (DESIGN.md 3.1). A physiological elbow flexor group at a 0.059 m
-    moment arm is about 1.2-1.5 kN (70-90 Nm).
+    ``max_force_n`` is not given by the seed; at 5 kN its Fig 3 Euler artefact appears (at the
+    seed's 5 rad/s filter it needs 3.2 kN or more), but the co-contracted elbow then stiffens
+    12-17x, not "a small amount": ``testbed run seed-map`` maps where each of the seed's
+    statements holds. A physiological elbow flexor group at a 0.059 m moment arm is about
+    1.2-1.5 kN (70-90 Nm).
 
     The optional mechanisms (module docstring) are off by default; each is switched by one
     flag (``srs``, ``stretch_reflex``, ``gto``) and parametrised in units normalised by the
