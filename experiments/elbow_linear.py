@@ -9,8 +9,10 @@ equation is not differentiable at equilibrium (different time constants up and d
 
 Two readings of the eigenvalues:
 
-* ``max_real_part_1_s > 0``: the physics itself is unstable at this co-contraction; a simulated
-  oscillation that grows there is no integrator artefact.
+* ``max_real_part_1_s > 0``: the model's continuous equations are unstable at this
+  co-contraction; a simulated oscillation that grows there is no integrator artefact. Those
+  equations include the seed's velocity filter, a numerical device: the quartic tendon's 4 Hz
+  growth is the filter's lag turning the Hill damping negative (``testbed run seed-map``).
 * ``euler_max_timestep_s``: the largest step for which explicit Euler, ``x += h f(x)``, keeps
   the real (overdamped, muscle) eigenvalues inside its stability disc ``|1 + h lambda| < 1``,
   i.e. ``h < 2 / |lambda|``. MuJoCo advances user act states by explicit Euler under its Euler
