@@ -184,7 +184,7 @@ def finger_preset(**changes) -> LimbPreset:
     moment arms at the MCP after An et al. 1979.
     """
     preset = LimbPreset(
-        limb="finger", inertia_kg_m2=4.5e-5, stiffness_nm_rad=2.07, damping_nms_rad=0.0325,
+        limb="finger", inertia_kg_m2=4.5e-5, stiffness_nm_rad=2.0, damping_nms_rad=0.032,
         flexor_moment_arm_m=0.011, extensor_moment_arm_m=0.008,
         flexor=_muscle(370.0, 0.075, 0.28, reflex_delay_s=0.025),
         extensor=_muscle(90.0, 0.068, 0.27, reflex_delay_s=0.025))

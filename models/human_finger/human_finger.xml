@@ -18,7 +18,7 @@
 
   <default>
     <default class="human_finger">
-      <joint type="hinge" axis="0 0 1" stiffness="2.07" damping="0.0325" springref="0"
+      <joint type="hinge" axis="0 0 1" stiffness="2" damping="0.032" springref="0"
              range="-0.5 1.57"/>
       <!-- Hill muscle: gainprm = F_max vmax af p reading [SRS: k delta tau_adapt tau_lag];
            dynprm = pole tau_act tau_deact tendon_law tendon_k act_update [reflex: n tau_d]
