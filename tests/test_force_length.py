@@ -15,7 +15,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.elbow_linear import isometric_force_n, linear_stability, static_stiffness
+from experiments.references.elbow_linear import (
+    isometric_force_n,
+    linear_stability,
+    static_stiffness,
+)
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import ElbowPreset, elbow_model
 from humanarm.hill import force_length, force_length_factor

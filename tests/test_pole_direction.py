@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.pole_direction import SEED_SIDE, damping_sweep, describe_direction
-from experiments.sysid import SysidConfig
+from experiments.studies.pole_direction import SEED_SIDE, damping_sweep, describe_direction
+from experiments.studies.sysid.trials import SysidConfig
 
 
 def _msd(j, b, k):

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from experiments.analysis.protocols import triangle_wave
 from experiments.cli import main
-from experiments.elbow_linear import elbow_jacobian
-from experiments.protocols import triangle_wave
-from experiments.seed_map import (
+from experiments.references.elbow_linear import elbow_jacobian
+from experiments.studies.seed_map import (
     SeedMapConfig,
     _statements,
     effective_stiffness,
