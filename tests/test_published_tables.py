@@ -157,7 +157,7 @@ def test_wrist_is_inside_published_ranges(source):
     assert _inside(k, WRIST_RANGES["relaxed_stiffness_nm_rad"])
 
 def test_limb_stiffness_literature_is_the_published_table():
-    from experiments.limb_stiffness import LITERATURE
+    from experiments.studies.limb_stiffness import LITERATURE
     w, f, e = LITERATURE["wrist"], LITERATURE["finger"], LITERATURE["elbow"]
     assert w["relaxed_stiffness_nm_rad"] == WRIST_RANGES["relaxed_stiffness_nm_rad"]
     assert w["cocontracted_stiffness_nm_rad"] == WRIST_RANGES["cocontracted_stiffness_nm_rad"]
