@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from experiments.analysis.modes import complex_poles, pole_pairs
+from experiments.studies.pole_direction import describe_direction
 from experiments.studies.sysid.trials import SysidConfig, SysidResult, Truth
 from phantom import device
 from phantom.encoder import counts_per_rad
@@ -68,6 +69,8 @@ def _second_pole_shift(conditions: list[dict], windows) -> dict | None:
            "truth": {"from": pole_pairs(truth_lo)[0], "to": pole_pairs(truth_hi)[0],
                      "modulus_change_1_s": float(abs(truth_hi) - abs(truth_lo)),
                      "real_part_change_1_s": float(truth_hi.real - truth_lo.real)},
+           "direction": describe_direction(complex_poles(lo["truth_poles"]),
+                                           complex_poles(hi["truth_poles"])),
            "windows": []}
     for k, w in enumerate(windows):
         m_lo = lo["windows"][k]["pole_2"]["modulus"]["median"]

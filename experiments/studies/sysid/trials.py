@@ -159,7 +159,7 @@ from experiments.framework.config import param
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.runner import simulate
 from humanarm.elbow import INTEGRATORS
-from humanarm.limbs import limb_ids, limb_model
+from humanarm.limbs import default_preset, limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
 from phantom import coupling, device
 from phantom.encoder import counts_per_rad, quantise
@@ -193,6 +193,10 @@ class SysidConfig:
         (0.0075,), "standard deviation of the torque steps at the base motor shaft (x13.3 at "
         "q1), each in (0, 0.129]; several: one condition per (co-contraction, magnitude)",
         unit="N m")
+    limb_damping_nms_rad: float | None = param(
+        None, "passive damping BP of the splinted joint (auto: the limb preset's; the wrist's "
+        "0.03 is underdamped, about 0.12 and above overdamped: the seed's side, see "
+        "experiments.studies.pole_direction)", unit="N m s/rad", ge=0)
     step_period_s: float = param(0.1, "period of the random torque steps", unit="s", gt=0)
     trials: int = param(10, "trials per condition (co-contraction level and magnitude)", ge=1,
                         le=1000)
@@ -257,6 +261,9 @@ class SysidConfig:
             raise ValueError(f"perturbation_std_nm={shown}: {what} must be in (0, {_STALL_NM}]")
         if len(set(magnitudes)) != len(magnitudes):
             raise ValueError(f"perturbation_std_nm={shown}: values must be distinct")
+        if self.greybox and self.limb_damping_nms_rad is not None:
+            raise ValueError(f"limb_damping_nms_rad={self.limb_damping_nms_rad}: not with "
+                             "greybox=true (the grey-box truth is the limb preset's)")
         if self.limb not in coupling.available_limbs():
             raise ValueError(f"limb={self.limb}: must be one of "
                              f"{', '.join(coupling.available_limbs())}")
@@ -307,9 +314,16 @@ class SysidConfig:
         """This config with the automatic ARX model periods written in."""
         return replace(self, arx_sample_time_s=self.sample_times())
 
+    def limb_preset(self):
+        """The limb's preset, with ``limb_damping_nms_rad`` written in when given."""
+        preset = default_preset(self.limb)
+        if self.limb_damping_nms_rad is None:
+            return preset
+        return replace(preset, damping_nms_rad=self.limb_damping_nms_rad)
+
     def coupled_model(self) -> mujoco.MjModel:
         return coupling.coupled_model(
-            self.limb, pad_stiffness_n_m=self.pad_stiffness_n_m,
+            self.limb, limb_preset=self.limb_preset(), pad_stiffness_n_m=self.pad_stiffness_n_m,
             pad_damping_ns_m=self.pad_damping_ns_m, pad_mass_kg=self.pad_mass_kg,
             integrator=self.integrator, timestep_s=self.timestep_s,
             device_friction_nm=self.device_friction_nm)
@@ -358,7 +372,8 @@ def limb_alone_linearised(config: SysidConfig, level: float):
     Returns ``(model, ids, a, b)``: the compiled limb, its :func:`humanarm.limbs.limb_ids` and
     the discrete-time ``mjd_transitionFD`` matrices.
     """
-    model = limb_model(config.limb, integrator=config.integrator, timestep_s=config.timestep_s)
+    model = limb_model(config.limb, config.limb_preset(), integrator=config.integrator,
+                       timestep_s=config.timestep_s)
     ids = limb_ids(model, config.limb)
     excitation = excitations(model, level)
     ctrl = np.zeros(model.nu)
