@@ -163,3 +163,5 @@ def test_limb_linear_rejects_bad_input(kwargs, match):
 def test_limb_linear_rejects_mechanisms_it_does_not_linearise():
     with pytest.raises(ValueError, match="only hill and tendon"):
         pt.limb_linear("wrist", 0.5, default_preset("wrist").with_mechanisms("srs"))
+    with pytest.raises(ValueError, match="only hill and tendon"):
+        pt.limb_linear("wrist", 0.5, default_preset("wrist").with_muscles(force_length=True))

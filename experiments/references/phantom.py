@@ -141,8 +141,9 @@ def limb_linear(limb: str, level: float, preset=None, *,
     else:
         arms, muscles = preset.moment_arms_m, preset.muscles
     for name, m in muscles.items():
-        if m.mechanisms != ("hill", "tendon"):
-            raise ValueError(f"{name}: mechanisms {m.mechanisms}; only hill and tendon are "
+        if m.mechanisms != ("hill", "tendon") or getattr(m, "force_length", False):
+            raise ValueError(f"{name}: mechanisms {m.mechanisms}, force_length="
+                             f"{getattr(m, 'force_length', False)}; only hill and tendon are "
                              "linearised here")
     strength = {n: abs(arms[n]) * muscles[n].max_force_n for n in muscles}
     weakest = min(strength.values())
