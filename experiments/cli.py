@@ -1,22 +1,30 @@
-"""``testbed``: the command line of the haptic testbed.
+"""``testbed``: the command line of the haptic testbed (docs/cli.md).
 
 ::
 
-    testbed list
-    testbed run NAME [--set KEY=VALUE ...] [--config FILE.toml] [--out DIR] [--spawn]
+    testbed list                     # the experiments
+    testbed run NAME [--set KEY=VALUE ...] [--config FILE.toml] [--out DIR] [--spawn] [--quiet]
                      [--executor local|dask] [--scheduler ADDRESS]
     testbed run NAME --help          # the experiment's parameters
+    testbed show RUN_FOLDER [--json] # a run's status and headline table again
+    testbed export RUN_FOLDER [--out DIR]          # its traces as CSV
     testbed paper [--out DIR]        # every figure of the README
     testbed regress [--update] [--scenario NAME]   # default onsets against their baselines
     testbed replay FILE.rrd
 
-Bad input gives one line on stderr naming the key, the value and what is allowed, exit code 2,
-and no run folder. Ctrl-C gives one line, exit code 130, and no run folder; an experiment that
-is a sweep (its run function takes ``checkpoint_dir``) keeps its finished points beside the run
-folder (:func:`experiments.sweep.checkpoint_folder`), and the same command with the same
-``--out`` resumes it. ``--executor dask --scheduler tcp://HOST:PORT`` runs the points of such
-a sweep on an existing Dask distributed cluster instead of local processes
-(:mod:`experiments.executors`); the results are the same.
+A run prints on stdout its status, a table of its headline numbers with units (each
+experiment's ``headline(summary)``, :mod:`experiments.headline`) and its run folder; progress
+goes to stderr (:mod:`experiments.progress`). Bad input gives one line on stderr naming the
+key, the value and what is allowed, exit code 2, and no run folder. Ctrl-C gives one line, exit
+code 130, and no run folder; an experiment that is a sweep (its run function takes
+``checkpoint_dir``) keeps its finished points beside the run folder
+(:func:`experiments.sweep.checkpoint_folder`), and the same command with the same ``--out``
+resumes it. ``--executor dask`` runs the points of such a sweep on a Dask cluster (a local one
+started for the run, or the existing one at ``--scheduler tcp://HOST:PORT``) instead of local
+processes (:mod:`experiments.executors`); the results are the same.
+
+Only the registry is imported at start-up: the simulation's modules are imported when a run
+starts, so ``--help``, ``list`` and ``--version`` answer at once (``bench/startup.py``).
 """
 
 from __future__ import annotations
@@ -29,15 +37,19 @@ import sys
 import time
 from pathlib import Path
 
-from experiments import executors
-from experiments.config import ConfigError, build_config, config_to_toml, describe_config
 from experiments.registry import EXPERIMENTS, get_experiment
-from experiments.runfolder import RunFolder, write_json
-from experiments.sweep import checkpoint_folder
 
 __all__ = ["main", "run_experiment"]
 
 EXIT_USAGE = 2
+
+EXIT_CODES = """exit codes:
+  0    the command finished; a run's status line says what its parts did (e.g. "ok, 1 of 3
+       phases diverged")
+  1    regress: a baseline moved beyond its tolerance; replay, show, export: no such file
+  2    bad input (unknown experiment or key, value out of range, option not allowed)
+  130  interrupted (Ctrl-C); no run folder written
+see docs/cli.md"""
 
 
 def _version() -> str:
@@ -48,12 +60,27 @@ def _version() -> str:
         return "unknown"
 
 
+class _Version(argparse.Action):
+    """``--version``, reading the installed version only when asked (importlib.metadata is
+    slow to import)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"testbed {_version()}")
+        parser.exit()
+
+
 def _default_out(name: str) -> Path:
     return Path("runs") / f"{name}-{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
 
 
 def _resumable(experiment) -> bool:
     return "checkpoint_dir" in inspect.signature(experiment.run).parameters
+
+
+def _checkpoint_folder(out: Path) -> Path:
+    from experiments.sweep import checkpoint_folder
+
+    return checkpoint_folder(out)
 
 
 def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict:
@@ -63,10 +90,13 @@ def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict
     ``checkpoint_folder(out)``, a store that outlives an interrupted run; it is removed once
     ``out`` is complete and in place.
     """
+    from experiments.config import config_to_toml
+    from experiments.runfolder import RunFolder, write_json
+
     experiment = get_experiment(name)
     if hasattr(config, "resolved"):
         config = config.resolved()
-    store = checkpoint_folder(out) if _resumable(experiment) else None
+    store = _checkpoint_folder(out) if _resumable(experiment) else None
     extra = {} if store is None else {"checkpoint_dir": store}
     start = time.perf_counter()
     with RunFolder(out) as tmp:
@@ -81,41 +111,67 @@ def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict
 
 
 def _param_help(name: str) -> str:
+    from experiments.config import describe_config
+
     experiment = get_experiment(name)
     rows = describe_config(experiment.config_cls)
     width = max(len(k) for k, _, _ in rows)
+    sweep = " [--executor local|dask] [--scheduler ADDRESS]" if experiment.sweeps else ""
     lines = [f"testbed run {name}: {experiment.description}", "",
-             "usage: testbed run " + name + " [--set KEY=VALUE ...] [--config FILE.toml] "
-             "[--out DIR] [--spawn] [--executor local|dask] [--scheduler ADDRESS]", "",
+             f"usage: testbed run {name} [--set KEY=VALUE ...] [--config FILE.toml] "
+             f"[--out DIR] [--spawn] [--quiet]{sweep}", "",
              "parameters (KEY, default, meaning):"]
     lines += [f"  {k:<{width}}  {d:<12} {h}" for k, d, h in rows]
     return "\n".join(lines)
 
 
+def _experiment_lines() -> str:
+    width = max(map(len, EXPERIMENTS))
+    return "\n".join(f"  {n:<{width}}  {e.description}" for n, e in EXPERIMENTS.items())
+
+
 def _parser() -> argparse.ArgumentParser:
+    fmt = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(prog="testbed", description="MuJoCo closed-loop haptic testbed: "
-                                "Hill-muscle limbs, co-contraction and limit cycles.")
+                                "Hill-muscle limbs, co-contraction and limit cycles.",
+                                epilog=EXIT_CODES, formatter_class=fmt)
+    p.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sub.add_parser("list", help="list the experiments", description="List the experiments.")
-    run = sub.add_parser("run", help="run one experiment", add_help=False,
+    run = sub.add_parser("run", help="run one experiment", add_help=False, formatter_class=fmt,
                          description="Run one experiment; `testbed run NAME --help` lists its "
-                         "parameters.")
+                         "parameters.\n\nexperiments:\n" + _experiment_lines(),
+                         epilog=EXIT_CODES)
     run.set_defaults(run_parser=run)
     run.add_argument("name", nargs="?", metavar="NAME")
-    run.add_argument("-h", "--help", action="store_true")
+    run.add_argument("-h", "--help", action="store_true", help="this help, or NAME's parameters")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a parameter (repeatable)")
     run.add_argument("--config", metavar="FILE.toml", help="parameters from a TOML file")
     run.add_argument("--out", metavar="DIR", type=Path, help="run folder (default runs/NAME-TIME)")
     run.add_argument("--spawn", action="store_true", help="also stream to a live Rerun viewer")
-    run.add_argument("--executor", choices=("local", "dask"), default="local",
-                     help="where a sweep's points run: local processes (default) or a Dask "
-                     "cluster (needs --scheduler)")
+    run.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    run.add_argument("--executor", choices=("local", "dask"),
+                     help="where a sweep's points run: local processes (default) or Dask (a "
+                     "local cluster, or the one at --scheduler); sweeps only")
     run.add_argument("--scheduler", metavar="ADDRESS",
-                     help="Dask scheduler address for --executor dask, e.g. tcp://127.0.0.1:8786")
+                     help="Dask scheduler of an existing cluster, e.g. tcp://127.0.0.1:8786")
     paper = sub.add_parser("paper", help="reproduce every figure of the README",
                            description="Reproduce the seed's figures and the integrator study.")
     paper.add_argument("--out", metavar="DIR", type=Path, default=Path("runs/paper"))
+    paper.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    show = sub.add_parser("show", help="print a run's headline table again",
+                          description="Print the status and headline numbers of a run folder "
+                          "(or of each run of a `testbed paper` folder).")
+    show.add_argument("folder", metavar="RUN_FOLDER", type=Path)
+    show.add_argument("--json", action="store_true", help="print summary.json instead")
+    export = sub.add_parser("export", help="write a run's traces as CSV",
+                            description="Write every trace*.npz of a run folder as CSV (a "
+                            "header row of channel[unit] names), beside it or into --out.")
+    export.add_argument("folder", metavar="RUN_FOLDER", type=Path)
+    export.add_argument("--csv", action="store_true", default=True,
+                        help="CSV (the only format; the default)")
+    export.add_argument("--out", metavar="DIR", type=Path, help="folder for the CSV files")
     regress = sub.add_parser("regress", help="recompute the default onsets against baselines",
                              description="Recompute the limit-cycle onset of the default "
                              "scenarios and compare with experiments/baselines/; exit 1 when "
@@ -136,6 +192,9 @@ def _error(message: str, code: int = EXIT_USAGE) -> int:
 
 
 def _cmd_run(args) -> int:
+    from experiments import executors, headline, progress
+    from experiments.config import ConfigError, build_config
+
     if args.name is None:
         if args.help:
             print(args.run_parser.format_help())
@@ -147,33 +206,76 @@ def _cmd_run(args) -> int:
         print(_param_help(args.name))
         return 0
     experiment = get_experiment(args.name)
+    if not experiment.sweeps and (args.executor or args.scheduler):
+        return _error(f"{args.name} does not sweep: --executor and --scheduler apply only to "
+                      f"{', '.join(n for n, e in EXPERIMENTS.items() if e.sweeps)}")
+    if args.scheduler and args.executor != "dask":
+        return _error(f"--scheduler {args.scheduler}: only used with --executor dask")
+    if args.executor == "dask" and not executors.dask_available():
+        return _error(executors.DASK_MISSING)
     try:
         config = build_config(experiment.config_cls, sets=args.set, file=args.config)
     except ConfigError as exc:
         return _error(str(exc))
-    if args.executor == "dask" and not args.scheduler:
-        return _error("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
-    if args.scheduler and args.executor != "dask":
-        return _error(f"--scheduler {args.scheduler}: only used with --executor dask")
     out = args.out or _default_out(args.name)
+    if (out / "summary.json").is_file():
+        print(f"testbed: replacing the previous run in {out.resolve()}", file=sys.stderr)
+    progress.set_quiet(args.quiet)
     try:
-        with executors.using(args.executor, args.scheduler):
+        with executors.using(args.executor or "local", args.scheduler):
             summary = run_experiment(args.name, config, out, spawn=args.spawn)
     except KeyboardInterrupt:
-        store = checkpoint_folder(out)
+        store = _checkpoint_folder(out)
         if _resumable(experiment) and store.is_dir():
             return _error(f"interrupted; no run folder written; finished points kept in {store},"
                           f" rerun with --out {out} to resume", 130)
         raise
-    print(f"{args.name}: status {summary['status']}; run folder {out.resolve()}")
+    print(headline.result_text(args.name, summary, out, experiment.headline(summary)))
     return 0
 
 
 def _cmd_paper(args) -> int:
+    from experiments import progress
     from experiments.paper import run_paper
 
+    progress.set_quiet(args.quiet)
     folder = run_paper(args.out)
     print(f"paper: run folder {folder.resolve()}")
+    return 0
+
+
+def _cmd_show(args) -> int:
+    import json
+
+    from experiments import headline
+
+    try:
+        summary = headline.load_summary(args.folder)
+    except FileNotFoundError as exc:
+        return _error(str(exc), 1)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    runs = summary["runs"] if "runs" in summary and "experiment" not in summary else {
+        "": summary}
+    for sub, s in runs.items():
+        rows = get_experiment(s["experiment"]).headline(s)
+        print(headline.result_text(s["experiment"] + (f" ({sub})" if sub else ""), s,
+                                   args.folder / sub, rows))
+    return 0
+
+
+def _cmd_export(args) -> int:
+    from experiments.trace import Trace
+
+    files = sorted(args.folder.glob("trace*.npz"))
+    if not files:
+        return _error(f"export {args.folder}: no trace*.npz in it", 1)
+    out = args.out or args.folder
+    out.mkdir(parents=True, exist_ok=True)
+    for f in files:
+        path = Trace.load(f).to_csv(out / f.with_suffix(".csv").name)
+        print(path.resolve())
     return 0
 
 
@@ -198,13 +300,11 @@ def _cmd_replay(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "list":
-        width = max(map(len, EXPERIMENTS))
-        for name, e in EXPERIMENTS.items():
-            print(f"{name:<{width}}  {e.description}")
+        print(_experiment_lines().replace("\n  ", "\n")[2:])
         return 0
     try:
-        return {"run": _cmd_run, "paper": _cmd_paper, "regress": _cmd_regress,
-                "replay": _cmd_replay}[args.command](args)
+        return {"run": _cmd_run, "paper": _cmd_paper, "show": _cmd_show, "export": _cmd_export,
+                "regress": _cmd_regress, "replay": _cmd_replay}[args.command](args)
     except KeyboardInterrupt:
         return _error("interrupted; no run folder written", 130)
 

@@ -35,6 +35,7 @@ import numpy as np
 
 from experiments.config import param
 from experiments.elbow_linear import linear_stability
+from experiments.headline import Row, status_with
 from experiments.limit_cycle import detect_limit_cycle
 from experiments.protocols import ElbowProtocol
 from experiments.runner import simulate, step_times
@@ -46,7 +47,7 @@ from humanarm.muscle import HillMuscle, muscle_act_layout, muscle_force_state
 from humanarm.tendon import TENDON_LAWS, quartic_k_matching, tendon_stretch
 
 __all__ = ["ElbowCocontractionConfig", "ElbowRun", "simulate_elbow", "analyse_phases",
-           "run_elbow_cocontraction"]
+           "run_elbow_cocontraction", "headline"]
 
 _VERDICT_RANK = {"unknown": -1, "stable": 0, "limit_cycle": 1, "diverged": 2}
 
@@ -319,7 +320,7 @@ def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
     plots.elbow_figure(run, phases, folder / "elbow.png")
     log_elbow_recording(run, folder / "recording.rrd", spawn=spawn)
     summary = {
-        "status": run.status,
+        "status": status_with(run.status, (p["verdict"] for p in phases), "phases"),
         "tendon": config.tendon,
         "eccentric": config.eccentric,
         "integrator": config.integrator,
@@ -332,6 +333,25 @@ def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
     if run.status == "diverged":
         summary.update(diverged_at_s=run.diverged_at_s, cause=run.cause)
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Per phase: its verdict, the effective stiffness, the peak angle and any limit cycle."""
+    rows: list[Row] = [("tendon, integrator", f"{summary['tendon']}, {summary['integrator']} "
+                        f"at {summary['timestep_s'] * 1e3:g} ms", "")]
+    for k, p in enumerate(summary["phases"], 1):
+        name = f"phase {k} (co-contraction {p['cocontraction']:g})"
+        rows.append((f"{name}: verdict", p["verdict"], ""))
+        rows.append((f"{name}: effective stiffness", p.get("effective_stiffness_nm_rad"),
+                     "N m/rad"))
+        rows.append((f"{name}: peak |angle|", p.get("peak_excursion_rad"), "rad"))
+        lc = next((c for c in (p.get("limit_cycle") or {}).values()
+                   if c["status"] == "limit_cycle"), None)
+        if p["verdict"] == "limit_cycle" and lc is not None:
+            rows.append((f"{name}: limit cycle", lc["frequency_hz"], "Hz"))
+    if summary.get("diverged_at_s") is not None:
+        rows.append(("simulation diverged at", summary["diverged_at_s"], "s"))
+    return rows
 
 
 ELBOW_GROUPS = {

@@ -7,17 +7,18 @@ Three executors:
 ``"local"`` (the default)
     a fork-context process pool of ``workers`` processes (serial when ``workers == 1``);
 ``"dask"``
-    an existing Dask distributed cluster, reached with ``dask.distributed.Client(address)``
-    (e.g. ``tcp://127.0.0.1:8786``): the same picklable, module-level job function is
-    submitted once per job and the results are gathered as they finish. ``workers`` does not
-    apply (the cluster has its own); an ``initializer`` is run once on every worker
-    (``Client.run``) before the first job.
+    a Dask distributed cluster: an existing one, reached with
+    ``dask.distributed.Client(address)`` (e.g. ``tcp://127.0.0.1:8786``), or without an
+    address a ``distributed.LocalCluster`` started and closed by :func:`using`; the same
+    picklable, module-level job function is submitted once per job and the results are
+    gathered as they finish. ``workers`` does not apply (the cluster has its own); an
+    ``initializer`` is run once on every worker (``Client.run``) before the first job.
 
 Whatever the executor, ``run_jobs`` returns the results in the order of the jobs and saves
 each one to the checkpoint store as it arrives, so results are identical to a serial run.
 
 The command line picks the executor for a whole run with :func:`using` (``testbed run NAME
---executor dask --scheduler tcp://HOST:PORT``); ``run_jobs(executor=None)`` uses the current
+--executor dask [--scheduler tcp://HOST:PORT]``); ``run_jobs(executor=None)`` uses the current
 choice (:func:`current`).
 """
 
@@ -27,7 +28,8 @@ import contextlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
-__all__ = ["EXECUTORS", "ExecutorChoice", "current", "using", "run_dask"]
+__all__ = ["EXECUTORS", "DASK_MISSING", "ExecutorChoice", "current", "dask_available", "using",
+           "run_dask"]
 
 EXECUTORS = ("serial", "local", "dask")
 
@@ -59,16 +61,42 @@ def current() -> ExecutorChoice:
     return _current
 
 
+DASK_MISSING = ("--executor dask needs the dask extra: pip install 'haptic-testbed[dask]'")
+
+
+def dask_available() -> bool:
+    """Whether ``dask.distributed`` can be imported (the ``[dask]`` extra), without importing it."""
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec("dask.distributed") is not None
+    except ModuleNotFoundError:  # no dask at all
+        return False
+
+
 @contextlib.contextmanager
 def using(name: str = "local", scheduler: str | None = None) -> Iterator[ExecutorChoice]:
-    """Make ``name`` (and ``scheduler``) the default executor of ``run_jobs`` inside the block."""
+    """Make ``name`` (and ``scheduler``) the default executor of ``run_jobs`` inside the block.
+
+    ``name="dask"`` without ``scheduler`` starts a ``distributed.LocalCluster`` (one worker
+    process per core) for the block and closes it at the end.
+    """
     global _current
-    choice = ExecutorChoice(name, scheduler)
-    previous, _current = _current, choice
-    try:
-        yield choice
-    finally:
-        _current = previous
+    with contextlib.ExitStack() as stack:
+        if name == "dask" and not scheduler:
+            if not dask_available():
+                raise RuntimeError(DASK_MISSING)
+            from dask.distributed import LocalCluster
+
+            cluster = stack.enter_context(LocalCluster(processes=True, threads_per_worker=1,
+                                                       dashboard_address=None))
+            scheduler = cluster.scheduler_address
+        choice = ExecutorChoice(name, scheduler)
+        previous, _current = _current, choice
+        try:
+            yield choice
+        finally:
+            _current = previous
 
 
 def run_dask(fn: Callable, items: list, address: str, initializer: Callable | None,
@@ -81,8 +109,7 @@ def run_dask(fn: Callable, items: list, address: str, initializer: Callable | No
     try:
         from dask.distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise RuntimeError("executor 'dask' needs dask[distributed]: pip install "
-                           "'haptic-testbed[dask]'") from exc
+        raise RuntimeError(DASK_MISSING) from exc
     client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
     futures = {}
     try:

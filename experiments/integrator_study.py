@@ -43,12 +43,14 @@ from experiments.elbow_cocontraction import (
     elbow_trace,
     simulate_elbow,
 )
+from experiments.headline import Row, status_with
 from experiments.reference import elbow_reference
 from experiments.runfolder import write_json
 from experiments.sweep import Checkpoints, config_key, run_jobs
 from experiments.trace import Trace
 
-__all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows"]
+__all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows",
+           "headline"]
 
 #: method name -> (MuJoCo integrator, act update)
 METHODS = {
@@ -300,10 +302,24 @@ def run_integrator_study(config: IntegratorStudyConfig, folder: Path, *,
     log_study(rec, traces)
     rec.flush()
     return {
-        "status": "ok",
+        "status": status_with("ok", (r["status"] for r in rows), "runs"),
         "reference": {t: {"verdicts": [p["verdict"] for p in v["phases"]],
                           "wall_time_s": v["wall_time_s"]} for t, v in ref_phases.items()},
         "converged_timestep_s": conv,
         "answer": lines,
         "runs": len(rows),
+        "matching_reference": sum(bool(r["matches_reference"]) for r in rows),
     }
+
+
+def headline(summary: dict) -> list[Row]:
+    """The reference's verdicts and each method's converged timestep, per tendon."""
+    rows: list[Row] = [("runs matching the reference's verdicts",
+                        f"{summary['matching_reference']} of {summary['runs']}", "")]
+    for tendon, ref in summary["reference"].items():
+        rows.append((f"{tendon}: reference verdicts (solve_ivp)", ", ".join(ref["verdicts"]),
+                     ""))
+        for method, h in summary["converged_timestep_s"][tendon].items():
+            rows.append((f"{tendon}: {method} converged from", None if h is None else h * 1e3,
+                         "ms"))
+    return rows

@@ -41,6 +41,7 @@ import mujoco
 import numpy as np
 
 from experiments.config import param
+from experiments.headline import Row, status_with
 from experiments.limb_reference import fit_impedance, frequency_response, limb_equations
 from experiments.runner import simulate
 from experiments.trace import Trace
@@ -58,7 +59,7 @@ from humanarm.limbs import (
 from humanarm.muscle import muscle_act_layout
 
 __all__ = ["LimbStiffnessConfig", "BAND_DEFAULTS", "LITERATURE", "parse_mechanisms",
-           "identify_limb", "run_limb_stiffness", "stiffness_table"]
+           "identify_limb", "run_limb_stiffness", "stiffness_table", "headline"]
 
 #: Per limb: (band_hz, period_s) used when the config leaves them ``auto``.
 BAND_DEFAULTS = {"elbow": ((0.5, 6.0), 4.0), "wrist": ((1.0, 20.0), 2.0),
@@ -359,14 +360,27 @@ def run_limb_stiffness(config: LimbStiffnessConfig, folder: Path, *, spawn: bool
         + table)
     plots.limb_stiffness_figure(config, rows, LITERATURE[config.limb], folder / "stiffness.png")
     log_limb_recording(config, runs, folder / "recording.rrd", spawn=spawn)
-    print(table, end="", flush=True)
-    status = "ok" if all(r["status"] == "ok" for r in rows) else "diverged"
+    status = status_with("ok", (r["status"] for r in rows), "runs")
     return {"status": status, "limb": config.limb, "band_hz": list(config.band),
             "frequencies_hz": config.frequencies_hz().tolist(),
             "method": "multisine through applied_torque; least squares of "
                       "T = J th'' + B th' + K th at the excited frequencies; checked against "
                       "the same fit of the linearised equations",
             "literature": LITERATURE[config.limb], "trend": trend, "rows": rows}
+
+
+def headline(summary: dict) -> list[Row]:
+    """Identified K and B per mechanism set and co-contraction, and the literature check."""
+    rows: list[Row] = [("limb, band", f"{summary['limb']}, {summary['band_hz'][0]:g}-"
+                        f"{summary['band_hz'][1]:g} Hz", "")]
+    for r in summary["rows"]:
+        sim = r["identified"] or {}
+        name = f"{r['mechanisms']}, co-contraction {r['cocontraction']:g}"
+        rows.append((f"{name}: K", sim.get("stiffness_nm_rad"), "N m/rad"))
+        rows.append((f"{name}: B", sim.get("damping_nms_rad"), "N m s/rad"))
+    for label, t in summary["trend"].items():
+        rows.append((f"{label}: follows the literature", t.get("follows_literature"), ""))
+    return rows
 
 
 def log_limb_recording(config: LimbStiffnessConfig, runs: list[IdentificationRun], path: Path,

@@ -76,6 +76,7 @@ import mujoco
 import numpy as np
 
 from experiments.config import config_to_dict, param
+from experiments.headline import Row
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.plots import save_figure
 from experiments.sweep import Checkpoints, config_key, run_jobs
@@ -89,7 +90,8 @@ from phantom.controllers import VirtualSpringDamper, VirtualWall
 from phantom.servo import substeps_per_period
 
 __all__ = ["CONTROLLERS", "OnsetConfig", "OperatingPoint", "operating_point", "closed_loop",
-           "spectral_radius", "theory_at", "start_closed_loop", "simulate_level", "run_onset"]
+           "spectral_radius", "theory_at", "start_closed_loop", "simulate_level", "run_onset",
+           "headline"]
 
 CONTROLLERS = ("spring", "wall")
 
@@ -453,6 +455,28 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
                       "total": time.perf_counter() - start},
         "wall_time_s": time.perf_counter() - start,
     }
+
+
+def headline(summary: dict) -> list[Row]:
+    """The simulated and predicted onsets, their difference and the brackets."""
+    sim, theory = summary["simulation"], summary["theory"]
+    rows: list[Row] = [
+        ("limb, controller", f"{summary['limb']}, {summary['controller']}", ""),
+        ("onset, simulated", summary["onset_sim"], "co-contraction"),
+        ("onset, linearised theory", summary["onset_theory"], "co-contraction"),
+        ("difference (simulated - theory)", summary["onset_difference"], "co-contraction"),
+        ("simulated bracket", _bracket_text(sim["bracket"]), "co-contraction"),
+        ("theory bracket", _bracket_text(theory["bracket"]), "co-contraction"),
+        ("sweep points unstable (simulated)",
+         f"{sum(p['unstable'] for p in summary['points'])} of {len(summary['points'])}", ""),
+    ]
+    if summary.get("reason"):
+        rows.append(("no onset", summary["reason"], ""))
+    return rows
+
+
+def _bracket_text(bracket) -> str:
+    return "-" if bracket is None else f"[{bracket[0]:.4g}, {bracket[1]:.4g}]"
 
 
 def _pair_trace(below: dict, above: dict) -> Trace:

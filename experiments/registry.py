@@ -1,11 +1,22 @@
-"""The experiments the command line can run, by name."""
+"""The experiments the command line can run, by name.
+
+The table below names each experiment's config class, run function and headline function by
+dotted path (``module:attribute``); nothing is imported until an attribute is asked for, so
+``testbed list`` and ``testbed --help`` load none of the simulation's heavy modules (MuJoCo,
+numba, scipy, python-control, matplotlib, Rerun).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import importlib
 from dataclasses import dataclass
 
 __all__ = ["Experiment", "EXPERIMENTS", "get_experiment"]
+
+
+def _load(path: str):
+    module, _, attr = path.partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 @dataclass(frozen=True)
@@ -14,50 +25,61 @@ class Experiment:
 
     ``run(config, folder, spawn=...)`` writes the experiment's own files (traces, figures,
     ``recording.rrd``) into ``folder`` and returns the headline numbers for ``summary.json``,
-    including ``"status"``.
+    including ``"status"``; ``headline(summary)`` gives the rows ``(quantity, value, unit)``
+    printed after a run and by ``testbed show`` (:mod:`experiments.headline`). ``sweeps``:
+    its points run through :func:`experiments.sweep.run_jobs`, so ``--executor`` applies.
     """
 
     name: str
     description: str
-    config_cls: type
-    run: Callable[..., dict]
+    module: str
+    config_name: str
+    run_name: str
+    sweeps: bool = False
+
+    @property
+    def config_cls(self) -> type:
+        return _load(f"{self.module}:{self.config_name}")
+
+    @property
+    def run(self):
+        return _load(f"{self.module}:{self.run_name}")
+
+    @property
+    def headline(self):
+        """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function."""
+        return _load(f"{self.module}:headline")
 
 
-def _experiments() -> dict[str, Experiment]:
-    from experiments.elbow_cocontraction import ElbowCocontractionConfig, run_elbow_cocontraction
-    from experiments.integrator_study import IntegratorStudyConfig, run_integrator_study
-    from experiments.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
-    from experiments.onset import OnsetConfig, run_onset
-    from experiments.stability_map import StabilityMapConfig, run_stability_map
-    from experiments.sysid import SysidConfig, run_sysid
-    from experiments.virtual_wall import VirtualWallConfig, run_virtual_wall
+_TABLE = [
+    Experiment("elbow-cocontraction",
+               "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
+               "experiments.elbow_cocontraction", "ElbowCocontractionConfig",
+               "run_elbow_cocontraction"),
+    Experiment("integrator-study",
+               "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
+               "experiments.integrator_study", "IntegratorStudyConfig", "run_integrator_study",
+               sweeps=True),
+    Experiment("limb-stiffness",
+               "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
+               "experiments.limb_stiffness", "LimbStiffnessConfig", "run_limb_stiffness"),
+    Experiment("onset",
+               "PHANToM on a splinted limb: co-contraction at which the servo loop "
+               "oscillates, MuJoCo vs the linearised sampled-data theory",
+               "experiments.onset", "OnsetConfig", "run_onset", sweeps=True),
+    Experiment("stability-map",
+               "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
+               "experiments.stability_map", "StabilityMapConfig", "run_stability_map",
+               sweeps=True),
+    Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth", "experiments.sysid",
+               "SysidConfig", "run_sysid"),
+    Experiment("virtual-wall",
+               "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
+               "experiments.virtual_wall", "VirtualWallConfig", "run_virtual_wall",
+               sweeps=True),
+]
 
-    items = [
-        Experiment("elbow-cocontraction",
-                   "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
-                   ElbowCocontractionConfig, run_elbow_cocontraction),
-        Experiment("integrator-study",
-                   "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
-                   IntegratorStudyConfig, run_integrator_study),
-        Experiment("limb-stiffness",
-                   "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
-                   LimbStiffnessConfig, run_limb_stiffness),
-        Experiment("onset",
-                   "PHANToM on a splinted limb: co-contraction at which the servo loop "
-                   "oscillates, MuJoCo vs the linearised sampled-data theory",
-                   OnsetConfig, run_onset),
-        Experiment("stability-map",
-                   "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
-                   StabilityMapConfig, run_stability_map),
-        Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth", SysidConfig, run_sysid),
-        Experiment("virtual-wall",
-                   "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
-                   VirtualWallConfig, run_virtual_wall),
-    ]
-    return {e.name: e for e in items}
-
-
-EXPERIMENTS: dict[str, Experiment] = _experiments()
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in _TABLE}
 
 
 def get_experiment(name: str) -> Experiment:
@@ -66,4 +88,3 @@ def get_experiment(name: str) -> Experiment:
         return EXPERIMENTS[name]
     except KeyError:
         raise KeyError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENTS)}") from None
-

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 from mujoco import rollout
-from tqdm import tqdm
 
+from experiments.progress import progress as _progress
 from humanarm.callbacks import HillMuscleCallbacks
 
 __all__ = ["SimulationRecord", "simulate", "step_times"]
@@ -155,8 +155,8 @@ def simulate(model: mujoco.MjModel, controls: np.ndarray, *, record_every: int =
 
     Samples are taken before steps ``0, record_every, 2 record_every, ...`` and after the last
     step, so a run of ``nstep`` steps gives ``nstep // record_every + 1`` samples when
-    ``record_every`` divides ``nstep``. ``progress`` is the label of a progress bar (``None``:
-    no bar); bars are shown only on a terminal.
+    ``record_every`` divides ``nstep``. ``progress`` is the label of a progress display
+    (:mod:`experiments.progress`; ``None``: none).
 
     Returns
     -------
@@ -187,10 +187,9 @@ def simulate(model: mujoco.MjModel, controls: np.ndarray, *, record_every: int =
     check_every = max(1, int(round(0.01 / model.opt.timestep)))
     chunk = check_every * max(1, int(round(_CHUNK_S / (check_every * model.opt.timestep))))
     j = 0
-    bar = tqdm(total=nstep, desc=progress, unit="step", unit_scale=True, leave=False,
-               disable=None if progress else True, mininterval=0.5)
     k = 0
-    with HillMuscleCallbacks(), bar:
+    with HillMuscleCallbacks(), _progress(progress or "simulation", nstep, unit="step",
+                                          enabled=bool(progress)) as bar:
         while k < nstep:
             n = min(chunk, nstep - k)
             fast = _rollout_chunk(model, data, controls[k:k + n], max_abs_qpos)
@@ -215,11 +214,11 @@ def simulate(model: mujoco.MjModel, controls: np.ndarray, *, record_every: int =
                 rec.status, rec.cause = "diverged", cause
                 rec.diverged_at_s = t_good + model.opt.timestep * check_every
                 break
+            bar.update(n)
         else:
             if nstep % record_every == 0 or j < nrec:
                 sample(j, nstep)
                 j += 1
-        bar.update(nstep - bar.n)
     rec.steps = k
     for name in ("time_s", "qpos", "qvel", "act", "ctrl"):
         setattr(rec, name, getattr(rec, name)[:j])

@@ -72,6 +72,7 @@ import numpy as np
 
 from experiments import phantom_map, virtual_wall
 from experiments.config import _base_type, _validate, config_to_dict, param
+from experiments.headline import Row
 from experiments.onset import OnsetConfig
 from experiments.onset import spectral_radius as loop_spectral_radius
 from experiments.sampled_theory import critical_stiffness, spectral_radius
@@ -79,7 +80,7 @@ from experiments.sweep import Checkpoints, config_key, run_jobs
 from experiments.virtual_wall import ISSUE_NAMES, VirtualWallConfig, is_unstable, simulate_wall
 
 __all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
-           "map_points", "theory_curve", "run_stability_map"]
+           "map_points", "theory_curve", "run_stability_map", "headline"]
 
 SCENES = ("phantom", "1dof")
 WALL = "wall_stiffness_n_m"
@@ -706,6 +707,22 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
     summary["points_wall_time_s"] = t_points
     summary["wall_time_s"] = time.perf_counter() - start
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """The grid, the verdict counts and the agreement with the theory."""
+    a, c = summary["agreement"], summary["counts"]
+    return [
+        ("scene", summary["scene"], ""),
+        ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
+         f"{len(summary['x_values'])} x {len(summary['y_values'])}", ""),
+        ("stable / limit cycle / diverged",
+         f"{c['stable']} / {c['limit_cycle']} / {c['diverged']}", "points"),
+        ("agree with the theory", a["agree_fraction"], "fraction"),
+        ("disagree", a["disagree"], "points"),
+        (f"disagree beyond {a['boundary_margin']:g} of the boundary",
+         a["disagree_away_from_boundary"], "points"),
+    ]
 
 
 # --- figure and recording ------------------------------------------------------------------

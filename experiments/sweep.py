@@ -43,9 +43,8 @@ import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from tqdm import tqdm
-
 from experiments import executors
+from experiments.progress import progress as _progress
 from experiments.trace import Trace
 
 __all__ = ["Checkpoints", "checkpoint_folder", "config_key", "run_jobs"]
@@ -197,8 +196,9 @@ def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int 
         :func:`experiments.executors.current` (``"local"`` unless the command line said
         otherwise). The results are the same whatever the executor.
     desc, progress
-        Label of the progress bar (shown on a terminal only) and of the one-line note on
-        stderr saying how many points were loaded from the store; ``progress=False``: no bar.
+        Label of the progress display (:mod:`experiments.progress`: a bar on a terminal, a
+        line every few seconds elsewhere) and of the one-line note on stderr saying how many
+        points were loaded from the store; ``progress=False``: no display.
 
     Returns
     -------
@@ -232,17 +232,14 @@ def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int 
     if checkpoints is not None and len(todo) < n:
         print(f"{desc}: {n - len(todo)} of {n} points loaded from {checkpoints.path}",
               file=sys.stderr, flush=True)
-    bar = tqdm(total=n, initial=n - len(todo), desc=desc, unit="run",
-               disable=None if progress else True)
+    with _progress(desc, n, unit="point", initial=n - len(todo), enabled=progress) as bar:
+        def finish(i: int, result) -> None:
+            if checkpoints is not None:
+                checkpoints.save(keys[i], *result)
+                result = checkpoints.load(keys[i])
+            results[i] = result
+            bar.update()
 
-    def finish(i: int, result) -> None:
-        if checkpoints is not None:
-            checkpoints.save(keys[i], *result)
-            result = checkpoints.load(keys[i])
-        results[i] = result
-        bar.update()
-
-    try:
         if not todo:
             pass
         elif choice.name == "dask":
@@ -256,8 +253,6 @@ def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int 
         else:
             _run_pool(fn, [(i, jobs[i]) for i in todo], min(workers, len(todo)), initializer,
                       initargs, finish)
-    finally:
-        bar.close()
     return results
 
 

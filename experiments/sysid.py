@@ -150,7 +150,9 @@ import scipy.linalg
 
 from experiments.arx import first_step_time, identify, second_order_parameters
 from experiments.config import param
+from experiments.headline import Row, status_with
 from experiments.perturbation import random_torque_steps
+from experiments.progress import progress as _progress
 from experiments.runner import simulate
 from experiments.trace import Trace
 from humanarm.callbacks import HillMuscleCallbacks
@@ -163,7 +165,7 @@ from phantom.encoder import counts_per_rad, quantise
 
 __all__ = ["COMPENSATIONS", "SysidConfig", "Truth", "TrialResult", "ConditionResult",
            "SysidResult", "dominant_modes", "limb_alone_linearised", "linearise", "settle",
-           "run_condition", "simulate_sysid", "summarise", "run_sysid"]
+           "run_condition", "simulate_sysid", "summarise", "run_sysid", "headline"]
 
 COMPENSATIONS = ("none", "friction", "full")
 #: Grey-box model structures (:mod:`experiments.greybox`).
@@ -743,14 +745,14 @@ def operating_point(config: SysidConfig, model: mujoco.MjModel, level: float
 
 
 def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
-                  device_jb: tuple[float, float], progress: str | None = None,
+                  device_jb: tuple[float, float], progress=None,
                   magnitude: float | None = None, point: OperatingPoint | None = None
                   ) -> ConditionResult:
     """Run and fit every trial at co-contraction ``level`` and perturbation ``magnitude``.
 
     ``magnitude`` (N m at the motor shaft) defaults to the config's first; ``point`` (from
     :func:`operating_point`, shared by every magnitude of the level) is computed when not
-    given.
+    given. ``progress``: an :class:`experiments.progress.Progress` counting the trials.
     """
     magnitude = config.magnitudes[0] if magnitude is None else float(magnitude)
     point = point if point is not None else operating_point(config, model, level)
@@ -780,8 +782,7 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
         data = mujoco.MjData(model)
         mujoco.mj_setState(model, data, state, _STATE)
         mujoco.mj_forward(model, data)
-        rec = simulate(model, controls, data=data, record_every=every,
-                       progress=f"{progress} trial {j + 1}/{config.trials}" if progress else None)
+        rec = simulate(model, controls, data=data, record_every=every)
         t = rec.time_s
         q1 = rec.qpos[:, layout.yaw_qpos]
         encoder = quantise(q1, cpr)
@@ -815,6 +816,8 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
                     _complex(lin["poles"]), reference) if lin["status"] == "ok" else None
                 trial.fits.append(fit)
         trials.append(trial)
+        if progress is not None:
+            progress.update()
     return ConditionResult(level=level, excitation=[excitation[i] for i in sorted(excitation)],
                            operating_point=op, truth=truth, trials=trials,
                            perturbation_std_nm=magnitude, state=state.copy(),
@@ -833,15 +836,14 @@ def simulate_sysid(config: SysidConfig, *, progress: bool = False) -> SysidResul
     start = time.perf_counter()
     model = config.coupled_model()
     device_jb = device_q1_model(config)
-    several = len(config.magnitudes) > 1
     conditions = []
-    for level in config.cocontraction:
-        point = operating_point(config, model, level)
-        for magnitude in config.magnitudes:
-            label = condition_label(level, magnitude) if several else f"u={level:g}"
-            conditions.append(run_condition(config, model, level, device_jb=device_jb,
-                                            progress=label if progress else None,
-                                            magnitude=magnitude, point=point))
+    total = len(config.cocontraction) * len(config.magnitudes) * config.trials
+    with _progress("sysid trials", total, unit="trial", enabled=progress) as bar:
+        for level in config.cocontraction:
+            point = operating_point(config, model, level)
+            for magnitude in config.magnitudes:
+                conditions.append(run_condition(config, model, level, device_jb=device_jb,
+                                                progress=bar, magnitude=magnitude, point=point))
     greybox_s = None
     if config.greybox:
         from experiments.greybox import fit_condition
@@ -929,15 +931,12 @@ def _share(truth: Truth, compensation: str) -> float:
 def summarise(result: SysidResult) -> dict:
     """The headline numbers of a run as a JSON-friendly dict (``summary.json``)."""
     cfg = result.config
-    status = "ok"
     conditions = []
     worst: dict[str, float] = {}
     for cond in result.conditions:
         reference = cond.truth.reference(cfg.device_compensation)
         trials = []
         for trial in cond.trials:
-            if trial.status != "ok":
-                status = "diverged"
             for key, value in trial.residuals.items():
                 worst[key] = max(worst.get(key, 0.0), value)
             trials.append({"seed": trial.seed, "status": trial.status, "cause": trial.cause,
@@ -967,7 +966,8 @@ def summarise(result: SysidResult) -> dict:
         conditions.append(entry)
     first = [c for c in conditions if c["perturbation_std_nm"] == cfg.magnitudes[0]]
     out = {
-        "status": status,
+        "status": status_with("ok", (t["status"] for c in conditions for t in c["trials"]),
+                              "trials"),
         "limb": cfg.limb,
         "device_compensation": cfg.device_compensation,
         "coupling": "rigid weld" if cfg.pad_stiffness_n_m is None else
@@ -1123,4 +1123,27 @@ def run_sysid(config: SysidConfig, folder: Path, *, spawn: bool = False) -> dict
     pole_map_figure(summary, folder / "pole_map.png")
     log_sysid_recording(result, trace, folder / "recording.rrd", spawn=spawn)
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Per condition and ARX window: the median identified poles, the truth's, the error."""
+    rows: list[Row] = [("limb, coupling", f"{summary['limb']}, {summary['coupling']}", "")]
+    for c in summary["conditions"]:
+        truth = ", ".join(f"{re:.3g}{im:+.3g}j" for re, im in c["truth_poles"])
+        rows.append((f"{c['label']}: truth poles", truth, "1/s"))
+        for w in c["windows"]:
+            poles = [(w[p]["real"]["median"], w[p]["imag"]["median"])
+                     for p in ("pole_1", "pole_2")]
+            text = "-" if None in sum(poles, ()) else ", ".join(
+                f"{re:.3g}{im:+.3g}j" for re, im in poles)
+            name = f"{c['label']}: ARX {w['window_s']:g} s"
+            rows.append((f"{name}, median poles ({w['trials_fitted']} fits)", text, "1/s"))
+            rows.append((f"{name}, median pole error",
+                         w["agreement"]["relative_error"]["median"], "relative"))
+        values = (c.get("greybox") or {}).get("values") or {}
+        for key, unit in (("stiffness", "N m/rad"), ("damping", "N m s/rad"),
+                          ("inertia", "kg m^2")):
+            if values.get(key) is not None:
+                rows.append((f"{c['label']}: grey-box {key}", values[key], unit))
+    return rows
 

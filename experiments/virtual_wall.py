@@ -60,6 +60,7 @@ import mujoco
 import numpy as np
 
 from experiments.config import config_to_dict, param
+from experiments.headline import Row
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.plots import save_figure
 from experiments.sampled_theory import (
@@ -83,7 +84,7 @@ from phantom.servo import ServoLoop, ServoRecord, substeps_per_period
 
 __all__ = ["ISSUE_NAMES", "INTEGRATORS", "VirtualWallConfig", "WallRun", "device_1dof_spec",
            "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
-           "limb_sweep", "run_virtual_wall"]
+           "limb_sweep", "run_virtual_wall", "headline"]
 
 MODEL_NAME = "device_1dof"
 
@@ -650,6 +651,31 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
     log_wall_recording(config, model, below, above, folder / "recording.rrd", spawn=spawn)
     summary["wall_time_s"] = time.perf_counter() - start
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Both critical stiffnesses, their ratio, the limit cycle above and the sweep's range."""
+    lc = summary["limit_cycle"]
+    rows: list[Row] = [
+        ("k_crit, simulated", summary["k_crit_sim"], "N/m"),
+        ("k_crit, exact sampled-data theory", summary["k_crit_theory"], "N/m"),
+        ("ratio simulated / theory", summary["ratio"], ""),
+        ("frequency at k_crit, theory", summary["frequency_theory_hz"], "Hz"),
+        ("frequency at k_crit, simulated", summary["frequency_sim_hz"], "Hz"),
+        (f"verdict at {lc['wall_stiffness_n_m']:.4g} N/m", lc["status"], ""),
+        ("limit cycle amplitude", lc.get("amplitude_m"), "m"),
+        ("limit cycle frequency", lc.get("frequency_hz"), "Hz"),
+    ]
+    if summary["linear_limit_agrees"] is not None:
+        rows.append(("linear limit agrees within 2 %", summary["linear_limit_agrees"], ""))
+    for p in (summary.get("sweep") or {}).get("points", []):
+        rows.append((f"sweep: limb {p['limb_stiffness_n_m']:.4g} N/m, k_crit sim / theory",
+                     f"{_g(p.get('k_crit_sim'))} / {_g(p.get('k_crit_theory'))}", "N/m"))
+    return rows
+
+
+def _g(value) -> str:
+    return "-" if value is None else f"{value:.4g}"
 
 
 # --- figure and recording ------------------------------------------------------------------

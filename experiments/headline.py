@@ -1,0 +1,80 @@
+"""What a run prints: an honest status and a short table of its headline numbers with units.
+
+Each experiment module defines ``headline(summary) -> list[Row]`` next to its run function,
+reading only its own ``summary.json`` (so ``testbed show RUN_FOLDER`` prints the same table
+again from disk); this module formats the rows and builds the status line.
+
+The status says what went wrong in a run that finished: :func:`status_with` turns the
+per-part verdicts of a run (an elbow's phases, a study's runs, a sysid's trials) into
+``"ok"`` or ``"ok, 1 of 3 phases diverged"``, so a run with a part that diverged never
+reads as plain ``ok``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from pathlib import Path
+
+__all__ = ["Row", "status_with", "format_value", "format_table", "result_text", "load_summary"]
+
+#: One headline row: ``(quantity, value, unit)``; a value of ``None`` prints as ``-``.
+Row = tuple[str, object, str]
+
+
+def status_with(base: str, verdicts: Iterable[str], noun: str,
+                bad: tuple[str, ...] = ("diverged",)) -> str:
+    """``base``, followed by how many of ``verdicts`` are ``bad``, naming the parts ``noun``.
+
+    >>> status_with("ok", ["stable", "limit_cycle", "diverged"], "phases")
+    'ok, 1 of 3 phases diverged'
+    >>> status_with("ok", ["stable", "stable"], "phases")
+    'ok'
+    """
+    verdicts = list(verdicts)
+    counts = {b: sum(v == b for v in verdicts) for b in bad}
+    parts = [f"{n} of {len(verdicts)} {noun} {b.replace('_', ' ')}"
+             for b, n in counts.items() if n]
+    return ", ".join([base, *parts])
+
+
+def format_value(value) -> str:
+    """A number to four significant digits, a bool as yes/no, ``None`` as ``-``."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def format_table(rows: list[Row]) -> str:
+    """The rows as aligned ``quantity  value  unit`` lines, indented by two spaces."""
+    if not rows:
+        return ""
+    cells = [(q, format_value(v), u) for q, v, u in rows]
+    wq = max(len(q) for q, _, _ in cells)
+    wv = max(len(v) for _, v, _ in cells)
+    return "\n".join(f"  {q:<{wq}}  {v:>{wv}}  {u}".rstrip() for q, v, u in cells)
+
+
+def result_text(name: str, summary: dict, folder: Path, rows: list[Row]) -> str:
+    """The lines a run prints on stdout: status, the headline table, the run folder."""
+    lines = [f"{name}: status {summary.get('status', '?')}"]
+    table = format_table(rows)
+    if table:
+        lines.append(table)
+    lines.append(f"run folder: {Path(folder).resolve()}")
+    return "\n".join(lines)
+
+
+def load_summary(folder: Path) -> dict:
+    """``summary.json`` of a run folder; ``FileNotFoundError`` naming it when missing."""
+    path = Path(folder) / "summary.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{folder}: not a run folder (no summary.json)")
+    return json.loads(path.read_text())
