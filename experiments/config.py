@@ -23,7 +23,7 @@ from typing import Any
 import tomli_w
 
 __all__ = ["ConfigError", "param", "build_config", "config_to_dict", "config_to_toml",
-           "describe_config", "parse_value"]
+           "describe_config", "parse_value", "used_keys"]
 
 
 class ConfigError(ValueError):
@@ -31,10 +31,14 @@ class ConfigError(ValueError):
 
 
 def param(default, help: str, *, unit: str = "", choices=None, ge=None, gt=None, le=None,
-          lt=None, min_len: int = 1):
-    """A dataclass field with its rules. Bounds apply to numbers and to each item of a tuple."""
+          lt=None, min_len: int = 1, alias_of: str | None = None):
+    """A dataclass field with its rules. Bounds apply to numbers and to each item of a tuple.
+
+    ``alias_of``: the field is another name for that one; accepted, but not listed by
+    :func:`describe_config`.
+    """
     meta = dict(help=help, unit=unit, choices=tuple(choices) if choices is not None else None,
-                ge=ge, gt=gt, le=le, lt=lt, min_len=min_len)
+                ge=ge, gt=gt, le=le, lt=lt, min_len=min_len, alias_of=alias_of)
     if isinstance(default, list):
         raise TypeError("use a tuple default for sequence parameters")
     return dataclasses.field(default=default, metadata=meta)
@@ -61,6 +65,21 @@ def _fields(cls) -> dict[str, dataclasses.Field]:
         f.type = hints[f.name]
         out[f.name] = f
     return out
+
+
+def used_keys(cls) -> list[str]:
+    """The keys an experiment's config declares and uses, in order: its fields less those it
+    inherits but ignores (the class attribute ``UNUSED_KEYS``) and aliases (``alias_of``)."""
+    unused = set(getattr(cls, "UNUSED_KEYS", ()))
+    return [f.name for f in dataclasses.fields(cls)
+            if f.name not in unused and not f.metadata.get("alias_of")]
+
+
+def _check_key(cls, fields, key: str, shown: str) -> None:
+    if key in fields and key not in getattr(cls, "UNUSED_KEYS", ()):
+        return
+    what = "not used by this experiment" if key in fields else "unknown key"
+    raise ConfigError(f"{shown}: {what}; allowed: {', '.join(used_keys(cls))}")
 
 
 def _allowed(meta) -> str:
@@ -181,16 +200,14 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
             raise ConfigError(f"--config {file}: not valid TOML ({exc})") from None
         data.pop("experiment", None)
         for key, value in data.items():
-            if key not in fields:
-                raise ConfigError(f"{key} (in {file}): unknown key; allowed: {', '.join(fields)}")
+            _check_key(cls, fields, key, f"{key} (in {file})")
             values[key] = _validate(fields[key], value, repr(value))
     for item in sets:
         if "=" not in item:
             raise ConfigError(f"--set {item}: expected key=value")
         key, text = item.split("=", 1)
         key = key.strip()
-        if key not in fields:
-            raise ConfigError(f"{key}={text}: unknown key; allowed: {', '.join(fields)}")
+        _check_key(cls, fields, key, f"{key}={text}")
         values[key] = _validate(fields[key], parse_value(fields[key], text), text)
     try:
         return cls(**values)
@@ -215,9 +232,11 @@ def config_to_toml(config, experiment: str) -> str:
 
 
 def describe_config(cls) -> list[tuple[str, str, str]]:
-    """``(key, default, help)`` for every parameter, for ``--help`` and the README."""
+    """``(key, default, help)`` for every parameter the experiment uses (:func:`used_keys`),
+    for ``--help`` and the README."""
     rows = []
-    for f in _fields(cls).values():
+    fields = _fields(cls)
+    for f in (fields[k] for k in used_keys(cls)):
         meta = f.metadata
         unit = f" [{meta['unit']}]" if meta.get("unit") else ""
         allowed = _allowed(meta) if (meta.get("choices") or any(

@@ -320,7 +320,8 @@ def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
     plots.elbow_figure(run, phases, folder / "elbow.png")
     log_elbow_recording(run, folder / "recording.rrd", spawn=spawn)
     summary = {
-        "status": status_with(run.status, (p["verdict"] for p in phases), "phases"),
+        "status": run.status if run.diverged_at_s is not None else status_with(
+            "ok", (p["verdict"] for p in phases), "phases"),
         "tendon": config.tendon,
         "eccentric": config.eccentric,
         "integrator": config.integrator,

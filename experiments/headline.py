@@ -53,13 +53,16 @@ def format_value(value) -> str:
 
 
 def format_table(rows: list[Row]) -> str:
-    """The rows as aligned ``quantity  value  unit`` lines, indented by two spaces."""
+    """The rows as aligned ``quantity  value  unit`` lines, indented by two spaces (numbers
+    right-aligned, text left-aligned)."""
     if not rows:
         return ""
-    cells = [(q, format_value(v), u) for q, v, u in rows]
-    wq = max(len(q) for q, _, _ in cells)
-    wv = max(len(v) for _, v, _ in cells)
-    return "\n".join(f"  {q:<{wq}}  {v:>{wv}}  {u}".rstrip() for q, v, u in cells)
+    cells = [(q, format_value(v), u, isinstance(v, int | float) and not isinstance(v, bool))
+             for q, v, u in rows]
+    wq = max(len(q) for q, _, _, _ in cells)
+    wv = max(len(v) for _, v, _, _ in cells)
+    return "\n".join(f"  {q:<{wq}}  {v:{'>' if num else '<'}{wv}}  {u}".rstrip()
+                     for q, v, u, num in cells)
 
 
 def result_text(name: str, summary: dict, folder: Path, rows: list[Row]) -> str:

@@ -31,10 +31,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from experiments.config import build_config
+from experiments.headline import format_table, status_with
 from experiments.registry import get_experiment
 from experiments.runfolder import RunFolder, write_json
 
-__all__ = ["PAPER_RUNS", "run_paper"]
+__all__ = ["PAPER_RUNS", "paper_line", "run_paper"]
 
 #: (sub-folder, experiment, --set overrides)
 PAPER_RUNS = [
@@ -52,6 +53,12 @@ PAPER_RUNS = [
 ]
 
 
+def paper_line(sub: str, summary: dict) -> str:
+    """A run of the paper: one line with its folder and status, then its headline table."""
+    rows = get_experiment(summary["experiment"]).headline(summary)
+    return "\n".join([f"paper: {sub}: {summary['status']}", format_table(rows)])
+
+
 def run_paper(out: Path) -> Path:
     """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished)."""
     from experiments.cli import run_experiment
@@ -62,7 +69,8 @@ def run_paper(out: Path) -> Path:
             config = build_config(get_experiment(name).config_cls, sets=sets)
             summary = run_experiment(name, config, tmp / sub)
             summaries[sub] = {"experiment": name, "set": sets, **summary}
-            print(f"paper: {sub}: {summary['status']}", flush=True)
-        status = "ok" if all(s["status"] == "ok" for s in summaries.values()) else "diverged"
+            print(paper_line(sub, summary), flush=True)
+        status = status_with("ok", ("ok" if s["status"] == "ok" else "not_ok"
+                                    for s in summaries.values()), "runs", bad=("not_ok",))
         write_json(tmp / "summary.json", {"status": status, "runs": summaries})
     return out

@@ -208,6 +208,12 @@ class StabilityMapConfig(VirtualWallConfig):
     1 + 1e-4, ``[0.8, 2] s`` still saw the decay of the start and called it stable).
     """
 
+    #: keys of the virtual-wall experiment's search, its below/above runs and its sweep, which a
+    #: map does not run
+    UNUSED_KEYS: typing.ClassVar[tuple[str, ...]] = (
+        "search_tolerance", "search_bracket", "below_factor", "above_factor",
+        "limit_cycle_duration_s", "limb_stiffness_sweep_n_m")
+
     scene: str = param("phantom", "the device: the PHANToM holding a limb (onset experiment) "
                        "or the 1-DOF virtual-wall model", choices=SCENES)
     delay_samples: int | None = _auto("delay_samples", "computation delay d in whole servo "

@@ -9,6 +9,9 @@ On disk a trace is one ``.npz`` file (``numpy.load`` reads it without the testbe
 ``__names__``, ``__units__``, ``__descriptions__``
     string arrays, one entry per channel in file order, giving the unit (SI, e.g. ``"rad"``,
     ``"N m"``) and a one-line description of each channel.
+
+:meth:`Trace.to_csv` writes the same samples as CSV (``testbed export RUN_FOLDER``) and
+:meth:`Trace.to_dataframe` gives a pandas DataFrame (the ``[pandas]`` extra).
 """
 
 from __future__ import annotations
@@ -86,6 +89,40 @@ class Trace:
         keep = (self.time_s >= start_s) & (self.time_s < stop_s)
         return Trace(self.time_s[keep], {k: v[keep] for k, v in self.channels.items()},
                      dict(self.units), dict(self.descriptions))
+
+    def column_names(self) -> list[str]:
+        """``time_s`` and each channel as ``name[unit]``: the CSV header and DataFrame columns."""
+        return ["time_s", *(f"{n}[{self.units[n]}]" for n in self.names)]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the trace as CSV: a header row of :meth:`column_names`, one row per sample.
+
+        Numbers are written with 17 significant digits (``%.17g``), which reads back to the
+        same float64; non-finite values as ``nan``/``inf``.
+        """
+        path = Path(path)
+        data = np.column_stack([self.time_s, *self.channels.values()])
+        np.savetxt(path, data.reshape(len(self), -1), delimiter=",", fmt="%.17g",
+                   header=",".join(self.column_names()), comments="")
+        return path
+
+    def to_dataframe(self):
+        """The trace as a :class:`pandas.DataFrame`: a ``time_s`` index, one column per channel
+        named ``name[unit]``, the descriptions in ``DataFrame.attrs["descriptions"]``.
+
+        Needs the ``pandas`` extra (``pip install 'haptic-testbed[pandas]'``).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("Trace.to_dataframe needs pandas: pip install "
+                              "'haptic-testbed[pandas]'") from None
+        names = self.column_names()[1:]
+        frame = pd.DataFrame(dict(zip(names, self.channels.values(), strict=True)),
+                             index=pd.Index(self.time_s, name="time_s"))
+        frame.attrs["units"] = dict(self.units)
+        frame.attrs["descriptions"] = dict(self.descriptions)
+        return frame
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)

@@ -117,7 +117,7 @@ position half a physics step ahead of the exact motion under a held force: the h
 
 
 def _alias(name: str, **bounds):
-    return param(None, f"the issue's name for {name}", **bounds)
+    return param(None, f"another name for {name}", alias_of=name, **bounds)
 
 
 @dataclass(frozen=True)
