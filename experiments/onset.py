@@ -78,7 +78,7 @@ import numpy as np
 from experiments.config import config_to_dict, param
 from experiments.headline import Row
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.plots import save_figure
+from experiments.plots import loop_figures, save_figure
 from experiments.sweep import Checkpoints, config_key, run_jobs
 from experiments.sysid import _STATE, _excitations, linearise, settle
 from experiments.trace import Trace
@@ -90,7 +90,8 @@ from phantom.controllers import VirtualSpringDamper, VirtualWall
 from phantom.servo import substeps_per_period
 
 __all__ = ["CONTROLLERS", "OnsetConfig", "OperatingPoint", "operating_point", "closed_loop",
-           "spectral_radius", "theory_at", "start_closed_loop", "simulate_level", "run_onset",
+           "spectral_radius", "open_loop", "theory_at", "start_closed_loop", "simulate_level",
+           "run_onset",
            "headline"]
 
 CONTROLLERS = ("spring", "wall")
@@ -223,6 +224,31 @@ def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gea
     for j in range(1, d):
         m[nx + 1 + j, nx + j] = 1.0
     return m
+
+
+def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint):
+    """The sampled open loop ``L(z) = C(z) P(z)`` at ``point``, a discrete ``control`` system.
+
+    ``P``: the linearised scene over one servo period, from the held motor command (ctrl
+    units) to ``q1`` (``Phi = A^n``, ``Gamma = sum A^i b``, ``n`` physics steps per period);
+    ``C(z) = z^-d (K + B (1 - z^-1) / T) / gear``, the controller with its delay. The closed
+    loop ``1 / (1 + L)`` is the map of :func:`closed_loop`.
+    """
+    import control
+
+    layout = coupling.CoupledLayout.from_model(model)
+    n = substeps_per_period(config.period_s, model.opt.timestep)
+    a, b = point.a, point.b_q1
+    phi = np.linalg.matrix_power(a, n)
+    gamma = sum(np.linalg.matrix_power(a, i) @ b for i in range(n))
+    c = np.zeros((1, a.shape[0]))
+    c[0, layout.yaw_dof] = 1.0
+    plant = control.ss(phi, gamma[:, None], c, [[0.0]], config.period_s)
+    z = control.tf([1.0, 0.0], [1.0], config.period_s)
+    k, b_d, T = config.stiffness_nm_rad, config.damping_nms_rad, config.period_s
+    controller = (k + b_d * (1 - z ** -1) / T) * z ** (-int(config.delay_samples)) / (
+        layout.yaw_gear)
+    return controller * plant
 
 
 def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
@@ -433,6 +459,12 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     trace = _pair_trace(below, above)
     trace.save(folder / "trace.npz")
     onset_figure(config, points, theory, sim, folder / "onset.png")
+    edges = theory["bracket"] or [levels[0], levels[-1]]
+    loop_figures({f"co-contraction {x:.3g}": open_loop(config, model,
+                                                        operating_point(config, model, x))
+                  for x in edges}, folder,
+                 f"onset: sampled open loop L = C P at q1 ({config.controller}, "
+                 f"K = {config.stiffness_nm_rad:g} N m/rad)")
     _log_recording(config, model, trace, above, folder / "recording.rrd", spawn=spawn)
     onset_sim, onset_theory = sim["onset"], theory["onset"]
     both = onset_sim is not None and onset_theory is not None
@@ -523,11 +555,13 @@ def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dic
     ax.set_xlabel("co-contraction level")
     ax.set_ylabel("q1 amplitude, last 10 % of the run [rad]")
     ax.set_title("blue: stable, red: oscillating (o sweep, x bisection)", fontsize=9)
-    for a in (ax, ax2):
-        if sim["onset"] is not None:
-            a.axvline(sim["onset"], color="C3", ls="--", label=f"onset sim {sim['onset']:.3f}")
+    for a in (ax, ax2):  # theory wide and pale under the simulation's thin dashes: both show
         if theory["onset"] is not None:
-            a.axvline(theory["onset"], color="C2", label=f"onset theory {theory['onset']:.3f}")
+            a.axvline(theory["onset"], color="C2", lw=5, alpha=0.45, zorder=1,
+                      label=f"onset theory {theory['onset']:.3f}")
+        if sim["onset"] is not None:
+            a.axvline(sim["onset"], color="C3", ls="--", lw=1.5, zorder=2,
+                      label=f"onset sim {sim['onset']:.3f}")
         a.grid(alpha=0.3)
     ax2.plot(x, [p["spectral_radius"] for p in points], "o-", color="k")
     ax2.axhline(1.0, color="0.5", ls=":")

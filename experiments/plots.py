@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -10,11 +11,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["save_figure", "elbow_figure", "integrator_study_figure", "limb_stiffness_figure"]
+__all__ = ["save_figure", "elbow_figure", "integrator_study_figure", "limb_stiffness_figure",
+           "loop_figures"]
 
-def save_figure(fig, path: Path, *, dpi: int = 110) -> Path:
-    """Lay out, write as PNG and close ``fig`` (figures are never kept open)."""
-    fig.tight_layout()
+def save_figure(fig, path: Path, *, dpi: int = 110, rect=None) -> Path:
+    """Lay out (inside ``rect``, figure coordinates), write as PNG and close ``fig`` (figures
+    are never kept open)."""
+    fig.tight_layout(rect=rect)
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
@@ -23,13 +26,21 @@ def save_figure(fig, path: Path, *, dpi: int = 110) -> Path:
 _VERDICT_COLOUR = {"stable": "#e8f3e8", "limit_cycle": "#fbe3c8", "diverged": "#f6c9c9",
                    "unknown": "#eeeeee"}
 
+#: one colour per signal in every panel of the elbow figure
+_ELBOW_COLOUR = {"applied_torque": "k", "angle": "k", "excitation": "0.45",
+                 "flexor_activation": "C0", "flexor_force": "C0",
+                 "extensor_activation": "C1", "extensor_force": "C1"}
+
 
 def elbow_figure(run, phases: list[dict], path: Path) -> Path:
     """Fig 3 / Fig 4 of the seed: torque, angle, activation and muscle forces against time.
 
     Each phase is shaded by its verdict (green stable, orange limit cycle, red growing
-    oscillation or diverged).
+    oscillation or diverged; legend under the figure); the flexor and the extensor keep one
+    colour each in every panel.
     """
+    from matplotlib.patches import Patch
+
     tr, cfg = run.trace, run.config
     t = tr.time_s
     fig, axes = plt.subplots(4, 1, figsize=(9, 8.5), sharex=True)
@@ -43,7 +54,7 @@ def elbow_figure(run, phases: list[dict], path: Path) -> Path:
     for ax, (label, series) in zip(axes, panels, strict=True):
         for name, legend in series:
             style = "--" if name == "excitation" else "-"
-            ax.plot(t, tr[name], style, lw=0.9, label=legend)
+            ax.plot(t, tr[name], style, lw=0.9, label=legend, color=_ELBOW_COLOUR[name])
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
         if len(series) > 1:
@@ -69,10 +80,52 @@ def elbow_figure(run, phases: list[dict], path: Path) -> Path:
             ax.axvline(run.diverged_at_s, color="r", lw=1)
     axes[-1].set_xlabel("time [s]")
     axes[-1].set_xlim(0, cfg.protocol().duration_s)
+    shown = dict.fromkeys(ph["verdict"] for ph in phases)
+    names = {"diverged": "diverged" if run.status == "diverged" else "growing oscillation"}
+    fig.legend(handles=[Patch(color=_VERDICT_COLOUR[v], label="phase: " + names.get(
+        v, v.replace("_", " "))) for v in shown], loc="lower center", ncols=len(shown),
+        fontsize=8, frameon=False)
     fig.suptitle(f"Elbow under co-contraction: {cfg.tendon} tendon, {cfg.eccentric} eccentric, "
                  f"{cfg.integrator} h={cfg.timestep_s * 1e3:g} ms ({cfg.act_update} act), "
                  f"F_max={cfg.muscle_strength_n:g} N", fontsize=10)
-    return save_figure(fig, path)
+    return save_figure(fig, path, rect=(0, 0.03, 1, 1))
+
+
+_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)))
+
+
+def loop_figures(loops: dict, folder: Path, title: str) -> list[Path]:
+    """Bode and Nyquist plots of sampled open loops, drawn by python-control.
+
+    ``loops`` maps a label to a discrete-time open loop ``L(z) = C(z) P(z)`` (the closed loop
+    is ``1 / (1 + L)``, negative feedback), whose Nyquist curve passes through ``-1`` exactly
+    at a critical gain. Writes ``bode.png`` and ``nyquist.png`` into ``folder``. The Bode plot
+    runs up to the Nyquist frequency ``1 / (2 T)``.
+    """
+    import control
+
+    systems, labels = list(loops.values()), list(loops)
+    nyquist_hz = 0.5 / systems[0].dt
+    omega = 2 * np.pi * np.logspace(np.log10(nyquist_hz) - 3.5, np.log10(0.95 * nyquist_hz), 800)
+    bode = control.bode_plot(systems, omega, label=labels, Hz=True, dB=True, title=title)
+    bode.figure.set_size_inches(7.5, 6.0)
+    bode.axes[0, 0].legend(loc="lower left", fontsize=8)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    with warnings.catch_warnings():
+        # a loop at its critical gain passes through -1: its encirclement count is undefined
+        warnings.filterwarnings("ignore", "number of encirclements", UserWarning)
+        for ax, zoom in zip(axes, (False, True), strict=True):
+            control.nyquist_plot(systems, label=labels, ax=ax, title="")
+            if zoom:  # the neighbourhood of -1, where the loop's stability is decided
+                ax.set_xlim(-3.0, 1.0)
+                ax.set_ylim(-2.0, 2.0)
+                ax.set_title("near -1", fontsize=9)
+                ax.get_legend() and ax.get_legend().remove()
+            ax.set_xlabel("Re L")
+            ax.set_ylabel("Im L")
+    fig.suptitle(title, fontsize=10)
+    return [save_figure(bode.figure, folder / "bode.png"),
+            save_figure(fig, folder / "nyquist.png")]
 
 
 def integrator_study_figure(rows: list[dict], path: Path) -> Path:
@@ -88,7 +141,10 @@ def integrator_study_figure(rows: list[dict], path: Path) -> Path:
             h = np.array([r["timestep_s"] for r in sel]) * 1e3
             err = np.array([r["max_angle_error_rad"] if r["max_angle_error_rad"] is not None
                             else np.nan for r in sel], dtype=float)
-            line, = ax.loglog(h, err, lw=1, label=method)
+            # wide solid first, thinner dashes over it: methods with equal errors stay visible
+            k = methods.index(method)
+            line, = ax.loglog(h, err, ls=_STYLES[k % len(_STYLES)],
+                              lw=max(1.0, 4.0 - 0.8 * k), alpha=0.85, label=method, zorder=2 + k)
             for hi, ei, r in zip(h, err, sel, strict=True):
                 y = ei if np.isfinite(ei) else ax.get_ylim()[1]
                 ax.plot(hi, y, markers[r["last_phase_verdict"]], color=line.get_color(), ms=6,

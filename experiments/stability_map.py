@@ -170,6 +170,10 @@ PHANTOM_CURVE_N = 41
 
 STATUS_CODES = {"stable": 0, "limit_cycle": 1, "diverged": 2}
 
+#: colour of diverged cells: a blue-grey, off the red ramp that shades the limit cycles'
+#: amplitude, so a diverged cell never reads as the largest limit cycle
+_DIVERGED_COLOUR = "#5a6f8f"
+
 
 def _auto(name: str, help: str, **rules):
     d1, dp = _SCENE_DEFAULTS["1dof"][name], _SCENE_DEFAULTS["phantom"][name]
@@ -822,7 +826,7 @@ def map_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Path:
     status = np.array([[STATUS_CODES[s] for s in row] for row in summary["verdict"]])
     amp_mm = np.asarray(summary["amplitude_m"], dtype=float) * 1e3
     fig, ax = plt.subplots(figsize=(9.0, 7.2))
-    stable_c, diverged_c = "#d9ead3", "#3b1f4f"
+    stable_c, diverged_c = "#d9ead3", _DIVERGED_COLOUR
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 0, status),
                   cmap=ListedColormap([stable_c]), shading="flat")
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 2, status),
@@ -919,7 +923,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
     status = np.array([[STATUS_CODES[v] for v in row] for row in summary["verdict"]])
     amp = np.asarray(summary["amplitude_end_rad"], dtype=float) * 1e3
     fig, ax = plt.subplots(figsize=(9.0, 7.4))
-    stable_c, blown_c = "#d9ead3", "#3b1f4f"
+    stable_c, blown_c = "#d9ead3", _DIVERGED_COLOUR
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 0, status),
                   cmap=ListedColormap([stable_c]), shading="flat")
     oscillating = (status != 0) & np.isfinite(amp) & (amp > 0)

@@ -62,7 +62,7 @@ import numpy as np
 from experiments.config import config_to_dict, param
 from experiments.headline import Row
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.plots import save_figure
+from experiments.plots import loop_figures, save_figure
 from experiments.sampled_theory import (
     COUPLINGS,
     WallLoop,
@@ -84,7 +84,7 @@ from phantom.servo import ServoLoop, ServoRecord, substeps_per_period
 
 __all__ = ["ISSUE_NAMES", "INTEGRATORS", "VirtualWallConfig", "WallRun", "device_1dof_spec",
            "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
-           "limb_sweep", "run_virtual_wall", "headline"]
+           "limb_sweep", "open_loop", "run_virtual_wall", "headline"]
 
 MODEL_NAME = "device_1dof"
 
@@ -570,6 +570,19 @@ def _bounds(config: VirtualWallConfig, k_theory: float, k_sim: float | None) -> 
     return out
 
 
+def open_loop(config: VirtualWallConfig, stiffness_n_m: float):
+    """The sampled open loop ``L(z) = C(z) P(z)`` of the engaged wall at ``stiffness_n_m``:
+    :func:`experiments.sampled_theory.wall_controller` (delay, stiffness, damping on the
+    backward difference) times the zero-order-hold plant
+    (:func:`experiments.sampled_theory.discrete_plant`), a discrete
+    ``control.TransferFunction`` whose closed loop ``1 / (1 + L)`` has the spectral radius of
+    :func:`experiments.sampled_theory.spectral_radius`."""
+    from experiments.sampled_theory import discrete_plant, wall_controller
+
+    loop = config.loop()
+    return wall_controller(loop, stiffness_n_m) * discrete_plant(loop)
+
+
 def _limit_cycle_summary(run: WallRun) -> dict:
     v = run.verdict.as_dict()
     return {"wall_stiffness_n_m": run.stiffness_n_m, "status": v["status"],
@@ -648,6 +661,9 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
         summary["sweep"] = sweep
     _pair_trace(below, above).save(folder / "trace.npz")
     wall_figure(config, summary, below, above, folder / "virtual_wall.png")
+    loop_figures({f"K = {f:g} k_crit = {f * k_theory:.4g} N/m": open_loop(config, f * k_theory)
+                  for f in (config.below_factor, 1.0, config.above_factor)}, folder,
+                 "virtual wall: sampled open loop L = C P (wall engaged)")
     log_wall_recording(config, model, below, above, folder / "recording.rrd", spawn=spawn)
     summary["wall_time_s"] = time.perf_counter() - start
     return summary

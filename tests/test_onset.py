@@ -96,7 +96,8 @@ def test_cli_writes_its_folder(tmp_path):
             "verdict_settle_s=0.8", "--out", str(out)]
     assert main(args) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "config.toml", "onset.png", "recording.rrd", "summary.json", "trace.npz"]
+        "bode.png", "config.toml", "nyquist.png", "onset.png", "recording.rrd", "summary.json",
+        "trace.npz"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and len(summary["points"]) == 3
 
@@ -164,3 +165,20 @@ def test_default_physics_step_is_converged_for_the_onset():
                                   abs=4e-3)
     first_order = dataclasses.replace(default, integrator="implicitfast", timestep_s=2.5e-4)
     assert _theory_onset(first_order) > onset + 0.05
+
+
+def test_open_loop_closes_into_the_sampled_loop_and_figures_are_written(default_run):
+    """``1 / (1 + L)`` of :func:`open_loop` has the poles of :func:`closed_loop`, so its
+    Nyquist curve is the one of the loop the theory's spectral radius describes."""
+    import control
+
+    from experiments.onset import open_loop
+
+    config, summary, folder = default_run
+    model = config.model()
+    for level in summary["theory"]["bracket"]:
+        point = operating_point(config, model, level)
+        poles = control.feedback(open_loop(config, model, point), 1).poles()
+        rho, _ = spectral_radius(config, model, point)
+        assert np.max(np.abs(poles)) == pytest.approx(rho, abs=1e-7)
+    assert (folder / "bode.png").is_file() and (folder / "nyquist.png").is_file()

@@ -144,7 +144,8 @@ def test_cli_run_writes_its_folder(tmp_path):
             "--set", "wall_stiffness_n_m=300", "--out", str(out)]
     assert main(args) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "config.toml", "recording.rrd", "summary.json", "trace.npz", "virtual_wall.png"]
+        "bode.png", "config.toml", "nyquist.png", "recording.rrd", "summary.json", "trace.npz",
+        "virtual_wall.png"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["linear_limit_agrees"] is True
     assert summary["k_crit_sim"] == pytest.approx(summary["k_crit_theory"], rel=0.02)
@@ -184,3 +185,21 @@ def test_velocity_first_integrators_shift_the_onset_by_h_over_T(integrator):
         k_theory = critical_stiffness(config.loop()).stiffness_n_m
         k_sim = search_critical_stiffness(config, k_theory)["k_crit_sim"]
         assert k_sim == pytest.approx(k_theory / (1 - h / config.period_s), rel=0.01)
+
+
+def test_open_loop_passes_through_minus_one_at_the_critical_stiffness():
+    """Nyquist: ``1 + L(e^{j w T}) = 0`` at ``k_crit`` and its frequency, not 10 % away."""
+    import control
+
+    from experiments.sampled_theory import critical_stiffness, spectral_radius
+    from experiments.virtual_wall import open_loop
+
+    config = VirtualWallConfig(delay_samples=1).resolved()
+    crit = critical_stiffness(config.loop())
+    z = np.exp(2j * np.pi * crit.frequency_hz * config.period_s)
+    for factor, near_zero in ((1.0, True), (0.9, False), (1.1, False)):
+        loop = open_loop(config, factor * crit.stiffness_n_m)
+        assert (abs(1 + loop(z)) < 1e-6) == near_zero, factor
+        poles = control.feedback(loop, 1).poles()
+        assert np.max(np.abs(poles)) == pytest.approx(
+            spectral_radius(config.loop(), factor * crit.stiffness_n_m), abs=1e-9)
