@@ -60,7 +60,7 @@ def format_table(rows: list[Row]) -> str:
     cells = [(q, format_value(v), u, isinstance(v, int | float) and not isinstance(v, bool))
              for q, v, u in rows]
     wq = max(len(q) for q, _, _, _ in cells)
-    wv = max(len(v) for _, v, _, _ in cells)
+    wv = max([len(v) for _, v, _, num in cells if num] or [1])  # text may run past it
     return "\n".join(f"  {q:<{wq}}  {v:{'>' if num else '<'}{wv}}  {u}".rstrip()
                      for q, v, u, num in cells)
 

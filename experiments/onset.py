@@ -79,6 +79,7 @@ from experiments.config import config_to_dict, param
 from experiments.headline import Row
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.plots import loop_figures, save_figure
+from experiments.progress import progress as _progress
 from experiments.sweep import Checkpoints, config_key, run_jobs
 from experiments.sysid import _STATE, _excitations, linearise, settle
 from experiments.trace import Trace
@@ -248,7 +249,9 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     k, b_d, T = config.stiffness_nm_rad, config.damping_nms_rad, config.period_s
     controller = (k + b_d * (1 - z ** -1) / T) * z ** (-int(config.delay_samples)) / (
         layout.yaw_gear)
-    return controller * plant
+    # kept in state space: the product as one transfer function of this order (~30) has
+    # polynomial coefficients too ill-conditioned to evaluate on the unit circle
+    return control.ss(controller) * plant
 
 
 def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
@@ -409,49 +412,52 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
         store = Checkpoints(checkpoint_dir, config_key({"experiment": "onset", **data}))
     results = run_jobs(_point_job, [(config, x) for x in levels],
                        [f"level_{i:03d}" for i in range(len(levels))], workers=config.workers,
-                       checkpoints=store, desc="onset sweep", progress=False)
+                       checkpoints=store, desc="onset sweep")
     points = [r for r, _ in results]
     sweep_s = time.perf_counter() - start
     model = config.model()
 
-    # theory: bisection on the spectral radius
-    t0 = time.perf_counter()
-    th_unstable = [p["spectral_radius"] > 1.0 for p in points]
-    th_bracket = _bracket(levels, th_unstable)
-    theory = {"onset": None, "bracket": None, "reason": None, "evaluations": []}
-    if th_bracket is None:
-        theory["reason"] = _no_onset_reason(th_unstable, "linear theory")
-    else:
-        def th_bad(x):
-            r = theory_at(config, model, x)
-            theory["evaluations"].append({"level": x, **r})
-            return r["spectral_radius"] > 1.0
-        lo, hi, _ = _bisect(th_bad, *th_bracket, config.tolerance)
-        theory.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
-                      spectral_radius_bracket=[theory_at(config, model, lo)["spectral_radius"],
-                                               theory_at(config, model, hi)["spectral_radius"]])
-    theory["wall_time_s"] = time.perf_counter() - t0
+    with _progress("onset bisections", unit="run") as bar:
+        # theory: bisection on the spectral radius
+        t0 = time.perf_counter()
+        th_unstable = [p["spectral_radius"] > 1.0 for p in points]
+        th_bracket = _bracket(levels, th_unstable)
+        theory = {"onset": None, "bracket": None, "reason": None, "evaluations": []}
+        if th_bracket is None:
+            theory["reason"] = _no_onset_reason(th_unstable, "linear theory")
+        else:
+            def th_bad(x):
+                r = theory_at(config, model, x)
+                bar.update()
+                theory["evaluations"].append({"level": x, **r})
+                return r["spectral_radius"] > 1.0
+            lo, hi, _ = _bisect(th_bad, *th_bracket, config.tolerance)
+            theory.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
+                          spectral_radius_bracket=[theory_at(config, model, lo)["spectral_radius"],
+                                                   theory_at(config, model, hi)["spectral_radius"]])
+        theory["wall_time_s"] = time.perf_counter() - t0
 
-    # simulation: bisection on the verdict
-    t0 = time.perf_counter()
-    sim_unstable = [p["unstable"] for p in points]
-    sim_bracket = _bracket(levels, sim_unstable)
-    sim = {"onset": None, "bracket": None, "reason": None, "runs": []}
-    runs = {levels[i]: None for i in range(len(levels))}
-    below = above = None
-    if sim_bracket is None:
-        sim["reason"] = _no_onset_reason(sim_unstable, "simulation")
-    else:
-        def sim_bad(x):
-            r = simulate_level(config, model, x)
-            runs[x] = r
-            sim["runs"].append({k: v for k, v in r.items() if k != "record"})
-            return r["unstable"]
-        lo, hi, _ = _bisect(sim_bad, *sim_bracket, config.tolerance)
-        sim.update(onset=0.5 * (lo + hi), bracket=[lo, hi])
-        below = runs.get(lo) or simulate_level(config, model, lo)
-        above = runs.get(hi) or simulate_level(config, model, hi)
-    sim["wall_time_s"] = time.perf_counter() - t0
+        # simulation: bisection on the verdict
+        t0 = time.perf_counter()
+        sim_unstable = [p["unstable"] for p in points]
+        sim_bracket = _bracket(levels, sim_unstable)
+        sim = {"onset": None, "bracket": None, "reason": None, "runs": []}
+        runs = {levels[i]: None for i in range(len(levels))}
+        below = above = None
+        if sim_bracket is None:
+            sim["reason"] = _no_onset_reason(sim_unstable, "simulation")
+        else:
+            def sim_bad(x):
+                r = simulate_level(config, model, x)
+                bar.update()
+                runs[x] = r
+                sim["runs"].append({k: v for k, v in r.items() if k != "record"})
+                return r["unstable"]
+            lo, hi, _ = _bisect(sim_bad, *sim_bracket, config.tolerance)
+            sim.update(onset=0.5 * (lo + hi), bracket=[lo, hi])
+            below = runs.get(lo) or simulate_level(config, model, lo)
+            above = runs.get(hi) or simulate_level(config, model, hi)
+        sim["wall_time_s"] = time.perf_counter() - t0
 
     if below is None:                       # no onset: keep the ends of the sweep
         below = simulate_level(config, model, levels[0])
@@ -459,10 +465,10 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     trace = _pair_trace(below, above)
     trace.save(folder / "trace.npz")
     onset_figure(config, points, theory, sim, folder / "onset.png")
-    edges = theory["bracket"] or [levels[0], levels[-1]]
+    shown = sorted({levels[0], levels[-1], *(theory["bracket"] or [])[:1]})
     loop_figures({f"co-contraction {x:.3g}": open_loop(config, model,
                                                         operating_point(config, model, x))
-                  for x in edges}, folder,
+                  for x in shown}, folder,
                  f"onset: sampled open loop L = C P at q1 ({config.controller}, "
                  f"K = {config.stiffness_nm_rad:g} N m/rad)")
     _log_recording(config, model, trace, above, folder / "recording.rrd", spawn=spawn)

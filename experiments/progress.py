@@ -91,10 +91,11 @@ class Progress:
 
     def _line(self, done: bool = False) -> None:
         elapsed = time.monotonic() - self.start
+        units = self.unit + ("" if self.n == 1 and not self.total else "s")
         if self.total:
-            count = f"{self.n}/{self.total} {self.unit}s ({100 * self.n / self.total:.0f} %)"
+            count = f"{self.n}/{self.total} {units} ({100 * self.n / self.total:.0f} %)"
         else:
-            count = f"{self.n} {self.unit}s"
+            count = f"{self.n} {units}"
         end = ", done" if done else ""
         print(f"{self.desc}: {count}, {elapsed:.0f} s{end}", file=self.stream, flush=True)
 

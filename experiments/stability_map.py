@@ -494,7 +494,7 @@ def settle_scenes(config: StabilityMapConfig, settings: list[tuple[OnsetConfig, 
         keys = list(todo)
         results = run_jobs(phantom_map.operating_point_job, [todo[k] for k in keys],
                            [f"scene_{n:04d}" for n in range(len(keys))],
-                           workers=config.workers, desc="operating points", progress=False)
+                           workers=config.workers, desc="operating points")
         scenes.update({k: record for k, (record, _) in zip(keys, results, strict=True)})
     return scenes
 

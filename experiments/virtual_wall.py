@@ -63,6 +63,7 @@ from experiments.config import config_to_dict, param
 from experiments.headline import Row
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.plots import loop_figures, save_figure
+from experiments.progress import progress as _progress
 from experiments.sampled_theory import (
     COUPLINGS,
     WallLoop,
@@ -447,36 +448,38 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
                      "frequency_hz": run.verdict.frequency_hz, "wall_time_s": run.wall_time_s})
         if run.unstable:
             unstable_at[k] = run.verdict
+        bar.update()
         return run.unstable
 
-    start = time.perf_counter()
-    lo, hi = k_start / f, k_start * f
-    note = ""
-    for _ in range(max_widenings):
-        if not unstable(lo):
-            break
-        hi, lo = lo, lo / f
-    else:
-        note = f"unstable down to {lo:.4g} N/m"
-    if not note:
+    with _progress("virtual-wall search", unit="run") as bar:
+        start = time.perf_counter()
+        lo, hi = k_start / f, k_start * f
+        note = ""
         for _ in range(max_widenings):
-            if unstable(hi):
+            if not unstable(lo):
                 break
-            lo, hi = hi, hi * f
+            hi, lo = lo, lo / f
         else:
-            note = f"stable up to {hi:.4g} N/m"
-    if note:
-        return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
-                "note": note, "wall_time_s": time.perf_counter() - start}
-    while hi / lo - 1.0 > config.search_tolerance:
-        mid = math.sqrt(lo * hi)
-        if unstable(mid):
-            hi = mid
-        else:
-            lo = mid
-    return {"k_crit_sim": math.sqrt(lo * hi), "bracket": [lo, hi], "runs": runs,
-            "frequency_hz": unstable_at[hi].frequency_hz, "note": "",
-            "wall_time_s": time.perf_counter() - start}
+            note = f"unstable down to {lo:.4g} N/m"
+        if not note:
+            for _ in range(max_widenings):
+                if unstable(hi):
+                    break
+                lo, hi = hi, hi * f
+            else:
+                note = f"stable up to {hi:.4g} N/m"
+        if note:
+            return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
+                    "note": note, "wall_time_s": time.perf_counter() - start}
+        while hi / lo - 1.0 > config.search_tolerance:
+            mid = math.sqrt(lo * hi)
+            if unstable(mid):
+                hi = mid
+            else:
+                lo = mid
+        return {"k_crit_sim": math.sqrt(lo * hi), "bracket": [lo, hi], "runs": runs,
+                "frequency_hz": unstable_at[hi].frequency_hz, "note": "",
+                "wall_time_s": time.perf_counter() - start}
 
 
 def _theory(config: VirtualWallConfig) -> dict:
