@@ -46,17 +46,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per command (best counts)")
     args = parser.parse_args()
-    rows = [("python -c pass", best_time([sys.executable, "-c", "pass"], args.repeat))]
-    for cmd in COMMANDS:
-        argv = [sys.executable, "-m", "experiments.cli", *cmd]
-        rows.append(("testbed " + " ".join(cmd), best_time(argv, args.repeat)))
-    width = max(len(name) for name, _ in rows)
-    print(f"{'command':<{width}}  best of {args.repeat} [s]  / {TARGET_S} s target")
-    for name, t in rows:
+    runs = [("python -c pass", [sys.executable, "-c", "pass"])]
+    runs += [("testbed " + " ".join(cmd), [sys.executable, "-m", "experiments.cli", *cmd])
+             for cmd in COMMANDS]
+    width = max(len(name) for name, _ in runs)
+    print(f"{'command':<{width}}  best of {args.repeat} [s]  / {TARGET_S} s target", flush=True)
+    for name, argv in runs:
+        t = best_time(argv, args.repeat)
         if t is None:
-            print(f"{name:<{width}}  {'fails':>14}")
+            print(f"{name:<{width}}  {'fails':>14}", flush=True)
         else:
-            print(f"{name:<{width}}  {t:>14.3f}  {t / TARGET_S:>14.2f}")
+            print(f"{name:<{width}}  {t:>14.3f}  {t / TARGET_S:>14.2f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -53,11 +53,12 @@ def format_value(value) -> str:
 
 
 def format_table(rows: list[Row]) -> str:
-    """The rows as aligned ``quantity  value  unit`` lines, indented by two spaces (numbers
-    right-aligned, text left-aligned)."""
+    """The rows as aligned ``quantity  value  unit`` lines, indented by two spaces (numbers and
+    missing values right-aligned, text left-aligned)."""
     if not rows:
         return ""
-    cells = [(q, format_value(v), u, isinstance(v, int | float) and not isinstance(v, bool))
+    cells = [(q, format_value(v), u, v is None or (isinstance(v, int | float)
+                                                   and not isinstance(v, bool)))
              for q, v, u in rows]
     wq = max(len(q) for q, _, _, _ in cells)
     wv = max([len(v) for _, v, _, num in cells if num] or [1])  # text may run past it

@@ -66,8 +66,9 @@ def test_table_aligns_numbers_and_marks_missing_values():
     lines = text.splitlines()
     assert lines[0].split() == ["k_crit", "1235", "N/m"]
     assert lines[1].split() == ["ratio", "-"] and lines[2].split() == ["agrees", "yes"]
-    assert lines[0].index("1235") + 3 == lines[3].index("7")      # numbers right-aligned
-    assert lines[1].index("-") == lines[2].index("yes") == lines[0].index("1235")  # text left
+    start = lines[0].index("1235")
+    assert start + 3 == lines[3].index("7") == lines[1].index("-")   # numbers right-aligned
+    assert lines[2].index("yes") == start                             # text left-aligned
 
 
 def test_help_shows_only_used_keys_and_refuses_the_others(capsys):
