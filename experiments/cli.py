@@ -13,15 +13,15 @@
     testbed replay FILE.rrd
 
 A run prints on stdout its status, a table of its headline numbers with units (each
-experiment's ``headline(summary)``, :mod:`experiments.headline`) and its run folder; progress
-goes to stderr (:mod:`experiments.progress`). Bad input gives one line on stderr naming the
-key, the value and what is allowed, exit code 2, and no run folder. Ctrl-C gives one line, exit
-code 130, and no run folder; an experiment that is a sweep (its run function takes
-``checkpoint_dir``) keeps its finished points beside the run folder
-(:func:`experiments.sweep.checkpoint_folder`), and the same command with the same ``--out``
-resumes it. ``--executor dask`` runs the points of such a sweep on a Dask cluster (a local one
-started for the run, or the existing one at ``--scheduler tcp://HOST:PORT``) instead of local
-processes (:mod:`experiments.executors`); the results are the same.
+experiment's ``headline(summary)``, :mod:`experiments.framework.headline`) and its run folder;
+progress goes to stderr (:mod:`experiments.framework.progress`). Bad input gives one line on
+stderr naming the key, the value and what is allowed, exit code 2, and no run folder. Ctrl-C
+gives one line, exit code 130, and no run folder; an experiment that is a sweep (its run
+function takes ``checkpoint_dir``) keeps its finished points beside the run folder
+(:func:`experiments.framework.sweep.checkpoint_folder`), and the same command with the same
+``--out`` resumes it. ``--executor dask`` runs the points of such a sweep on a Dask cluster (a
+local one started for the run, or the existing one at ``--scheduler tcp://HOST:PORT``) instead
+of local processes (:mod:`experiments.framework.executors`); the results are the same.
 
 Only the registry is imported at start-up: the simulation's modules are imported when a run
 starts, so ``--help``, ``list`` and ``--version`` answer at once (``bench/startup.py``).
@@ -31,15 +31,12 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import inspect
-import shutil
 import sys
-import time
 from pathlib import Path
 
 from experiments.registry import EXPERIMENTS, get_experiment
 
-__all__ = ["main", "run_experiment"]
+__all__ = ["main"]
 
 EXIT_USAGE = 2
 
@@ -52,20 +49,13 @@ EXIT_CODES = """exit codes:
 see docs/cli.md"""
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("haptic-testbed")
-    except PackageNotFoundError:
-        return "unknown"
-
-
 class _Version(argparse.Action):
-    """``--version``, reading the installed version only when asked (importlib.metadata is
-    slow to import)."""
+    """``--version``, reading the installed version only when asked."""
 
     def __call__(self, parser, namespace, values, option_string=None):
-        print(f"testbed {_version()}")
+        from experiments.framework.session import testbed_version
+
+        print(f"testbed {testbed_version()}")
         parser.exit()
 
 
@@ -73,45 +63,8 @@ def _default_out(name: str) -> Path:
     return Path("runs") / f"{name}-{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
 
 
-def _resumable(experiment) -> bool:
-    return "checkpoint_dir" in inspect.signature(experiment.run).parameters
-
-
-def _checkpoint_folder(out: Path) -> Path:
-    from experiments.sweep import checkpoint_folder
-
-    return checkpoint_folder(out)
-
-
-def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict:
-    """Run experiment ``name`` with a built config into the run folder ``out``; its summary.
-
-    An experiment whose run function takes ``checkpoint_dir`` gets
-    ``checkpoint_folder(out)``, a store that outlives an interrupted run; it is removed once
-    ``out`` is complete and in place.
-    """
-    from experiments.config import config_to_toml
-    from experiments.runfolder import RunFolder, write_json
-
-    experiment = get_experiment(name)
-    if hasattr(config, "resolved"):
-        config = config.resolved()
-    store = _checkpoint_folder(out) if _resumable(experiment) else None
-    extra = {} if store is None else {"checkpoint_dir": store}
-    start = time.perf_counter()
-    with RunFolder(out) as tmp:
-        (tmp / "config.toml").write_text(config_to_toml(config, name))
-        summary = experiment.run(config, tmp, spawn=spawn, **extra)
-        summary = {"experiment": name, "testbed_version": _version(), **summary,
-                   "total_wall_time_s": time.perf_counter() - start}
-        write_json(tmp / "summary.json", summary)
-    if store is not None:
-        shutil.rmtree(store, ignore_errors=True)
-    return summary
-
-
 def _param_help(name: str) -> str:
-    from experiments.config import describe_config
+    from experiments.framework.config import describe_config
 
     experiment = get_experiment(name)
     rows = describe_config(experiment.config_cls)
@@ -192,8 +145,10 @@ def _error(message: str, code: int = EXIT_USAGE) -> int:
 
 
 def _cmd_run(args) -> int:
-    from experiments import executors, headline, progress
-    from experiments.config import ConfigError, build_config
+    from experiments.framework import executors, headline, progress
+    from experiments.framework.config import ConfigError, build_config
+    from experiments.framework.session import is_resumable, run_experiment
+    from experiments.framework.sweep import checkpoint_folder
 
     if args.name is None:
         if args.help:
@@ -223,10 +178,10 @@ def _cmd_run(args) -> int:
     progress.set_quiet(args.quiet)
     try:
         with executors.using(args.executor or "local", args.scheduler):
-            summary = run_experiment(args.name, config, out, spawn=args.spawn)
+            summary = run_experiment(experiment, config, out, spawn=args.spawn)
     except KeyboardInterrupt:
-        store = _checkpoint_folder(out)
-        if _resumable(experiment) and store.is_dir():
+        store = checkpoint_folder(out)
+        if is_resumable(experiment) and store.is_dir():
             return _error(f"interrupted; no run folder written; finished points kept in {store},"
                           f" rerun with --out {out} to resume", 130)
         raise
@@ -235,7 +190,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_paper(args) -> int:
-    from experiments import progress
+    from experiments.framework import progress
     from experiments.paper import run_paper
 
     progress.set_quiet(args.quiet)
@@ -247,7 +202,7 @@ def _cmd_paper(args) -> int:
 def _cmd_show(args) -> int:
     import json
 
-    from experiments import headline
+    from experiments.framework import headline
 
     try:
         summary = headline.load_summary(args.folder)
@@ -266,7 +221,7 @@ def _cmd_show(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    from experiments.trace import Trace
+    from experiments.framework.trace import Trace
 
     files = sorted(args.folder.glob("trace*.npz"))
     if not files:
@@ -289,7 +244,7 @@ def _cmd_regress(args) -> int:
 
 
 def _cmd_replay(args) -> int:
-    from experiments.rerun_log import replay
+    from experiments.framework.rerun_log import replay
 
     try:
         return replay(args.file)

@@ -30,10 +30,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from experiments.config import build_config
-from experiments.headline import format_table, status_with
+from experiments.framework.config import build_config
+from experiments.framework.headline import format_table, status_with
+from experiments.framework.runfolder import RunFolder, write_json
+from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
-from experiments.runfolder import RunFolder, write_json
 
 __all__ = ["PAPER_RUNS", "paper_line", "run_paper"]
 
@@ -61,13 +62,11 @@ def paper_line(sub: str, summary: dict) -> str:
 
 def run_paper(out: Path) -> Path:
     """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished)."""
-    from experiments.cli import run_experiment
-
     summaries = {}
     with RunFolder(out) as tmp:
         for sub, name, sets in PAPER_RUNS:
             config = build_config(get_experiment(name).config_cls, sets=sets)
-            summary = run_experiment(name, config, tmp / sub)
+            summary = run_experiment(get_experiment(name), config, tmp / sub)
             summaries[sub] = {"experiment": name, "set": sets, **summary}
             print(paper_line(sub, summary), flush=True)
         status = status_with("ok", ("ok" if s["status"] == "ok" else "not_ok"

@@ -26,57 +26,64 @@ class Experiment:
     ``run(config, folder, spawn=...)`` writes the experiment's own files (traces, figures,
     ``recording.rrd``) into ``folder`` and returns the headline numbers for ``summary.json``,
     including ``"status"``; ``headline(summary)`` gives the rows ``(quantity, value, unit)``
-    printed after a run and by ``testbed show`` (:mod:`experiments.headline`). ``sweeps``:
-    its points run through :func:`experiments.sweep.run_jobs`, so ``--executor`` applies.
+    printed after a run and by ``testbed show`` (:mod:`experiments.framework.headline`).
+    ``sweeps``: its points run through :func:`experiments.framework.sweep.run_jobs`, so
+    ``--executor`` applies. ``config``, ``runner`` and ``headliner`` are ``module:attribute``
+    paths, imported when first used.
     """
 
     name: str
     description: str
-    module: str
-    config_name: str
-    run_name: str
+    config: str
+    runner: str
+    headliner: str
     sweeps: bool = False
 
     @property
     def config_cls(self) -> type:
-        return _load(f"{self.module}:{self.config_name}")
+        return _load(self.config)
 
     @property
     def run(self):
-        return _load(f"{self.module}:{self.run_name}")
+        return _load(self.runner)
 
     @property
     def headline(self):
         """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function."""
-        return _load(f"{self.module}:headline")
+        return _load(self.headliner)
+
+
+def _study(name: str, description: str, module: str, config: str, run: str,
+           sweeps: bool = False) -> Experiment:
+    path = f"experiments.studies.{module}"
+    return Experiment(name, description, f"{path}:{config}", f"{path}:{run}",
+                      f"{path}:headline", sweeps)
 
 
 _TABLE = [
-    Experiment("elbow-cocontraction",
-               "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
-               "experiments.elbow_cocontraction", "ElbowCocontractionConfig",
-               "run_elbow_cocontraction"),
-    Experiment("integrator-study",
-               "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
-               "experiments.integrator_study", "IntegratorStudyConfig", "run_integrator_study",
-               sweeps=True),
-    Experiment("limb-stiffness",
-               "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
-               "experiments.limb_stiffness", "LimbStiffnessConfig", "run_limb_stiffness"),
-    Experiment("onset",
-               "PHANToM on a splinted limb: co-contraction at which the servo loop "
-               "oscillates, MuJoCo vs the linearised sampled-data theory",
-               "experiments.onset", "OnsetConfig", "run_onset", sweeps=True),
-    Experiment("stability-map",
-               "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
-               "experiments.stability_map", "StabilityMapConfig", "run_stability_map",
-               sweeps=True),
-    Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth", "experiments.sysid",
-               "SysidConfig", "run_sysid"),
-    Experiment("virtual-wall",
-               "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
-               "experiments.virtual_wall", "VirtualWallConfig", "run_virtual_wall",
-               sweeps=True),
+    _study("elbow-cocontraction",
+           "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
+           "elbow_cocontraction", "ElbowCocontractionConfig", "run_elbow_cocontraction"),
+    _study("integrator-study",
+           "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
+           "integrator_study", "IntegratorStudyConfig", "run_integrator_study", sweeps=True),
+    _study("limb-stiffness",
+           "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
+           "limb_stiffness", "LimbStiffnessConfig", "run_limb_stiffness"),
+    _study("onset",
+           "PHANToM on a splinted limb: co-contraction at which the servo loop oscillates, "
+           "MuJoCo vs the linearised sampled-data theory", "onset", "OnsetConfig", "run_onset",
+           sweeps=True),
+    _study("stability-map",
+           "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
+           "stability_map", "StabilityMapConfig", "run_stability_map", sweeps=True),
+    Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth",
+               "experiments.studies.sysid.trials:SysidConfig",
+               "experiments.studies.sysid.run:run_sysid",
+               "experiments.studies.sysid.run:headline"),
+    _study("virtual-wall",
+           "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
+           "virtual_wall", "VirtualWallConfig", "run_virtual_wall", sweeps=True),
 ]
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in _TABLE}

@@ -9,12 +9,12 @@ import sys
 import numpy as np
 import pytest
 
-from experiments import executors, progress
 from experiments.cli import main
-from experiments.config import ConfigError, build_config, describe_config, used_keys
-from experiments.headline import format_table, status_with
+from experiments.framework import executors, progress
+from experiments.framework.config import ConfigError, build_config, describe_config, used_keys
+from experiments.framework.headline import format_table, status_with
+from experiments.framework.trace import Trace
 from experiments.registry import EXPERIMENTS
-from experiments.trace import Trace
 
 HEAVY = ("mujoco", "numba", "scipy", "control", "matplotlib", "rerun")
 
@@ -103,7 +103,7 @@ def test_dask_without_the_extra_is_one_line_before_any_work(tmp_path, capsys, mo
 
 
 def test_dask_without_scheduler_runs_on_a_local_cluster_and_closes_it():
-    from experiments.sweep import run_jobs
+    from experiments.framework.sweep import run_jobs
 
     pytest.importorskip("dask.distributed")
     with executors.using("dask") as choice:

@@ -13,11 +13,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from experiments.analysis.sampled_theory import critical_stiffness
 from experiments.cli import main
-from experiments.rerun_log import read_recording
-from experiments.sampled_theory import critical_stiffness
-from experiments.trace import Trace
-from experiments.virtual_wall import (
+from experiments.framework.rerun_log import read_recording
+from experiments.framework.trace import Trace
+from experiments.studies.virtual_wall import (
     ISSUE_NAMES,
     VirtualWallConfig,
     device_1dof_spec,
@@ -191,8 +191,8 @@ def test_open_loop_passes_through_minus_one_at_the_critical_stiffness():
     """Nyquist: ``1 + L(e^{j w T}) = 0`` at ``k_crit`` and its frequency, not 10 % away."""
     import control
 
-    from experiments.sampled_theory import critical_stiffness, spectral_radius
-    from experiments.virtual_wall import open_loop
+    from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
+    from experiments.studies.virtual_wall import open_loop
 
     config = VirtualWallConfig(delay_samples=1).resolved()
     crit = critical_stiffness(config.loop())

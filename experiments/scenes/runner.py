@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from experiments.progress import progress as _progress
+from experiments.framework.progress import progress as _progress
 from humanarm.callbacks import HillMuscleCallbacks
 
 __all__ = ["SimulationRecord", "simulate", "step_times"]
@@ -156,7 +156,7 @@ def simulate(model: mujoco.MjModel, controls: np.ndarray, *, record_every: int =
     Samples are taken before steps ``0, record_every, 2 record_every, ...`` and after the last
     step, so a run of ``nstep`` steps gives ``nstep // record_every + 1`` samples when
     ``record_every`` divides ``nstep``. ``progress`` is the label of a progress display
-    (:mod:`experiments.progress`; ``None``: none).
+    (:mod:`experiments.framework.progress`; ``None``: none).
 
     Returns
     -------
