@@ -89,7 +89,7 @@ def using(name: str = "local", scheduler: str | None = None) -> Iterator[Executo
             from dask.distributed import LocalCluster
 
             cluster = stack.enter_context(LocalCluster(processes=True, threads_per_worker=1,
-                                                       dashboard_address=None))
+                                                       dashboard_address=":0"))
             scheduler = cluster.scheduler_address
         choice = ExecutorChoice(name, scheduler)
         previous, _current = _current, choice
