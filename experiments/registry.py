@@ -49,8 +49,14 @@ class Experiment:
 
     @property
     def headline(self):
-        """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function."""
-        return _load(self.headliner)
+        """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function;
+        :func:`experiments.framework.headline.scalar_rows` for a study without one."""
+        try:
+            return _load(self.headliner)
+        except AttributeError:
+            from experiments.framework.headline import scalar_rows
+
+            return scalar_rows
 
 
 def _study(name: str, description: str, module: str, config: str, run: str,
@@ -61,6 +67,9 @@ def _study(name: str, description: str, module: str, config: str, run: str,
 
 
 _TABLE = [
+    _study("arx-noise-study",
+           "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
+           "arx_noise_study", "ArxNoiseStudyConfig", "run_arx_noise_study"),
     _study("elbow-cocontraction",
            "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
            "elbow_cocontraction", "ElbowCocontractionConfig", "run_elbow_cocontraction"),
@@ -77,6 +86,10 @@ _TABLE = [
     _study("stability-map",
            "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
            "stability_map", "StabilityMapConfig", "run_stability_map", sweeps=True),
+    _study("seed-map",
+           "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small amount' of "
+           "stiffening and a clean RK4 hold, over F_max x k x filter x step", "seed_map",
+           "SeedMapConfig", "run_seed_map"),
     Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth",
                "experiments.studies.sysid.trials:SysidConfig",
                "experiments.studies.sysid.run:run_sysid",

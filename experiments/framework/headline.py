@@ -17,7 +17,8 @@ import math
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["Row", "status_with", "format_value", "format_table", "result_text", "load_summary"]
+__all__ = ["Row", "status_with", "scalar_rows", "format_value", "format_table", "result_text",
+           "load_summary"]
 
 #: One headline row: ``(quantity, value, unit)``; a value of ``None`` prints as ``-``.
 Row = tuple[str, object, str]
@@ -37,6 +38,14 @@ def status_with(base: str, verdicts: Iterable[str], noun: str,
     parts = [f"{n} of {len(verdicts)} {noun} {b.replace('_', ' ')}"
              for b, n in counts.items() if n]
     return ", ".join([base, *parts])
+
+
+def scalar_rows(summary: dict) -> list[Row]:
+    """The top-level numbers, booleans and short strings of a summary, for a study that does
+    not define its own ``headline`` (bookkeeping keys left out)."""
+    skip = {"status", "experiment", "testbed_version", "total_wall_time_s", "wall_time_s"}
+    return [(k, v, "") for k, v in summary.items() if k not in skip and (
+        isinstance(v, int | float | bool) or (isinstance(v, str) and len(v) <= 40))]
 
 
 def format_value(value) -> str:
