@@ -1,60 +1,105 @@
-"""The experiments the command line can run, by name."""
+"""The experiments the command line can run, by name.
+
+The table below names each experiment's config class, run function and headline function by
+dotted path (``module:attribute``); nothing is imported until an attribute is asked for, so
+``testbed list`` and ``testbed --help`` load none of the simulation's heavy modules (MuJoCo,
+numba, scipy, python-control, matplotlib, Rerun).
+"""
 
 from __future__ import annotations
 
-from experiments.framework.session import Experiment
+import importlib
+from dataclasses import dataclass
 
 __all__ = ["Experiment", "EXPERIMENTS", "get_experiment"]
 
 
-def _experiments() -> dict[str, Experiment]:
-    from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, run_arx_noise_study
-    from experiments.studies.elbow_cocontraction import (
-        ElbowCocontractionConfig,
-        run_elbow_cocontraction,
-    )
-    from experiments.studies.integrator_study import IntegratorStudyConfig, run_integrator_study
-    from experiments.studies.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
-    from experiments.studies.onset import OnsetConfig, run_onset
-    from experiments.studies.seed_map import SeedMapConfig, run_seed_map
-    from experiments.studies.stability_map import StabilityMapConfig, run_stability_map
-    from experiments.studies.sysid.run import run_sysid
-    from experiments.studies.sysid.trials import SysidConfig
-    from experiments.studies.virtual_wall import VirtualWallConfig, run_virtual_wall
-
-    items = [
-        Experiment("arx-noise-study",
-                   "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
-                   ArxNoiseStudyConfig, run_arx_noise_study),
-        Experiment("elbow-cocontraction",
-                   "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
-                   ElbowCocontractionConfig, run_elbow_cocontraction),
-        Experiment("integrator-study",
-                   "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
-                   IntegratorStudyConfig, run_integrator_study),
-        Experiment("limb-stiffness",
-                   "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
-                   LimbStiffnessConfig, run_limb_stiffness),
-        Experiment("onset",
-                   "PHANToM on a splinted limb: co-contraction at which the servo loop "
-                   "oscillates, MuJoCo vs the linearised sampled-data theory",
-                   OnsetConfig, run_onset),
-        Experiment("stability-map",
-                   "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
-                   StabilityMapConfig, run_stability_map),
-        Experiment("seed-map",
-                   "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small "
-                   "amount' of stiffening and a clean RK4 hold, over F_max x k x filter x step",
-                   SeedMapConfig, run_seed_map),
-        Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth", SysidConfig, run_sysid),
-        Experiment("virtual-wall",
-                   "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
-                   VirtualWallConfig, run_virtual_wall),
-    ]
-    return {e.name: e for e in items}
+def _load(path: str):
+    module, _, attr = path.partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
-EXPERIMENTS: dict[str, Experiment] = _experiments()
+@dataclass(frozen=True)
+class Experiment:
+    """An experiment: a typed config and a function that runs it into a folder.
+
+    ``run(config, folder, spawn=...)`` writes the experiment's own files (traces, figures,
+    ``recording.rrd``) into ``folder`` and returns the headline numbers for ``summary.json``,
+    including ``"status"``; ``headline(summary)`` gives the rows ``(quantity, value, unit)``
+    printed after a run and by ``testbed show`` (:mod:`experiments.framework.headline`).
+    ``sweeps``: its points run through :func:`experiments.framework.sweep.run_jobs`, so
+    ``--executor`` applies. ``config``, ``runner`` and ``headliner`` are ``module:attribute``
+    paths, imported when first used.
+    """
+
+    name: str
+    description: str
+    config: str
+    runner: str
+    headliner: str
+    sweeps: bool = False
+
+    @property
+    def config_cls(self) -> type:
+        return _load(self.config)
+
+    @property
+    def run(self):
+        return _load(self.runner)
+
+    @property
+    def headline(self):
+        """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function;
+        :func:`experiments.framework.headline.scalar_rows` for a study without one."""
+        try:
+            return _load(self.headliner)
+        except AttributeError:
+            from experiments.framework.headline import scalar_rows
+
+            return scalar_rows
+
+
+def _study(name: str, description: str, module: str, config: str, run: str,
+           sweeps: bool = False) -> Experiment:
+    path = f"experiments.studies.{module}"
+    return Experiment(name, description, f"{path}:{config}", f"{path}:{run}",
+                      f"{path}:headline", sweeps)
+
+
+_TABLE = [
+    _study("arx-noise-study",
+           "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
+           "arx_noise_study", "ArxNoiseStudyConfig", "run_arx_noise_study"),
+    _study("elbow-cocontraction",
+           "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
+           "elbow_cocontraction", "ElbowCocontractionConfig", "run_elbow_cocontraction"),
+    _study("integrator-study",
+           "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
+           "integrator_study", "IntegratorStudyConfig", "run_integrator_study", sweeps=True),
+    _study("limb-stiffness",
+           "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
+           "limb_stiffness", "LimbStiffnessConfig", "run_limb_stiffness"),
+    _study("onset",
+           "PHANToM on a splinted limb: co-contraction at which the servo loop oscillates, "
+           "MuJoCo vs the linearised sampled-data theory", "onset", "OnsetConfig", "run_onset",
+           sweeps=True),
+    _study("stability-map",
+           "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
+           "stability_map", "StabilityMapConfig", "run_stability_map", sweeps=True),
+    _study("seed-map",
+           "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small amount' of "
+           "stiffening and a clean RK4 hold, over F_max x k x filter x step", "seed_map",
+           "SeedMapConfig", "run_seed_map"),
+    Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth",
+               "experiments.studies.sysid.trials:SysidConfig",
+               "experiments.studies.sysid.run:run_sysid",
+               "experiments.studies.sysid.run:headline"),
+    _study("virtual-wall",
+           "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
+           "virtual_wall", "VirtualWallConfig", "run_virtual_wall", sweeps=True),
+]
+
+EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in _TABLE}
 
 
 def get_experiment(name: str) -> Experiment:
@@ -63,4 +108,3 @@ def get_experiment(name: str) -> Experiment:
         return EXPERIMENTS[name]
     except KeyError:
         raise KeyError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENTS)}") from None
-

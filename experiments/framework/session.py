@@ -6,30 +6,14 @@ from __future__ import annotations
 import inspect
 import shutil
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from experiments.framework.config import config_to_toml
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.sweep import checkpoint_folder
+from experiments.registry import Experiment
 
 __all__ = ["Experiment", "is_resumable", "run_experiment", "testbed_version"]
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """An experiment: a typed config and a function that runs it into a folder.
-
-    ``run(config, folder, spawn=...)`` writes the experiment's own files (traces, figures,
-    ``recording.rrd``) into ``folder`` and returns the headline numbers for ``summary.json``,
-    including ``"status"``.
-    """
-
-    name: str
-    description: str
-    config_cls: type
-    run: Callable[..., dict]
 
 
 def testbed_version() -> str:

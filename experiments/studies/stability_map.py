@@ -72,6 +72,7 @@ import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
 from experiments.framework.config import config_to_dict, field_kind, param, validate_value
+from experiments.framework.headline import Row
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map, virtual_wall
 from experiments.studies.onset import OnsetConfig
@@ -84,7 +85,7 @@ from experiments.studies.virtual_wall import (
 )
 
 __all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
-           "map_points", "theory_curve", "run_stability_map"]
+           "map_points", "theory_curve", "run_stability_map", "headline"]
 
 SCENES = ("phantom", "1dof")
 WALL = "wall_stiffness_n_m"
@@ -175,6 +176,10 @@ PHANTOM_CURVE_N = 41
 
 STATUS_CODES = {"stable": 0, "limit_cycle": 1, "diverged": 2}
 
+#: colour of diverged cells: a blue-grey, off the red ramp that shades the limit cycles'
+#: amplitude, so a diverged cell never reads as the largest limit cycle
+_DIVERGED_COLOUR = "#5a6f8f"
+
 
 def _auto(name: str, help: str, **rules):
     d1, dp = _SCENE_DEFAULTS["1dof"][name], _SCENE_DEFAULTS["phantom"][name]
@@ -213,6 +218,12 @@ class StabilityMapConfig(VirtualWallConfig):
     faster modes have decayed (measured: at co-contraction 0.9 and K = 32 N m/rad, radius
     1 + 1e-4, ``[0.8, 2] s`` still saw the decay of the start and called it stable).
     """
+
+    #: keys of the virtual-wall experiment's search, its below/above runs and its sweep, which a
+    #: map does not run
+    UNUSED_KEYS: typing.ClassVar[tuple[str, ...]] = (
+        "search_tolerance", "search_bracket", "below_factor", "above_factor",
+        "limit_cycle_duration_s", "limb_stiffness_sweep_n_m")
 
     scene: str = param("phantom", "the device: the PHANToM holding a limb (onset experiment) "
                        "or the 1-DOF virtual-wall model", choices=SCENES)
@@ -493,7 +504,7 @@ def settle_scenes(config: StabilityMapConfig, settings: list[tuple[OnsetConfig, 
         keys = list(todo)
         results = run_jobs(phantom_map.operating_point_job, [todo[k] for k in keys],
                            [f"scene_{n:04d}" for n in range(len(keys))],
-                           workers=config.workers, desc="operating points", progress=False)
+                           workers=config.workers, desc="operating points")
         scenes.update({k: record for k, (record, _) in zip(keys, results, strict=True)})
     return scenes
 
@@ -718,6 +729,22 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
     return summary
 
 
+def headline(summary: dict) -> list[Row]:
+    """The grid, the verdict counts and the agreement with the theory."""
+    a, c = summary["agreement"], summary["counts"]
+    return [
+        ("scene", summary["scene"], ""),
+        ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
+         f"{len(summary['x_values'])} x {len(summary['y_values'])}", ""),
+        ("stable / limit cycle / diverged",
+         f"{c['stable']} / {c['limit_cycle']} / {c['diverged']}", "points"),
+        ("agree with the theory", a["agree_fraction"], "fraction"),
+        ("disagree", a["disagree"], "points"),
+        (f"disagree beyond {a['boundary_margin']:g} of the boundary",
+         a["disagree_away_from_boundary"], "points"),
+    ]
+
+
 # --- figure and recording ------------------------------------------------------------------
 
 _LABELS = {
@@ -809,7 +836,7 @@ def map_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Path:
     status = np.array([[STATUS_CODES[s] for s in row] for row in summary["verdict"]])
     amp_mm = np.asarray(summary["amplitude_m"], dtype=float) * 1e3
     fig, ax = plt.subplots(figsize=(9.0, 7.2))
-    stable_c, diverged_c = "#d9ead3", "#3b1f4f"
+    stable_c, diverged_c = "#d9ead3", _DIVERGED_COLOUR
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 0, status),
                   cmap=ListedColormap([stable_c]), shading="flat")
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 2, status),
@@ -906,7 +933,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
     status = np.array([[STATUS_CODES[v] for v in row] for row in summary["verdict"]])
     amp = np.asarray(summary["amplitude_end_rad"], dtype=float) * 1e3
     fig, ax = plt.subplots(figsize=(9.0, 7.4))
-    stable_c, blown_c = "#d9ead3", "#3b1f4f"
+    stable_c, blown_c = "#d9ead3", _DIVERGED_COLOUR
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 0, status),
                   cmap=ListedColormap([stable_c]), shading="flat")
     oscillating = (status != 0) & np.isfinite(amp) & (amp > 0)

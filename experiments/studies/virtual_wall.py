@@ -74,7 +74,9 @@ from experiments.analysis.sampled_theory import (
     static_equilibrium,
 )
 from experiments.framework.config import config_to_dict, param
-from experiments.framework.plots import save_figure
+from experiments.framework.headline import Row
+from experiments.framework.plots import loop_figures, save_figure
+from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
 from humanarm.paths import model_path
@@ -83,7 +85,7 @@ from phantom.servo import ServoLoop, ServoRecord, substeps_per_period
 
 __all__ = ["ISSUE_NAMES", "INTEGRATORS", "VirtualWallConfig", "WallRun", "device_1dof_spec",
            "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
-           "limb_sweep", "run_virtual_wall"]
+           "limb_sweep", "open_loop", "run_virtual_wall", "headline"]
 
 MODEL_NAME = "device_1dof"
 
@@ -116,7 +118,7 @@ position half a physics step ahead of the exact motion under a held force: the h
 
 
 def _alias(name: str, **bounds):
-    return param(None, f"the issue's name for {name}", **bounds)
+    return param(None, f"another name for {name}", alias_of=name, **bounds)
 
 
 @dataclass(frozen=True)
@@ -454,36 +456,38 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
                      "frequency_hz": run.verdict.frequency_hz, "wall_time_s": run.wall_time_s})
         if run.unstable:
             unstable_at[k] = run.verdict
+        bar.update()
         return run.unstable
 
-    start = time.perf_counter()
-    lo, hi = k_start / f, k_start * f
-    note = ""
-    for _ in range(max_widenings):
-        if not unstable(lo):
-            break
-        hi, lo = lo, lo / f
-    else:
-        note = f"unstable down to {lo:.4g} N/m"
-    if not note:
+    with _progress("virtual-wall search", unit="run") as bar:
+        start = time.perf_counter()
+        lo, hi = k_start / f, k_start * f
+        note = ""
         for _ in range(max_widenings):
-            if unstable(hi):
+            if not unstable(lo):
                 break
-            lo, hi = hi, hi * f
+            hi, lo = lo, lo / f
         else:
-            note = f"stable up to {hi:.4g} N/m"
-    if note:
-        return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
-                "note": note, "wall_time_s": time.perf_counter() - start}
-    while hi / lo - 1.0 > config.search_tolerance:
-        mid = math.sqrt(lo * hi)
-        if unstable(mid):
-            hi = mid
-        else:
-            lo = mid
-    return {"k_crit_sim": math.sqrt(lo * hi), "bracket": [lo, hi], "runs": runs,
-            "frequency_hz": unstable_at[hi].frequency_hz, "note": "",
-            "wall_time_s": time.perf_counter() - start}
+            note = f"unstable down to {lo:.4g} N/m"
+        if not note:
+            for _ in range(max_widenings):
+                if unstable(hi):
+                    break
+                lo, hi = hi, hi * f
+            else:
+                note = f"stable up to {hi:.4g} N/m"
+        if note:
+            return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
+                    "note": note, "wall_time_s": time.perf_counter() - start}
+        while hi / lo - 1.0 > config.search_tolerance:
+            mid = math.sqrt(lo * hi)
+            if unstable(mid):
+                hi = mid
+            else:
+                lo = mid
+        return {"k_crit_sim": math.sqrt(lo * hi), "bracket": [lo, hi], "runs": runs,
+                "frequency_hz": unstable_at[hi].frequency_hz, "note": "",
+                "wall_time_s": time.perf_counter() - start}
 
 
 def _theory(config: VirtualWallConfig) -> dict:
@@ -577,6 +581,19 @@ def _bounds(config: VirtualWallConfig, k_theory: float, k_sim: float | None) -> 
     return out
 
 
+def open_loop(config: VirtualWallConfig, stiffness_n_m: float):
+    """The sampled open loop ``L(z) = C(z) P(z)`` of the engaged wall at ``stiffness_n_m``:
+    :func:`experiments.analysis.sampled_theory.wall_controller` (delay, stiffness, damping on the
+    backward difference) times the zero-order-hold plant
+    (:func:`experiments.analysis.sampled_theory.discrete_plant`), a discrete
+    ``control.TransferFunction`` whose closed loop ``1 / (1 + L)`` has the spectral radius of
+    :func:`experiments.analysis.sampled_theory.spectral_radius`."""
+    from experiments.analysis.sampled_theory import discrete_plant, wall_controller
+
+    loop = config.loop()
+    return wall_controller(loop, stiffness_n_m) * discrete_plant(loop)
+
+
 def _limit_cycle_summary(run: WallRun) -> dict:
     v = run.verdict.as_dict()
     return {"wall_stiffness_n_m": run.stiffness_n_m, "status": v["status"],
@@ -656,9 +673,37 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
         summary["sweep"] = sweep
     _pair_trace(below, above).save(folder / "trace.npz")
     wall_figure(config, summary, below, above, folder / "virtual_wall.png")
+    loop_figures({f"K = {f:g} k_crit = {f * k_theory:.4g} N/m": open_loop(config, f * k_theory)
+                  for f in (config.below_factor, 1.0, config.above_factor)}, folder,
+                 "virtual wall: sampled open loop L = C P (wall engaged)")
     log_wall_recording(config, model, below, above, folder / "recording.rrd", spawn=spawn)
     summary["wall_time_s"] = time.perf_counter() - start
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Both critical stiffnesses, their ratio, the limit cycle above and the sweep's range."""
+    lc = summary["limit_cycle"]
+    rows: list[Row] = [
+        ("k_crit, simulated", summary["k_crit_sim"], "N/m"),
+        ("k_crit, exact sampled-data theory", summary["k_crit_theory"], "N/m"),
+        ("ratio simulated / theory", summary["ratio"], ""),
+        ("frequency at k_crit, theory", summary["frequency_theory_hz"], "Hz"),
+        ("frequency at k_crit, simulated", summary["frequency_sim_hz"], "Hz"),
+        (f"verdict at {lc['wall_stiffness_n_m']:.4g} N/m", lc["status"], ""),
+        ("limit cycle amplitude", lc.get("amplitude_m"), "m"),
+        ("limit cycle frequency", lc.get("frequency_hz"), "Hz"),
+    ]
+    if summary["linear_limit_agrees"] is not None:
+        rows.append(("linear limit agrees within 2 %", summary["linear_limit_agrees"], ""))
+    for p in (summary.get("sweep") or {}).get("points", []):
+        rows.append((f"sweep: limb {p['limb_stiffness_n_m']:.4g} N/m, k_crit sim / theory",
+                     f"{_g(p.get('k_crit_sim'))} / {_g(p.get('k_crit_theory'))}", "N/m"))
+    return rows
+
+
+def _g(value) -> str:
+    return "-" if value is None else f"{value:.4g}"
 
 
 # --- figure and recording ------------------------------------------------------------------

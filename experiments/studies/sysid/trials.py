@@ -571,14 +571,14 @@ def operating_point(config: SysidConfig, model: mujoco.MjModel, level: float
 
 
 def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
-                  device_jb: tuple[float, float], progress: str | None = None,
+                  device_jb: tuple[float, float], progress=None,
                   magnitude: float | None = None, point: OperatingPoint | None = None
                   ) -> ConditionResult:
     """Run and fit every trial at co-contraction ``level`` and perturbation ``magnitude``.
 
     ``magnitude`` (N m at the motor shaft) defaults to the config's first; ``point`` (from
     :func:`operating_point`, shared by every magnitude of the level) is computed when not
-    given.
+    given. ``progress``: a :class:`experiments.framework.progress.Progress` counting trials.
     """
     magnitude = config.magnitudes[0] if magnitude is None else float(magnitude)
     point = point if point is not None else operating_point(config, model, level)
@@ -608,8 +608,7 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
         data = mujoco.MjData(model)
         mujoco.mj_setState(model, data, state, STATE)
         mujoco.mj_forward(model, data)
-        rec = simulate(model, controls, data=data, record_every=every,
-                       progress=f"{progress} trial {j + 1}/{config.trials}" if progress else None)
+        rec = simulate(model, controls, data=data, record_every=every)
         t = rec.time_s
         q1 = rec.qpos[:, layout.yaw_qpos]
         encoder = quantise(q1, cpr)
@@ -643,6 +642,8 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
                     complex_poles(lin["poles"]), reference) if lin["status"] == "ok" else None
                 trial.fits.append(fit)
         trials.append(trial)
+        if progress is not None:
+            progress.update()
     return ConditionResult(level=level, excitation=[excitation[i] for i in sorted(excitation)],
                            operating_point=op, truth=truth, trials=trials,
                            perturbation_std_nm=magnitude, state=state.copy(),
