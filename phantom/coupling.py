@@ -35,7 +35,7 @@ Constraints
     constant ``max(1 ms, 2 h)`` (the stiffest MuJoCo accepts at timestep ``h``), damping ratio
     1, ``solimp`` 0.999-0.9999. :func:`coupling_residuals` reports how far each constraint is
     open: in steady state the weld adds a compliance 1e-3 of a 2000 N/m pad's (measured by a
-    static push, ``tests/test_coupling.py``); in transients it opens by about ``h^2 F /
+    static push, ``tests/phantom/test_coupling.py``); in transients it opens by about ``h^2 F /
     m_pad`` (see :data:`DEFAULT_PAD_MASS_KG`).
 
 Initial state

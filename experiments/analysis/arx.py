@@ -49,7 +49,7 @@ noise on the angle is not (it enters as ``A(q) v``), and at a high sample rate, 
 crowd toward ``z = 1`` and the regressors are nearly collinear (see
 :attr:`ArxFit.condition_number`), a little noise or encoder quantisation biases the poles a
 lot. Decimating (``identify(..., sample_time_s=...)``) and longer records help; the measured
-figures are in ``tests/test_arx.py``.
+figures are in ``tests/experiments/analysis/test_arx.py``.
 """
 
 from __future__ import annotations

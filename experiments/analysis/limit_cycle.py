@@ -208,7 +208,7 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     at most about ``(w dt)**4 / 43``: 6e-6 at 50 samples per cycle, 3.5e-5 at 32, 1.3e-3 at
     12.8, 2 % at 6.4. Crossing times interpolated linearly are nearly exact for a sine, so the
     frequency is good to about 1e-5 with ten cycles in the window, and better with more. (The
-    measured figures are in ``tests/test_limit_cycle.py``.)
+    measured figures are in ``tests/experiments/analysis/test_limit_cycle.py``.)
 
     Motion above ``min_amplitude`` with fewer than two complete cycles is "stable": a drift,
     growing or not, is no oscillation; a runaway is caught by ``divergence_amplitude`` or by the

@@ -14,7 +14,7 @@ integrated by ``scipy.integrate.solve_ivp`` at tight tolerance piece by piece be
 the protocol's breakpoints, so the corners of the torque ramp and the co-contraction steps never
 fall inside a step. This is the testbed's independent check of MuJoCo's integration, transmission
 and callback plumbing; the muscle law itself is checked against the seed's equations in
-``tests/test_hill.py``.
+``tests/humanarm/test_hill.py``.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ its force is :func:`humanarm.muscle.muscle_force_state`. Joint limits are not mo
 reference holds inside the joint's range.
 
 This is the independent check of MuJoCo's integration, transmission, gravity and callback
-plumbing for every limb and mechanism (``tests/test_limbs.py``); the muscle law itself is
+plumbing for every limb and mechanism (``tests/humanarm/test_limbs.py``); the muscle law itself is
 checked against equations written out in the tests.
 """
 

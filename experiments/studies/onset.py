@@ -58,7 +58,7 @@ balance of small dampings: the theory's onset is 0.5771 at 1, 0.5 and 0.25 ms al
 first-order integrator is not: implicitfast, whose numerical damping ``w^2 h / 2`` (1.4 1/s at
 12 Hz and 0.5 ms) outweighs the loop's margin, hides this onset altogether at 0.5 ms (the
 coupled scene's default step) and gives 0.681, 0.616 and 0.595 at 0.25, 0.125 and 0.0625 ms,
-converging at first order to RK4's value (``tests/test_onset.py``).
+converging at first order to RK4's value (``tests/experiments/studies/test_onset.py``).
 
 Files: ``summary.json``, ``onset.png`` (verdict and amplitude against co-contraction with both
 onsets, the spectral radius), ``trace.npz`` (the two runs bracketing the onset),

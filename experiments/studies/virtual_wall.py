@@ -112,7 +112,7 @@ implicitfast update the velocity first and the position from the new velocity, w
 position half a physics step ahead of the exact motion under a held force: the hold's lag
 ``T/2`` becomes ``(T - h)/2`` and the simulated wall is stable up to about
 ``k_crit / (1 - h/T)`` (measured: +25 % at ``h = T/5``, +11 % at ``T/10``, +5 % at ``T/20``,
-``tests/test_virtual_wall.py``), an integrator artefact."""
+``tests/experiments/studies/test_virtual_wall.py``), an integrator artefact."""
 
 
 def _alias(name: str, **bounds):

@@ -54,10 +54,10 @@ Identification (per trial, level and window)
     zero-order-hold structure) over ``window_s`` from the first torque step, with the model sampled
     at ``arx_sample_time_s`` (auto: the largest whole number of servo periods not above
     ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for 1 s; at the servo rate the
-    quantisation biases the poles badly, see ``tests/test_arx.py``), continuous poles
-    ``s = ln(z) / T``, and the seed's equation (1) ``theta / T = K / (s (s tau + 1))`` read from
-    them (``K``, ``tau``; defined when both poles are real), with the mass-spring-damper reading
-    (``J``, ``B``, ``k``, natural frequency, damping ratio) beside it.
+    quantisation biases the poles badly, see ``tests/experiments/analysis/test_arx.py``), continuous
+    poles ``s = ln(z) / T``, and the seed's equation (1) ``theta / T = K / (s (s tau + 1))`` read
+    from them (``K``, ``tau``; defined when both poles are real), with the mass-spring-damper
+    reading (``J``, ``B``, ``k``, natural frequency, damping ratio) beside it.
 
 Truth (per level)
     ``mujoco.mjd_transitionFD`` of the same coupled scene at the settled state (centred

@@ -21,7 +21,7 @@ import pytest
 
 from humanarm import HillMuscleCallbacks
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 SCENES = sorted(MODELS_DIR.glob("**/scene*.xml"))
 MODEL_FOLDERS = sorted({p.parent for p in MODELS_DIR.glob("**/*.xml")})
 DURATION_S = 1.0

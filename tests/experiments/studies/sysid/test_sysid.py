@@ -20,10 +20,11 @@ the measurement: encoder-quantised q1               3e-3 - 2e-2  4e-2
 =================================================  ===========  ======
 
 The bound on the measurement is twice its worst: quantisation (1.15e-4 rad against 0.025 rad of
-motion) dominates, as ``tests/test_arx.py`` found for noisy 1 kHz data; the other two are an
-order of magnitude under it. With the device's Coulomb friction (0.01 N m at q1, 7.5 % of the
-perturbation's 0.1 N m) and no compensation the damping is overestimated and the error rises to
-about 5 %; subtracting the friction model from the torque estimate brings it back under 3 %.
+motion) dominates, as ``tests/experiments/analysis/test_arx.py`` found for noisy 1 kHz data; the
+other two are an order of magnitude under it. With the device's Coulomb friction (0.01 N m at q1,
+7.5 % of the perturbation's 0.1 N m) and no compensation the damping is overestimated and the error
+rises to about 5 %; subtracting the friction model from the torque estimate brings it back under
+3 %.
 
 Perturbation magnitude (``perturbation_std_nm`` with several values, the seed's finger Regions
 2 and 3): each (level, magnitude) is a condition sharing its level's operating point and truth,

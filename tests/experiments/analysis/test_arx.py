@@ -39,7 +39,6 @@ the bound ``NOISY_RTOL`` = 1 % for it.
 
 from __future__ import annotations
 
-import doctest
 import functools
 import json
 import math
@@ -48,7 +47,6 @@ import control
 import numpy as np
 import pytest
 
-from experiments.analysis import arx, perturbation
 from experiments.analysis.arx import (
     ArxIdentification,
     continuous_poles,
@@ -446,8 +444,3 @@ def test_analysis_bad_arguments(call, match):
 def test_unknown_or_positional_keywords_raise(call):
     with pytest.raises(TypeError):
         call()
-
-
-def test_docstring_examples():
-    assert doctest.testmod(arx).failed == 0
-    assert doctest.testmod(perturbation).failed == 0

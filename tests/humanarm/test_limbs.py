@@ -441,7 +441,7 @@ def test_mujoco_matches_the_scipy_reference_with_every_mechanism(name):
     assert stretch > preset.extensor.srs_yield_m
     # RK4 at 1 ms: measured 3e-4 (finger) and 2e-5 (wrist) of the swing, converging at second
     # order: the zero-order hold of the torque and the kinks of clip() (yield, excitation)
-    # cost RK4 its fourth order, as the seed's ramp corners do (tests/test_elbow.py)
+    # cost RK4 its fourth order, as the seed's ramp corners do (tests/humanarm/test_elbow.py)
     assert errors[0] < 5e-4 * swing, (errors, swing)
     assert np.log2(errors[0] / errors[1]) > 1.7, errors
 

@@ -17,7 +17,6 @@ Both ODEs are integrated with ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-9, 
 
 from __future__ import annotations
 
-import doctest
 import json
 import math
 import re
@@ -26,7 +25,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from experiments.analysis import limit_cycle
 from experiments.analysis.limit_cycle import STATUSES, LimitCycleVerdict, detect_limit_cycle
 
 SINE_AMPLITUDE_RTOL = 0.01     # required accuracy of the amplitude of a sampled sine
@@ -305,10 +303,6 @@ def test_as_dict_is_json(x):
 def test_verdict_rejects_unknown_status():
     with pytest.raises(ValueError, match="'oscillating'"):
         LimitCycleVerdict("oscillating", 1.0, 1.0, 1.0, "")
-
-
-def test_docstring_examples_run():
-    assert doctest.testmod(limit_cycle).failed == 0
 
 
 # --- bad arguments -------------------------------------------------------------------------

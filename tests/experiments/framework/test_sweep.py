@@ -21,7 +21,7 @@ from experiments.framework.sweep import Checkpoints, checkpoint_folder, run_jobs
 from experiments.framework.trace import Trace
 from experiments.studies.integrator_study import IntegratorStudyConfig, study_rows
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 ELBOW = ["--set", "cocontraction=0,1", "--set", "phase_duration_s=2.5", "--set",
          "ramp_period_s=2.5", "--set", "settle_s=1.0"]
 #: A small study through the command line: 5 methods x 2 tendons x 1 timestep = 10 runs.

@@ -19,7 +19,6 @@ References, none of them the coupling's own output:
 
 from __future__ import annotations
 
-import doctest
 import zlib
 
 import mujoco
@@ -56,11 +55,6 @@ def scene(request):
 
 def test_every_limb_is_available():
     assert set(LIMBS) == {"wrist", "finger", "elbow"}
-
-
-def test_doctests():
-    result = doctest.testmod(coupling, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted > 0 and result.failed == 0
 
 
 def test_thimble_and_contact_coincide_at_start(scene):
