@@ -29,7 +29,7 @@ RK4 at 1 ms: converged, see ``experiments.studies.onset``) and why co-contractio
 
 ``onset-wrist-spring-pad``
     the wrist behind a 200 N/m pad, K = 17: the stiffened wrist acts as ground behind the pad
-    and hides its damping (DESIGN.md section 5); 18.1, up to 25.6 at level 0.5, then a second
+    and hides its damping (docs/design.md section 5); 18.1, up to 25.6 at level 0.5, then a second
     mode at 16.4 (level 0.6) falling to 14.8.
 ``onset-finger-spring-pad``
     the finger behind the same pad, K = 21: the same route; the finger's stiffness at the

@@ -162,7 +162,7 @@ class HillMuscle:
     """Parameters of one Hill muscle (SI units); defaults from the seed's Table 1.
 
     ``max_force_n`` is not given by the seed; 5 kN is the strength at which the seed's reported
-    behaviour is reproduced (DESIGN.md 3.1). A physiological elbow flexor group at a 0.059 m
+    behaviour is reproduced (docs/design.md 3.1). A physiological elbow flexor group at a 0.059 m
     moment arm is about 1.2-1.5 kN (70-90 Nm).
 
     The optional mechanisms (module docstring) are off by default; each is switched by one

@@ -111,7 +111,7 @@ DEFAULT_PAD_STIFFNESS_N_M = 2000.0
 """Pad stiffness (N/m). *Assumption*: a foam-lined finger splint or thimble pad; the fingertip
 pulp itself is of order 10^2-10^3 N/m (Hajian and Howe 1997 measured 255-1230 N/m for the
 whole finger). 2000 N/m keeps the pad stiffer than every relaxed limb seen at the thimble, so
-that the identified model is the limb's (DESIGN.md section 5); it is a parameter."""
+that the identified model is the limb's (docs/design.md section 5); it is a parameter."""
 DEFAULT_PAD_DAMPING_NS_M = 5.0
 """Pad damping (N s/m). *Assumption*, the order of Hajian and Howe's fingertip damping
 (4-7.4 N s/m); with the device's ~76 g tangential tip mass it damps the device-on-pad mode
@@ -364,7 +364,8 @@ def coupled_model(limb: str, **kwargs) -> mujoco.MjModel:
     the contact stage is switched off when that holds: the same trajectories, bit for bit,
     without a broad phase that finds nothing (about 10 % of an RK4 step).
 
-    Compile before installing Python muscle callbacks (MuJoCo's compile trap, DESIGN.md 6).
+    Compile before installing Python muscle callbacks (MuJoCo's compile trap, docs/design.md
+    section 3.3).
     """
     model = coupled_spec(limb, **kwargs).compile()
     if not _collidable(model):

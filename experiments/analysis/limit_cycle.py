@@ -1,7 +1,7 @@
 """Limit-cycle detection: is a simulated signal at rest, in a sustained oscillation, or blowing up?
 
 A closed haptic loop that loses stability either rings down, settles into a limit cycle (the
-"buzz" of a stiff virtual wall against a co-contracted limb, DESIGN.md section 5), or grows
+"buzz" of a stiff virtual wall against a co-contracted limb, docs/design.md section 5), or grows
 without bound. :func:`detect_limit_cycle` reads one signal (typically a joint angle or a tip
 position) and returns a :class:`LimitCycleVerdict` saying which, with the amplitude, frequency
 and growth of the oscillation and one sentence giving the reason.

@@ -1,6 +1,6 @@
 """Exact sampled-data theory of a 1-DOF virtual wall: spectral radius, critical stiffness, bounds.
 
-The loop (DESIGN.md section 5), linearised with the wall engaged:
+The loop (docs/design.md section 5), linearised with the wall engaged:
 
 * continuous plant from the motor force ``F`` to the device position ``x``
   (:func:`continuous_plant`): the device, mass ``m`` and viscous damping ``b``,

@@ -64,15 +64,15 @@ __all__ = ["LimbStiffnessConfig", "BAND_DEFAULTS", "LITERATURE", "parse_mechanis
 BAND_DEFAULTS = {"elbow": ((0.5, 6.0), 4.0), "wrist": ((1.0, 20.0), 2.0),
                  "finger": ((2.0, 50.0), 1.0)}
 
-#: Published ranges the presets aim at (DESIGN.md 3.2; *recollection* where marked there).
+#: Published ranges the presets aim at (docs/design.md 3.2; *recollection* where marked there).
 LITERATURE = {
     "wrist": {"relaxed_stiffness_nm_rad": (0.5, 1.5), "cocontracted_stiffness_nm_rad": (3.0, 20.0),
               "inertia_kg_m2": (2.5e-3, 4e-3),
-              "source": "DESIGN.md 3.2 (recollection): relaxed 0.5-1.5, co-contracted several "
+              "source": "docs/design.md 3.2 (recollection): relaxed 0.5-1.5, co-contracted several "
                         "to about 20 N m/rad; passive cadaver wrists 8.6-23 N m/rad"},
     "finger": {"tip_stiffness_n_m": (255.0, 1230.0), "tip_damping_ns_m": (4.0, 7.4),
                "tip_mass_kg": (3.5e-3, 8.7e-3),
-               "source": "Hajian and Howe 1997 (recollection, DESIGN.md 3.2): stiffness and "
+               "source": "Hajian and Howe 1997 (recollection, docs/design.md 3.2): stiffness and "
                          "damping rising about linearly with force"},
     "elbow": {"relaxed_stiffness_nm_rad": (0.5, 2.0), "cocontracted_stiffness_nm_rad": (10.0, 30.0),
               "inertia_kg_m2": (0.06, 0.08),

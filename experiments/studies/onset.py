@@ -44,7 +44,7 @@ simulation
     :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the
     first unstable level to ``tolerance`` give ``onset_sim``.
 
-Why an onset exists (DESIGN.md section 5): behind a compliant pad a relaxed limb moves with
+Why an onset exists (docs/design.md section 5): behind a compliant pad a relaxed limb moves with
 the device and its damping adds to the device's; once the muscles are much stiffer than the
 pad the limb acts as ground, its damping is hidden, and the critical stiffness falls. The
 defaults (wrist, 200 N/m / 0.5 N s/m pad, ``d = 1``, ``K = 17`` N m/rad) were chosen from the

@@ -21,7 +21,7 @@ closed loop and compares its verdict with the linear theory at the same point. T
 
     The controller is the virtual spring (``controller=spring``), not the unilateral wall:
     the spring's loop is the one the linear theory describes, so the map tests the theory, and
-    the map shows the mechanism of DESIGN.md section 5 on the real device: the critical
+    the map shows the mechanism of docs/design.md section 5 on the real device: the critical
     stiffness rises with moderate co-contraction (18.1 N m/rad relaxed, 25.6 at 0.5: the
     limb's damping reaches the device) and then a second mode takes over and it falls (16.4 at
     0.6, 14.8 at 1: the stiff limb hides its damping behind the pad), with a pocket between the

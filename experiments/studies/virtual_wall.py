@@ -37,7 +37,7 @@ compliant pad). It reports:
     with a limb, ``k_crit`` against the limb's stiffness (``limb_stiffness_sweep_n_m``) in
     theory and simulation, each point a job of :func:`experiments.framework.sweep.run_jobs`
     (parallel over ``workers``, checkpointed and resumable under ``testbed run``): behind a
-    compliant pad the dependence is not monotonic (DESIGN.md section 5): once the limb is much
+    compliant pad the dependence is not monotonic (docs/design.md section 5): once the limb is much
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
 Files: ``summary.json``, ``virtual_wall.png`` (position below/above ``k_crit``, the spectral

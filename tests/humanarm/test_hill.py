@@ -1,6 +1,6 @@
 """Tests of :mod:`humanarm.hill` against the seed's Hill law written out independently here.
 
-Seed (DESIGN.md 3.1), with ``Bh = vmax af``:
+Seed (docs/design.md 3.1), with ``Bh = vmax af``:
 
 * shortening, ``v <= 0``: ``f(v) = 1 + (1 + af) v / (Bh - v)``; ``f(-vmax) = 0``,
   ``f'(0) = (1 + af) / Bh``, ``f''(0) = 2 (1 + af) / Bh**2``;

@@ -1,6 +1,6 @@
 """Tests of :mod:`humanarm.limbs`, the new muscle mechanisms and the limb-stiffness experiment.
 
-Independent references: the limbs' published numbers (DESIGN.md 3.2), gravity's torque
+Independent references: the limbs' published numbers (docs/design.md 3.2), gravity's torque
 ``m g d cos th`` written out here, the SRS-in-series-with-tendon equation solved here by
 ``scipy.optimize.brentq``, the reflex chain and activation equations written out here, the
 ``solve_ivp`` solution of the limb ODE (:mod:`experiments.references.limb`, whose joint

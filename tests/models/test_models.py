@@ -49,7 +49,7 @@ def test_models_are_found():
 
 @pytest.mark.parametrize("scene", SCENES, ids=_rel)
 def test_scene_compiles_and_steps_without_warnings(scene):
-    # compile before installing the Python callbacks (MuJoCo's compile trap, DESIGN.md 6)
+    # compile before installing the Python callbacks (docs/design.md section 3.3)
     model = mujoco.MjModel.from_xml_path(str(scene))
     data = mujoco.MjData(model)
     rng = np.random.default_rng(zlib.crc32(_rel(scene).encode()))

@@ -10,7 +10,7 @@ References, none of them the identification's own output:
 - both simulated exactly at 1 kHz under a zero-order-hold torque (the seed's random steps) by
   python-control's ``sample_system(..., method="zoh")`` and ``forced_response``; that this is
   exact is itself checked against the closed-form step response of the joint;
-- the encoder of the PHANToM's base joint (DESIGN.md section 4): 4096 counts per motor
+- the encoder of the PHANToM's base joint (docs/design.md section 4): 4096 counts per motor
   revolution through the 13.3 capstan, ``q = 2 pi / (4096 * 13.3) = 1.15e-4 rad``.
 
 Measured relative errors of the continuous poles (for the integrator-plus-lag model, of K and

@@ -134,7 +134,8 @@ def test_rigidly_attached_limb_damping_stabilises():
 
 
 def test_pad_makes_k_crit_non_monotonic_in_limb_stiffness():
-    """DESIGN.md 5: rises, then falls toward 2 (b + b_pad) / T once the limb is much stiffer."""
+    """docs/design.md section 5: rises, then falls toward 2 (b + b_pad) / T once the limb is much
+    stiffer."""
     loop = _loop(**PAD)
     kl = [100.0, 1000.0, 3000.0, 10000.0, 1e5, 1e7]
     kc = [critical_stiffness(loop.with_limb_stiffness(k)).stiffness_n_m for k in kl]
