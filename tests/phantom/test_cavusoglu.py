@@ -13,10 +13,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
-from test_phantom import _at, _random_configurations, _reduced_basis
 
 from phantom import cavusoglu, device
 from phantom.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
+from tests.phantom.test_device import _at, _random_configurations, _reduced_basis
 
 CENTRE = np.zeros(3)
 GIMBAL_BODIES = ("gimbal_yoke", "gimbal_ring", "thimble")
