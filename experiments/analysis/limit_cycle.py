@@ -1,7 +1,7 @@
 """Limit-cycle detection: is a simulated signal at rest, in a sustained oscillation, or blowing up?
 
 A closed haptic loop that loses stability either rings down, settles into a limit cycle (the
-"buzz" of a stiff virtual wall against a co-contracted limb, DESIGN.md section 5), or grows
+"buzz" of a stiff virtual wall against a co-contracted limb, docs/design.md section 5), or grows
 without bound. :func:`detect_limit_cycle` reads one signal (typically a joint angle or a tip
 position) and returns a :class:`LimitCycleVerdict` saying which, with the amplitude, frequency
 and growth rate (1/s, with its standard error) of the oscillation and one sentence giving the
@@ -285,7 +285,8 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     at most about ``(w dt)**4 / 43``: 6e-6 at 50 samples per cycle, 3.5e-5 at 32, 1.3e-3 at
     12.8, 2 % at 6.4. Crossing times interpolated linearly are nearly exact for a sine, so the
     frequency is good to about 1e-5 with ten cycles in the window, and better with more. (The
-    measured figures are in ``tests/test_limit_cycle.py``; the benchmark of labelled signals is
+    measured figures are in ``tests/experiments/analysis/test_limit_cycle.py``; the benchmark of
+    labelled signals is
     ``bench/detector_bench.py``.)
 
     Motion above ``min_amplitude`` with fewer than two complete cycles is "stable": a drift,

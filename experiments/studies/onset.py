@@ -45,7 +45,7 @@ simulation
     :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the
     first unstable level to ``tolerance`` give ``onset_sim``.
 
-Why an onset exists (DESIGN.md section 5): behind a compliant pad a relaxed limb moves with
+Why an onset exists (docs/design.md section 5): behind a compliant pad a relaxed limb moves with
 the device and its damping adds to the device's; once the muscles are much stiffer than the
 pad the limb acts as ground, its damping is hidden, and the critical stiffness falls. The
 defaults (wrist, 200 N/m / 0.5 N s/m pad, ``d = 1``, ``K = 17`` N m/rad) were chosen from the
@@ -59,7 +59,7 @@ balance of small dampings: the theory's onset is 0.5771 at 1, 0.5 and 0.25 ms al
 first-order integrator is not: implicitfast, whose numerical damping ``w^2 h / 2`` (1.4 1/s at
 12 Hz and 0.5 ms) outweighs the loop's margin, hides this onset altogether at 0.5 ms (the
 coupled scene's default step) and gives 0.681, 0.616 and 0.595 at 0.25, 0.125 and 0.0625 ms,
-converging at first order to RK4's value (``tests/test_onset.py``).
+converging at first order to RK4's value (``tests/experiments/studies/test_onset.py``).
 
 Files: ``summary.json``, ``onset.png`` (verdict and amplitude against co-contraction with both
 onsets, the spectral radius), ``trace.npz`` (the two runs bracketing the onset),

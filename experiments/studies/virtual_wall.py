@@ -37,7 +37,7 @@ compliant pad). It reports:
     with a limb, ``k_crit`` against the limb's stiffness (``limb_stiffness_sweep_n_m``) in
     theory and simulation, each point a job of :func:`experiments.framework.sweep.run_jobs`
     (parallel over ``workers``, checkpointed and resumable under ``testbed run``): behind a
-    compliant pad the dependence is not monotonic (DESIGN.md section 5): once the limb is much
+    compliant pad the dependence is not monotonic (docs/design.md section 5): once the limb is much
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
 Files: ``summary.json``, ``virtual_wall.png`` (position below/above ``k_crit``, the spectral
@@ -114,7 +114,7 @@ implicitfast update the velocity first and the position from the new velocity, w
 position half a physics step ahead of the exact motion under a held force: the hold's lag
 ``T/2`` becomes ``(T - h)/2`` and the simulated wall is stable up to about
 ``k_crit / (1 - h/T)`` (measured: +25 % at ``h = T/5``, +11 % at ``T/10``, +5 % at ``T/20``,
-``tests/test_virtual_wall.py``), an integrator artefact."""
+``tests/experiments/studies/test_virtual_wall.py``), an integrator artefact."""
 
 
 def _alias(name: str, **bounds):

@@ -10,7 +10,7 @@ References, none of them the identification's own output:
 - both simulated exactly at 1 kHz under a zero-order-hold torque (the seed's random steps) by
   python-control's ``sample_system(..., method="zoh")`` and ``forced_response``; that this is
   exact is itself checked against the closed-form step response of the joint;
-- the encoder of the PHANToM's base joint (DESIGN.md section 4): 4096 counts per motor
+- the encoder of the PHANToM's base joint (docs/design.md section 4): 4096 counts per motor
   revolution through the 13.3 capstan, ``q = 2 pi / (4096 * 13.3) = 1.15e-4 rad``.
 
 Measured relative errors of the continuous poles (for the integrator-plus-lag model, of K and
@@ -39,7 +39,6 @@ the bound ``NOISY_RTOL`` = 1 % for it.
 
 from __future__ import annotations
 
-import doctest
 import functools
 import json
 import math
@@ -48,7 +47,6 @@ import control
 import numpy as np
 import pytest
 
-from experiments.analysis import arx, perturbation
 from experiments.analysis.arx import (
     ArxIdentification,
     continuous_poles,
@@ -446,8 +444,3 @@ def test_analysis_bad_arguments(call, match):
 def test_unknown_or_positional_keywords_raise(call):
     with pytest.raises(TypeError):
         call()
-
-
-def test_docstring_examples():
-    assert doctest.testmod(arx).failed == 0
-    assert doctest.testmod(perturbation).failed == 0

@@ -21,7 +21,7 @@ import pytest
 
 from humanarm import HillMuscleCallbacks
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 SCENES = sorted(MODELS_DIR.glob("**/scene*.xml"))
 MODEL_FOLDERS = sorted({p.parent for p in MODELS_DIR.glob("**/*.xml")})
 DURATION_S = 1.0
@@ -49,7 +49,7 @@ def test_models_are_found():
 
 @pytest.mark.parametrize("scene", SCENES, ids=_rel)
 def test_scene_compiles_and_steps_without_warnings(scene):
-    # compile before installing the Python callbacks (MuJoCo's compile trap, DESIGN.md 6)
+    # compile before installing the Python callbacks (docs/design.md section 3.3)
     model = mujoco.MjModel.from_xml_path(str(scene))
     data = mujoco.MjData(model)
     rng = np.random.default_rng(zlib.crc32(_rel(scene).encode()))
