@@ -24,13 +24,16 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import inspect
-import shutil
+import os
 import sys
 import time
 from pathlib import Path
 
 from experiments import executors
 from experiments.config import ConfigError, build_config, config_to_toml, describe_config
+from experiments.errors import check_environment, guarded
+from experiments.mjlog import warnings_to
+from experiments.outpath import check_out
 from experiments.registry import EXPERIMENTS, get_experiment
 from experiments.runfolder import RunFolder, write_json
 from experiments.sweep import checkpoint_folder
@@ -69,14 +72,14 @@ def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict
     store = checkpoint_folder(out) if _resumable(experiment) else None
     extra = {} if store is None else {"checkpoint_dir": store}
     start = time.perf_counter()
-    with RunFolder(out) as tmp:
+    with RunFolder(out, store=store) as tmp:
         (tmp / "config.toml").write_text(config_to_toml(config, name))
-        summary = experiment.run(config, tmp, spawn=spawn, **extra)
+        with warnings_to(tmp / "mujoco.log") as warnings:
+            summary = experiment.run(config, tmp, spawn=spawn, **extra)
         summary = {"experiment": name, "testbed_version": _version(), **summary,
+                   "mujoco_warnings": warnings[0],
                    "total_wall_time_s": time.perf_counter() - start}
         write_json(tmp / "summary.json", summary)
-    if store is not None:
-        shutil.rmtree(store, ignore_errors=True)
     return summary
 
 
@@ -95,6 +98,8 @@ def _param_help(name: str) -> str:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="testbed", description="MuJoCo closed-loop haptic testbed: "
                                 "Hill-muscle limbs, co-contraction and limit cycles.")
+    p.add_argument("--debug", action="store_true",
+                   help="show the traceback of a failure (allowed anywhere on the line)")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sub.add_parser("list", help="list the experiments", description="List the experiments.")
     run = sub.add_parser("run", help="run one experiment", add_help=False,
@@ -106,7 +111,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a parameter (repeatable)")
     run.add_argument("--config", metavar="FILE.toml", help="parameters from a TOML file")
-    run.add_argument("--out", metavar="DIR", type=Path, help="run folder (default runs/NAME-TIME)")
+    run.add_argument("--out", metavar="DIR", help="run folder (default runs/NAME-TIME)")
     run.add_argument("--spawn", action="store_true", help="also stream to a live Rerun viewer")
     run.add_argument("--executor", choices=("local", "dask"), default="local",
                      help="where a sweep's points run: local processes (default) or a Dask "
@@ -115,7 +120,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="Dask scheduler address for --executor dask, e.g. tcp://127.0.0.1:8786")
     paper = sub.add_parser("paper", help="reproduce every figure of the README",
                            description="Reproduce the seed's figures and the integrator study.")
-    paper.add_argument("--out", metavar="DIR", type=Path, default=Path("runs/paper"))
+    paper.add_argument("--out", metavar="DIR", default="runs/paper")
     regress = sub.add_parser("regress", help="recompute the default onsets against baselines",
                              description="Recompute the limit-cycle onset of the default "
                              "scenarios and compare with experiments/baselines/; exit 1 when "
@@ -155,7 +160,9 @@ def _cmd_run(args) -> int:
         return _error("--executor dask needs --scheduler ADDRESS (e.g. tcp://127.0.0.1:8786)")
     if args.scheduler and args.executor != "dask":
         return _error(f"--scheduler {args.scheduler}: only used with --executor dask")
-    out = args.out or _default_out(args.name)
+    out = args.out if args.out is not None else _default_out(args.name)
+    check_out(out)
+    check_environment(spawn=args.spawn, executor=args.executor)
     try:
         with executors.using(args.executor, args.scheduler):
             summary = run_experiment(args.name, config, out, spawn=args.spawn)
@@ -165,15 +172,16 @@ def _cmd_run(args) -> int:
             return _error(f"interrupted; no run folder written; finished points kept in {store},"
                           f" rerun with --out {out} to resume", 130)
         raise
-    print(f"{args.name}: status {summary['status']}; run folder {out.resolve()}")
+    print(f"{args.name}: status {summary['status']}; run folder {os.path.abspath(out)}")
     return 0
 
 
 def _cmd_paper(args) -> int:
     from experiments.paper import run_paper
 
+    check_out(args.out)
     folder = run_paper(args.out)
-    print(f"paper: run folder {folder.resolve()}")
+    print(f"paper: run folder {os.path.abspath(folder)}")
     return 0
 
 
@@ -196,6 +204,14 @@ def _cmd_replay(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv``; its exit code. Every failure is one line on stderr
+    (:func:`experiments.errors.guarded`); ``--debug`` shows the traceback instead."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    return guarded(lambda: _main([a for a in argv if a != "--debug"]), debug=debug)
+
+
+def _main(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
     if args.command == "list":
         width = max(map(len, EXPERIMENTS))

@@ -22,12 +22,90 @@ from typing import Any
 
 import tomli_w
 
-__all__ = ["ConfigError", "param", "build_config", "config_to_dict", "config_to_toml",
-           "describe_config", "parse_value"]
+from experiments.errors import BadInput
+
+__all__ = ["ConfigError", "Size", "BUDGETS", "param", "build_config", "check_sizes", "run_sizes",
+           "config_to_dict", "config_to_toml", "describe_config", "parse_value"]
 
 
-class ConfigError(ValueError):
+class ConfigError(BadInput):
     """A configuration value is unknown, of the wrong type or out of range (one-line message)."""
+
+
+#: What one run may cost before it is refused (:func:`check_sizes`): physics steps over all its
+#: simulations (about 3 h at 10 us a step), the samples one simulation records, the points of
+#: a sweep, and the memory one run holds at a time (controls, records and workers).
+BUDGETS = {"physics steps": 1e9, "samples": 1e8, "points": 1e5, "memory": 4 * 2**30}
+
+#: Whole numbers beyond this are refused before any arithmetic (a TOML integer may be 10**400).
+_MAX_INT = 2**53
+
+
+@dataclasses.dataclass(frozen=True)
+class Size:
+    """A size derived from a config: ``value`` of ``kind`` (a key of :data:`BUDGETS`), from
+    the parameters ``keys``, described as ``what`` (e.g. "physics steps of the run")."""
+
+    kind: str
+    value: float
+    keys: tuple[str, ...]
+    what: str = ""
+
+
+#: Bytes held per physics step (precomputed controls and times) and per recorded sample (the
+#: record's state rows and the trace's channels): the memory estimate of :func:`run_sizes`.
+_BYTES_PER_STEP, _BYTES_PER_SAMPLE = 64, 320
+
+
+def run_sizes(steps: float, samples: float, runs: float, keys: tuple[str, ...], *,
+              workers: int = 1, point_keys: tuple[str, ...] = ()) -> list[Size]:
+    """The sizes of a run of ``runs`` simulations of ``steps`` physics steps each, recording
+    ``samples`` samples each, ``workers`` of them at a time."""
+    memory = min(workers, max(runs, 1)) * (_BYTES_PER_STEP * steps + _BYTES_PER_SAMPLE * samples)
+    return [Size("points", runs, point_keys or keys, "simulations"),
+            Size("physics steps", steps, keys, "physics steps per simulation"),
+            Size("physics steps", steps * runs, keys + point_keys, "physics steps in all"),
+            Size("samples", samples, keys, "recorded samples per simulation"),
+            Size("memory", memory, keys, "of memory (estimate)")]
+
+
+def _format_size(kind: str, value: float) -> str:
+    if kind != "memory" or not math.isfinite(value):
+        return f"{value:.3g}"
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if value < 1024 or unit == "PiB":
+            return f"{value:.3g} {unit}"
+        value /= 1024
+    return f"{value:.3g}"
+
+
+def check_sizes(config) -> None:
+    """Refuse a config whose derived sizes (its ``sizes()`` method, if any) pass
+    :data:`BUDGETS`, with the numbers and the parameters they come from.
+
+    Raises
+    ------
+    ConfigError
+        e.g. ``phase_duration_s=1e+09, timestep_s=0.001: 3e+12 physics steps of the run, past
+        the budget of 1e+09``.
+    """
+    sizes = getattr(config, "sizes", None)
+    if sizes is None:
+        return
+    for size in sizes():
+        budget = BUDGETS[size.kind]
+        value = float(size.value)
+        if not (math.isfinite(value) and value <= budget):
+            shown = ", ".join(f"{k}={_shown(getattr(config, k))}" for k in size.keys)
+            raise ConfigError(f"{shown}: {_format_size(size.kind, value)} "
+                              f"{size.what or size.kind}, past the budget of "
+                              f"{_format_size(size.kind, budget)}")
+
+
+def _shown(value) -> str:
+    if isinstance(value, tuple):
+        return ",".join(map(_shown, value)) if len(value) <= 4 else f"<{len(value)} values>"
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def param(default, help: str, *, unit: str = "", choices=None, ge=None, gt=None, le=None,
@@ -77,6 +155,9 @@ def _check_number(name: str, shown, value, meta, kind, item: bool = False) -> fl
     what = "each value" if item else "value"
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"{name}={shown}: {what} must be a number")
+    if isinstance(value, int) and abs(value) > _MAX_INT:
+        raise ConfigError(f"{name}={shown}: {what} is too large (|value| <= 2**53), "
+                          f"{_allowed(meta)}")
     if kind is int and not float(value).is_integer():
         raise ConfigError(f"{name}={shown}: {what} must be an integer")
     value = int(value) if kind is int else float(value)
@@ -156,9 +237,21 @@ def _validate(field: dataclasses.Field, value, shown):
             for v in value:
                 if not isinstance(v, str) or (meta["choices"] and v not in meta["choices"]):
                     raise ConfigError(f"{name}={shown}: each entry must be {_allowed(meta)}")
-            return tuple(value)
-        return tuple(_check_number(name, shown, v, meta, float, item=True) for v in value)
+            return _distinct(name, shown, tuple(value))
+        return _distinct(name, shown, tuple(
+            _check_number(name, shown, v, meta, float, item=True) for v in value))
     return _check_number(name, shown, value, meta, kind)
+
+
+def _distinct(name: str, shown, values: tuple) -> tuple:
+    """``values`` if no two are equal after parsing (``0.01,1e-2`` and ``+srs,srs`` are)."""
+    seen = {}
+    for v in values:
+        if v in seen:
+            raise ConfigError(f"{name}={shown}: {seen[v]!r} and {v!r} are the same value; "
+                              "each entry must be distinct")
+        seen[v] = v
+    return values
 
 
 def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Path | None = None):
@@ -193,9 +286,19 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
             raise ConfigError(f"{key}={text}: unknown key; allowed: {', '.join(fields)}")
         values[key] = _validate(fields[key], parse_value(fields[key], text), text)
     try:
-        return cls(**values)
-    except ValueError as exc:  # cross-field checks in __post_init__
-        raise ConfigError(str(exc)) from None
+        config = cls(**values)
+        check_sizes(config)
+        if hasattr(config, "resolved"):  # derived values (auto fields, model files) now, too
+            check_sizes(config.resolved())
+    except ConfigError:
+        raise
+    except (ValueError, ArithmeticError) as exc:  # __post_init__'s checks, derived values
+        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if not isinstance(exc, ValueError):
+            text = (f"a derived value overflows ({type(exc).__name__}: {text}); "
+                    f"a parameter is too extreme")
+        raise ConfigError(text) from None
+    return config
 
 
 def config_to_dict(config) -> dict[str, Any]:

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.config import param
+from experiments.config import Size, param, run_sizes
 from experiments.elbow_linear import linear_stability
 from experiments.limit_cycle import detect_limit_cycle
 from experiments.protocols import ElbowProtocol
@@ -115,6 +115,44 @@ class ElbowCocontractionConfig:
         if self.settle_s >= self.phase_duration_s:
             raise ValueError(f"settle_s={self.settle_s}: must be < phase_duration_s="
                              f"{self.phase_duration_s}")
+        steps = self.phase_duration_s / self.timestep_s
+        if not steps >= 16:
+            raise ValueError(f"phase_duration_s={self.phase_duration_s}: must hold at least 16 "
+                             f"steps of timestep_s={self.timestep_s}")
+        if not self.ramp_period_s >= 4 * self.timestep_s:
+            raise ValueError(f"ramp_period_s={self.ramp_period_s}: must be at least 4 "
+                             f"timesteps ({4 * self.timestep_s:g} s)")
+        rate = self.recorded_rate_hz
+        if rate * (self.phase_duration_s - self.settle_s) < 16:
+            raise ValueError(f"sample_rate_hz={self.sample_rate_hz}: records {rate:.3g} "
+                             f"samples/s, fewer than 16 in the analysed part of a phase")
+        if not self.highpass_hz < 0.5 * rate:
+            raise ValueError(f"highpass_hz={self.highpass_hz}: must be below the Nyquist "
+                             f"frequency {0.5 * rate:g} Hz of the recorded trace")
+
+    @property
+    def record_every(self) -> int:
+        """Physics steps per recorded sample: ``sample_rate_hz`` rounded to the step grid."""
+        every = 1.0 / (self.sample_rate_hz * self.timestep_s)
+        return max(1, int(round(every))) if every < 2**62 else 2**62
+
+    @property
+    def recorded_rate_hz(self) -> float:
+        """The rate the trace is recorded at: ``1 / (record_every h)``, at most ``1 / h``."""
+        return 1.0 / (self.record_every * self.timestep_s)
+
+    def sizes(self) -> list[Size]:
+        """Steps, samples, corners, scene frames and memory of the run (:func:`check_sizes`)."""
+        keys = ("phase_duration_s", "timestep_s")
+        phases = len(self.cocontraction)
+        steps = phases * self.phase_duration_s / self.timestep_s
+        duration = phases * self.phase_duration_s
+        return [*run_sizes(steps, steps / self.record_every, 1, keys,
+                           point_keys=("cocontraction",)),
+                Size("samples", 2 * duration / self.ramp_period_s,
+                     ("phase_duration_s", "ramp_period_s"), "torque-ramp corners"),
+                Size("samples", duration * self.scene_rate_hz,
+                     ("phase_duration_s", "scene_rate_hz"), "3D scene frames")]
 
     @property
     def tendon_k(self) -> float:
@@ -179,7 +217,7 @@ def simulate_elbow(config: ElbowCocontractionConfig, *, progress: str | None = N
     t_mid = step_times(model, protocol.duration_s) + 0.5 * h
     u = protocol.excitation(t_mid)
     controls = np.column_stack([protocol.torque(t_mid), u, u])
-    record_every = max(1, int(round(1.0 / (config.sample_rate_hz * h))))
+    record_every = config.record_every
     start = time.perf_counter()
     rec = simulate(model, controls, record_every=record_every, progress=progress)
     wall = time.perf_counter() - start
@@ -244,7 +282,7 @@ def _analysis_pieces(config: ElbowCocontractionConfig, start: float, stop: float
     for k, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
         a = max(a + (config.corner_settle_s if k > 0 else 0.0), config.lc_edge_s)
         b = min(b, record_end - config.lc_edge_s)
-        if (b - a) * config.sample_rate_hz >= 16:
+        if (b - a) * config.recorded_rate_hz >= 16:
             pieces.append((a, b))
     return pieces
 

@@ -36,7 +36,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from experiments.config import config_to_dict, param
+from experiments.config import Size, config_to_dict, param, run_sizes
 from experiments.elbow_cocontraction import (
     ElbowCocontractionConfig,
     analyse_phases,
@@ -88,6 +88,21 @@ class IntegratorStudyConfig:
             for v in getattr(self, k):
                 if v not in allowed:
                     raise ValueError(f"{k}={v}: must be one of {', '.join(allowed)}")
+        for h in self.timesteps_s:  # every run's own rules, before any of them runs
+            for tendon in self.tendons:
+                self.elbow(tendon, self.methods[0], h)
+
+    def sizes(self) -> list[Size]:
+        """The largest run's steps and samples, and the study's total (:func:`check_sizes`)."""
+        phases = len(self.cocontraction)
+        steps = [phases * self.phase_duration_s / h for h in self.timesteps_s]
+        runs = len(self.methods) * len(self.tendons)
+        samples = phases * self.phase_duration_s * 1000.0
+        keys = ("phase_duration_s", "timesteps_s")
+        return [*run_sizes(max(steps), samples, runs * len(steps), keys, workers=self.workers,
+                           point_keys=("methods", "tendons")),
+                Size("physics steps", sum(steps) * runs, keys + ("methods", "tendons"),
+                     "physics steps in all")]
 
     def elbow(self, tendon: str, method: str, timestep_s: float) -> ElbowCocontractionConfig:
         integrator, act_update = METHODS[method]

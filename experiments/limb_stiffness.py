@@ -40,7 +40,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.config import param
+from experiments.config import Size, param, run_sizes
 from experiments.limb_reference import fit_impedance, frequency_response, limb_equations
 from experiments.runner import simulate
 from experiments.trace import Trace
@@ -144,6 +144,26 @@ class LimbStiffnessConfig:
             if len(self.band_hz) != 2 or not self.band_hz[0] < self.band_hz[1]:
                 raise ValueError(f"band_hz={','.join(map(str, self.band_hz))}: must be lo,hi "
                                  "with lo < hi")
+        labels = [parse_mechanisms(t)[0] for t in self.mechanisms]
+        for i, label in enumerate(labels):
+            if label in labels[:i]:
+                raise ValueError(f"mechanisms={','.join(self.mechanisms)}: "
+                                 f"{self.mechanisms[labels.index(label)]!r} and "
+                                 f"{self.mechanisms[i]!r} are the same set ({label})")
+        nyquist = 0.5 / self.timestep_s
+        if not self.band[1] < nyquist:
+            raise ValueError(f"band_hz={','.join(map(str, self.band))}: hi must be below the "
+                             f"Nyquist frequency {nyquist:g} Hz of timestep_s={self.timestep_s}")
+        self.frequencies_hz()  # the band must hold 2 lines of the period's grid
+
+    def sizes(self) -> list[Size]:
+        """Steps, samples and memory of each identification (:func:`check_sizes`)."""
+        steps = self.periods * self.period / self.timestep_s
+        return [*run_sizes(steps, steps, len(self.cocontraction) * len(self.mechanisms),
+                           ("period_s", "periods", "timestep_s"),
+                           point_keys=("cocontraction", "mechanisms")),
+                Size("samples", self.periods * self.period * self.scene_rate_hz,
+                     ("period_s", "scene_rate_hz"), "3D scene frames")]
 
     @property
     def band(self) -> tuple[float, float]:

@@ -75,7 +75,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.config import config_to_dict, param
+from experiments.config import Size, config_to_dict, param, run_sizes
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.plots import save_figure
 from experiments.sweep import Checkpoints, config_key, run_jobs
@@ -145,6 +145,15 @@ class OnsetConfig:
         if self.verdict_settle_s >= self.duration_s:
             raise ValueError(f"verdict_settle_s={self.verdict_settle_s}: must be < "
                              f"duration_s={self.duration_s}")
+
+    def sizes(self) -> list[Size]:
+        """Steps, runs (coarse sweep and both bisections) and memory (:func:`check_sizes`)."""
+        steps = (self.settle_s + self.duration_s) / self.timestep_s
+        runs = self.points + 2 * math.ceil(math.log2(max(2.0, 1.0 / self.tolerance)))
+        return [*run_sizes(steps, steps, runs, ("settle_s", "duration_s", "timestep_s"),
+                           workers=self.workers, point_keys=("points", "tolerance")),
+                Size("samples", self.duration_s * self.scene_rate_hz,
+                     ("duration_s", "scene_rate_hz"), "3D scene frames")]
 
     def model(self) -> mujoco.MjModel:
         return coupling.coupled_model(

@@ -53,14 +53,16 @@ the critical K stays at 17.8 N m/rad from relaxed to full co-contraction.
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from experiments.config import build_config
+from experiments.errors import BadInput
 from experiments.registry import get_experiment
 
-__all__ = ["Scenario", "SCENARIOS", "BASELINES", "regress"]
+__all__ = ["Scenario", "SCENARIOS", "BASELINES", "BaselineError", "load_baseline", "regress"]
 
 BASELINES = Path(__file__).parent / "baselines"
 
@@ -175,6 +177,39 @@ def _compare(scenario: Scenario, new, baseline, path: Path) -> str:
                     f" ({path})")
 
 
+class BaselineError(BadInput):
+    """A baseline file that cannot be used (one line naming the file and the key)."""
+
+
+def load_baseline(path: Path) -> dict:
+    """The baseline record in ``path``, checked: a JSON object whose ``"value"`` is a finite
+    number or ``null`` (no onset).
+
+    Raises
+    ------
+    BaselineError
+        Truncated, binary or not JSON, not an object, ``"value"`` missing or not a number.
+    """
+    try:
+        record = json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise BaselineError(f"baseline {path}: not text (binary file)") from None
+    except json.JSONDecodeError as exc:
+        raise BaselineError(f"baseline {path}: not valid JSON ({exc.msg} at line "
+                            f"{exc.lineno})") from None
+    if not isinstance(record, dict):
+        raise BaselineError(f"baseline {path}: a JSON {type(record).__name__}, not an object "
+                            "with key 'value'")
+    if "value" not in record:
+        raise BaselineError(f"baseline {path}: key 'value' missing")
+    value = record["value"]
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                              or not math.isfinite(value)):
+        raise BaselineError(f"baseline {path}: key 'value' is {value!r}, must be a number or "
+                            "null")
+    return record
+
+
 def regress(*, update: bool = False, names: list[str] | None = None,
             baselines: Path = BASELINES, log=print) -> int:
     """Run the scenarios; 0 when every one is within tolerance of its baseline (or ``update``)
@@ -190,6 +225,11 @@ def regress(*, update: bool = False, names: list[str] | None = None,
     if unknown:
         raise KeyError(f"unknown scenario {sorted(unknown)[0]!r}; allowed: "
                        f"{', '.join(s.name for s in SCENARIOS)}")
+    if not update:  # a bad baseline is found before the runs, not after them
+        for scenario in chosen:
+            path = baselines / f"{scenario.name}.json"
+            if path.is_file():
+                load_baseline(path)
     failures = []
     for scenario in chosen:
         summary = _run(scenario)
@@ -215,7 +255,7 @@ def regress(*, update: bool = False, names: list[str] | None = None,
             problems.append(f"{scenario.name}: no baseline at {path} (run testbed regress "
                             "--update)")
         else:
-            problems.append(_compare(scenario, new, json.loads(path.read_text()), path))
+            problems.append(_compare(scenario, new, load_baseline(path), path))
         problems = [m for m in problems if m]
         failures += problems
         if not problems and not update:

@@ -53,10 +53,12 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
+from experiments.errors import BadInput
 from experiments.trace import Trace
 
 __all__ = [
     "TIMELINE",
+    "viewer_problem",
     "open_recording",
     "log_trace",
     "log_mujoco_scene",
@@ -85,12 +87,29 @@ _LINE_DEFAULT_RGB = (200, 200, 200)
 _MJ_DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0])
 
 
+#: First bytes of a Rerun recording file (the stream header's magic, "RRF" and a version).
+_RRD_MAGIC = b"RRF"
+
+
 def _recording_file(path) -> Path:
-    """``path`` as a Path; ``FileNotFoundError`` if there is no such file."""
+    """``path`` as a Path; ``FileNotFoundError`` if there is no such file, ``ValueError``
+    (:class:`experiments.errors.BadInput`) if it is not a Rerun recording."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no Rerun recording at {path}")
+    with open(path, "rb") as f:
+        if f.read(len(_RRD_MAGIC)) != _RRD_MAGIC:
+            raise BadInput(f"replay {path}: not a Rerun recording (.rrd files start with "
+                           f"{_RRD_MAGIC.decode()})")
     return path
+
+
+def viewer_problem() -> str | None:
+    """Why a native viewer cannot be spawned here (no display, no binary), or ``None``."""
+    problem = _display_problem()
+    if problem is None and _viewer_executable() is None:
+        problem = "no `rerun` viewer executable found (beside Python, in rerun_cli, or PATH)"
+    return problem
 
 
 def _part(name: str) -> str:
@@ -177,10 +196,8 @@ def open_recording(path: str | Path, *, application_id: str = "haptic_testbed",
     path = Path(path)
     exe = None
     if spawn:
-        problem = _display_problem()
+        problem = viewer_problem()
         exe = _viewer_executable()
-        if problem is None and exe is None:
-            problem = "no `rerun` viewer executable found (beside Python, in rerun_cli, or PATH)"
         if problem is not None:
             raise RuntimeError(f"cannot spawn a Rerun viewer: {problem}; use spawn=False and "
                                f"open {path} later with `rerun {path}`")

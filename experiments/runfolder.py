@@ -1,15 +1,21 @@
-"""Run folders: written in a temporary sibling folder and renamed into place when complete.
+"""Run folders: written in a temporary sibling folder and moved into place when complete.
 
 A run that fails or is interrupted leaves no half-written folder behind: the temporary folder
-is removed, and an earlier complete folder at the same path is only replaced once the new one
-is whole. A run killed outright (SIGKILL, power loss) cannot clean up after itself, so each
-temporary folder ``.NAME.tmp-XXXX`` has a lock file ``.NAME.tmp-XXXX.lock`` beside it, held
-(``flock``) for as long as its run lives; the next run into the same path removes the
-temporary folders whose lock nobody holds.
+``.NAME.tmp-XXXX`` is removed, and an earlier complete run folder at the same path stays intact
+until the new one is whole; it is then swapped with it in one step (Linux ``renameat2`` with
+``RENAME_EXCHANGE``; elsewhere two renames) and removed. Only a new path or a previous run
+folder may be written (:func:`experiments.outpath.check_out`), and every run folder carries the
+testbed's marker file (:data:`experiments.outpath.MARKER`). The lock on the name
+(:class:`experiments.outpath.OutputLock`) is held from before the temporary folder exists until
+after the swap, so a run killed outright (SIGKILL, power loss) leaves temporary folders that the
+next run into the same path, holding the lock, removes (they carry the marker: the testbed made
+them).
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import glob
 import json
 import math
@@ -18,10 +24,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-try:
-    import fcntl
-except ImportError:  # not POSIX: no stale-folder clean-up
-    fcntl = None
+from experiments.outpath import MARKER, OutputLock, check_out, is_run_folder
 
 __all__ = ["RunFolder", "write_json", "jsonable"]
 
@@ -44,62 +47,118 @@ def write_json(path: Path, data) -> Path:
     return path
 
 
-def _remove_stale(parent: Path, name: str) -> None:
-    """Remove the temporary folders of runs into ``parent / name`` that died unfinished."""
-    for lock in parent.glob(f".{glob.escape(name)}.tmp-*.lock"):
-        try:
-            fd = os.open(lock, os.O_RDWR)
-        except FileNotFoundError:  # its run just finished
-            continue
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:  # its run is alive
-            os.close(fd)
-            continue
-        try:
-            shutil.rmtree(lock.with_suffix(""), ignore_errors=True)
-            lock.unlink(missing_ok=True)
-        finally:
-            os.close(fd)
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
+
+
+def _renameat2(src: Path, dst: Path, flags: int) -> bool:
+    """``renameat2(src, dst, flags)``; False where the system or file system lacks it."""
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (OSError, AttributeError):
+        return False
+    if fn(-100, os.fsencode(src), -100, os.fsencode(dst), flags) == 0:  # AT_FDCWD
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(dst))
+
+
+def _move_into_place(tmp: Path, path: Path) -> None:
+    """Put the complete folder ``tmp`` at ``path``; a previous run folder there is removed
+    only after the new one is in place."""
+    if not os.path.lexists(path):
+        if not _renameat2(tmp, path, _RENAME_NOREPLACE):
+            os.rename(tmp, path)
+        return
+    if not is_run_folder(path):  # appeared since the check: never replace it
+        raise FileExistsError(errno.EEXIST, "appeared during the run and is not a run folder",
+                              str(path))
+    if _renameat2(tmp, path, _RENAME_EXCHANGE):
+        shutil.rmtree(tmp)  # now the previous run
+        return
+    old = path.with_name(f".{path.name}.old-{os.getpid()}")
+    os.rename(path, old)
+    os.rename(tmp, path)
+    shutil.rmtree(old)
+
+
+def _remove_leftovers(parent: Path, name: str) -> None:
+    """Remove what runs into ``parent / name`` killed outright left (called under the lock)."""
+    for pattern in (f".{glob.escape(name)}.tmp-*", f".{glob.escape(name)}.old-*"):
+        for folder in parent.glob(pattern):
+            if is_run_folder(folder):
+                shutil.rmtree(folder, ignore_errors=True)
+
+
+def _make_parents(folder: Path) -> list[Path]:
+    """Create ``folder`` and its missing parents; the ones created, deepest first."""
+    missing = []
+    while not os.path.lexists(folder):
+        missing.append(folder)
+        folder = folder.parent
+    for f in reversed(missing):
+        f.mkdir()
+    return missing
 
 
 class RunFolder:
-    """``with RunFolder(path) as tmp:`` write into ``tmp``; on success it becomes ``path``."""
+    """``with RunFolder(path) as tmp:`` write into ``tmp``; on success it becomes ``path``.
 
-    def __init__(self, path: str | Path):
-        self.path = Path(path).resolve()
+    Parameters
+    ----------
+    path : path
+        A new path or a previous run folder (checked here: :func:`check_out`).
+    store : path, optional
+        The run's checkpoint store, removed once the run folder is in place.
+    """
+
+    def __init__(self, path: str | Path, *, store: Path | None = None):
+        self.path = check_out(path)
+        self.store = store
         self.tmp: Path | None = None
-        self._lock_fd: int | None = None
+        self._lock: OutputLock | None = None
+        self._created: list[Path] = []
 
     def __enter__(self) -> Path:
         parent, name = self.path.parent, self.path.name
-        parent.mkdir(parents=True, exist_ok=True)
-        if fcntl is None:
+        self._created = _make_parents(parent)
+        try:
+            self._lock = OutputLock(self.path).__enter__()
+            check_out(self.path)  # again, now that nobody else may write it
+            _remove_leftovers(parent, name)
             self.tmp = Path(tempfile.mkdtemp(prefix=f".{name}.tmp-", dir=parent))
-            return self.tmp
-        _remove_stale(parent, name)
-        self._lock_fd, lock = tempfile.mkstemp(prefix=f".{name}.tmp-", suffix=".lock",
-                                               dir=parent)
-        fcntl.flock(self._lock_fd, fcntl.LOCK_EX)
-        self.tmp = Path(lock).with_suffix("")
-        self.tmp.mkdir()
+            (self.tmp / MARKER).write_text("haptic testbed run folder\n")
+        except BaseException:
+            self._release(failed=True)
+            raise
         return self.tmp
 
     def __exit__(self, exc_type, exc, tb) -> None:
         assert self.tmp is not None
+        failed = exc_type is not None
         try:
-            if exc_type is not None:
+            if failed:
                 shutil.rmtree(self.tmp, ignore_errors=True)
                 return
-            old = None
-            if self.path.exists():
-                old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
-                os.replace(self.path, old)
-            os.replace(self.tmp, self.path)
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+            try:
+                _move_into_place(self.tmp, self.path)
+            except BaseException:
+                failed = True
+                shutil.rmtree(self.tmp, ignore_errors=True)
+                raise
+            if self.store is not None:
+                shutil.rmtree(self.store, ignore_errors=True)
         finally:
-            if self._lock_fd is not None:
-                Path(f"{self.tmp}.lock").unlink(missing_ok=True)
-                os.close(self._lock_fd)
-                self._lock_fd = None
+            self._release(failed)
+
+    def _release(self, failed: bool) -> None:
+        if self._lock is not None:
+            self._lock.__exit__(None, None, None)
+            self._lock = None
+        if failed:
+            for folder in self._created:  # deepest first; only if still empty
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break

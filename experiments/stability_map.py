@@ -71,7 +71,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments import phantom_map, virtual_wall
-from experiments.config import _base_type, _validate, config_to_dict, param
+from experiments.config import Size, _base_type, _validate, config_to_dict, param, run_sizes
 from experiments.onset import OnsetConfig
 from experiments.onset import spectral_radius as loop_spectral_radius
 from experiments.sampled_theory import critical_stiffness, spectral_radius
@@ -284,6 +284,14 @@ class StabilityMapConfig(VirtualWallConfig):
             cfg.onset_config()
         for axis in ("x", "y"):
             axis_values(cfg, axis)
+
+    def sizes(self) -> list[Size]:
+        """Points of the map, steps and memory of each of its runs (:func:`check_sizes`)."""
+        cfg = self.resolved()
+        n = [len(getattr(cfg, f"{a}_values")) or getattr(cfg, f"{a}_points") for a in "xy"]
+        steps = cfg.duration_s / cfg.timestep_s
+        return run_sizes(steps, steps, n[0] * n[1], ("duration_s", "timestep_s"),
+                         workers=cfg.workers, point_keys=("x_points", "y_points"))
 
     def _check_scene_keys(self) -> None:
         """A parameter of the other scene set away from its default is an error."""

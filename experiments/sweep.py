@@ -40,6 +40,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import zipfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -48,14 +49,19 @@ from tqdm import tqdm
 from experiments import executors
 from experiments.trace import Trace
 
-__all__ = ["Checkpoints", "checkpoint_folder", "config_key", "run_jobs"]
+__all__ = ["Checkpoints", "CorruptCheckpoint", "checkpoint_folder", "config_key", "run_jobs"]
 
 _KEY = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
+_STORE_NAME = _KEY  # a configuration's sub-folder; nothing else in the store is touched
+
+
+class CorruptCheckpoint(ValueError):
+    """A stored point that cannot be read back (truncated, foreign or of another format)."""
 
 
 def checkpoint_folder(out: str | Path) -> Path:
     """The checkpoint store of the run folder ``out``: ``.<name>.partial`` beside it."""
-    out = Path(out).resolve()
+    out = Path(os.path.abspath(out))  # links not followed, as in experiments.outpath
     return out.with_name(f".{out.name}.partial")
 
 
@@ -122,12 +128,10 @@ class Checkpoints:
         self.config_key = _check_key(config_key)
         self.path = self.folder / self.config_key
         self.path.mkdir(parents=True, exist_ok=True)
-        for other in self.folder.iterdir():
-            if other != self.path:
-                if other.is_dir():
-                    shutil.rmtree(other, ignore_errors=True)
-                else:
-                    other.unlink(missing_ok=True)
+        for other in self.folder.iterdir():  # stale: another configuration's points
+            if other != self.path and _STORE_NAME.fullmatch(other.name) and other.is_dir() \
+                    and not other.is_symlink():
+                shutil.rmtree(other, ignore_errors=True)
 
     def __repr__(self) -> str:
         return f"Checkpoints({str(self.folder)!r}, {self.config_key!r})"
@@ -156,9 +160,20 @@ class Checkpoints:
 
     def load(self, key: str) -> tuple[dict, Trace | None]:
         """``(record, trace)`` of point ``key`` as saved (``trace`` ``None`` if there was none)."""
-        record = json.loads((self.path / f"{_check_key(key)}.json").read_text())
+        path = self.path / f"{_check_key(key)}.json"
         npz = self.path / f"{key}.npz"
-        return record, Trace.load(npz) if npz.is_file() else None
+        try:
+            record = json.loads(path.read_text())
+            if not isinstance(record, dict):
+                raise ValueError(f"a {type(record).__name__}, not a record")
+            return record, Trace.load(npz) if npz.is_file() else None
+        except (ValueError, OSError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+            raise CorruptCheckpoint(f"{path}: {' '.join(str(exc).split())[:200]}") from None
+
+    def discard(self, key: str) -> None:
+        """Remove point ``key`` (its record first: the point is then no longer done)."""
+        (self.path / f"{_check_key(key)}.json").unlink(missing_ok=True)
+        (self.path / f"{key}.npz").unlink(missing_ok=True)
 
     def clear(self) -> None:
         """Remove the whole store (every configuration)."""
@@ -226,9 +241,14 @@ def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int 
     todo = []
     for i in order:
         if checkpoints is not None and checkpoints.done(keys[i]):
-            results[i] = checkpoints.load(keys[i])
-        else:
-            todo.append(i)
+            try:
+                results[i] = checkpoints.load(keys[i])
+                continue
+            except CorruptCheckpoint as exc:
+                print(f"{desc}: warning: unreadable checkpoint, recomputed: {exc}",
+                      file=sys.stderr, flush=True)
+                checkpoints.discard(keys[i])
+        todo.append(i)
     if checkpoints is not None and len(todo) < n:
         print(f"{desc}: {n - len(todo)} of {n} points loaded from {checkpoints.path}",
               file=sys.stderr, flush=True)

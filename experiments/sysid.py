@@ -149,7 +149,7 @@ import numpy as np
 import scipy.linalg
 
 from experiments.arx import first_step_time, identify, second_order_parameters
-from experiments.config import param
+from experiments.config import Size, param, run_sizes
 from experiments.perturbation import random_torque_steps
 from experiments.runner import simulate
 from experiments.trace import Trace
@@ -240,6 +240,17 @@ class SysidConfig:
         (0.5, 2.0), "initial guesses, as multiples of the preset's values (one fit each; "
         "the bounds are x0.01 and x100)", gt=0.01, lt=100)
     greybox_max_iters: int = param(50, "iterations per grey-box fit", ge=1, le=1000)
+
+    def sizes(self) -> list[Size]:
+        """Steps, trials and memory of the identification (:func:`check_sizes`)."""
+        steps = (self.settle_s + self.duration_s) / self.timestep_s
+        runs = len(self.cocontraction) * len(self.perturbation_std_nm) * self.trials
+        return [*run_sizes(steps, steps, runs, ("settle_s", "duration_s", "timestep_s"),
+                           point_keys=("cocontraction", "perturbation_std_nm", "trials")),
+                Size("samples", self.duration_s / self.servo_period_s,
+                     ("duration_s", "servo_period_s"), "servo samples per trial"),
+                Size("samples", self.duration_s * self.scene_rate_hz,
+                     ("duration_s", "scene_rate_hz"), "3D scene frames")]
 
     def __post_init__(self):
         magnitudes = self.perturbation_std_nm

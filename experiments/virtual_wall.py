@@ -59,7 +59,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.config import config_to_dict, param
+from experiments.config import Size, config_to_dict, param, run_sizes
 from experiments.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.plots import save_figure
 from experiments.sampled_theory import (
@@ -208,6 +208,22 @@ class VirtualWallConfig:
             raise ValueError(f"settle_s={cfg.settle_s}: must be < duration_s={cfg.duration_s}")
         if cfg.wall_stiffness_n_m is not None and not cfg.wall_stiffness_n_m > 0:
             raise ValueError(f"wall_stiffness_n_m={cfg.wall_stiffness_n_m}: must be > 0")
+
+    def sizes(self) -> list[Size]:
+        """Steps, runs (each sweep point's search and its two limit-cycle runs) and memory
+        (:func:`check_sizes`)."""
+        cfg = self.resolved()
+        longest = max(cfg.duration_s, cfg.limit_cycle_duration_s)
+        steps = longest / cfg.timestep_s
+        search = math.ceil(math.log2(max(2.0, 2 * math.log(cfg.search_bracket)
+                                         / cfg.search_tolerance)))
+        runs = (len(cfg.limb_stiffness_sweep_n_m) + 1) * (search + 2)
+        return [*run_sizes(steps, steps, runs,
+                           ("duration_s", "limit_cycle_duration_s", "timestep_s"),
+                           workers=cfg.workers,
+                           point_keys=("limb_stiffness_sweep_n_m", "search_tolerance")),
+                Size("samples", longest * cfg.scene_rate_hz,
+                     ("limit_cycle_duration_s", "scene_rate_hz"), "3D scene frames")]
 
     def resolved(self) -> VirtualWallConfig:
         """This config with the issue's names folded into the unit-carrying ones and the

@@ -75,7 +75,7 @@ def test_run_writes_a_complete_folder(tmp_path, capsys):
     assert main(["run", "elbow-cocontraction", *SHORT, "--out", str(out)]) == 0
     assert str(out) in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == [
-        "config.toml", "elbow.png", "recording.rrd", "summary.json", "trace.npz"]
+        ".testbed-run", "config.toml", "elbow.png", "recording.rrd", "summary.json", "trace.npz"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and len(summary["phases"]) == 2
     assert summary["phases"][1]["cocontraction"] == 1.0

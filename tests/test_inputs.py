@@ -87,7 +87,7 @@ def test_random_valid_configs_run_in_bounded_time(tendon, eccentric, method, tim
 
 
 def test_study_rejects_repeated_and_unknown_entries():
-    with pytest.raises(ConfigError, match="methods=rk4,rk4: repeated entries"):
+    with pytest.raises(ConfigError, match="methods=rk4,rk4: .rk4. and .rk4. are the same"):
         build_config(IntegratorStudyConfig, sets=["methods=rk4,rk4"])
     with pytest.raises(ConfigError, match="methods=leapfrog: each entry must be one of"):
         build_config(IntegratorStudyConfig, sets=["methods=leapfrog"])

@@ -1,0 +1,141 @@
+"""One line on stderr, never a traceback: how the ``testbed`` command reports a failure.
+
+Every failure of the command line ends in :func:`guarded`, which prints one line
+``testbed: error: ...`` and returns the exit code:
+
+- 2, bad input: a configuration value, an ``--out`` target, a model file or a baseline file
+  (:class:`BadInput` and its subclasses, e.g. :class:`experiments.config.ConfigError`);
+- 1, the environment or the computation: an OS error (a full disk, a read-only folder, a
+  deleted working folder), another run holding the output (:class:`Busy`), a missing optional
+  dependency, MuJoCo, a numerical failure, no memory, a closed output pipe;
+- 130, Ctrl-C.
+
+``--debug`` (anywhere on the command line) re-raises instead, so the traceback shows.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+
+__all__ = ["BadInput", "Busy", "EnvironmentProblem", "EXIT_USAGE", "EXIT_ENVIRONMENT",
+           "check_environment", "guarded", "describe", "one_line"]
+
+EXIT_USAGE = 2
+EXIT_ENVIRONMENT = 1
+
+
+class BadInput(ValueError):
+    """Input the user can fix (exit 2); its message is one line naming the value."""
+
+
+class Busy(RuntimeError):
+    """Another live run holds the output (exit 1); the message names its pid."""
+
+
+def one_line(text: str, limit: int = 400) -> str:
+    """``text`` on one line (whitespace runs joined), cut at ``limit`` characters."""
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+_NUMERICAL = (ArithmeticError, FloatingPointError)
+
+
+def describe(exc: BaseException) -> tuple[int, str]:
+    """``(exit code, one-line message)`` of a failure."""
+    if isinstance(exc, KeyboardInterrupt):
+        return 130, "interrupted; no run folder written"
+    if isinstance(exc, BadInput):
+        return EXIT_USAGE, one_line(exc)
+    if isinstance(exc, BrokenPipeError):
+        return EXIT_ENVIRONMENT, "output closed early (broken pipe)"
+    if isinstance(exc, OSError):
+        what = exc.strerror or type(exc).__name__
+        where = f": {exc.filename}" if exc.filename else ""
+        return EXIT_ENVIRONMENT, one_line(f"{what}{where}" if exc.strerror else f"{what}: {exc}")
+    if isinstance(exc, MemoryError):
+        return EXIT_ENVIRONMENT, one_line(f"out of memory ({exc})")
+    if isinstance(exc, ImportError):
+        name = exc.name or str(exc)
+        return EXIT_ENVIRONMENT, one_line(f"missing optional dependency {name!r} ({exc}); "
+                                          "install the matching extra, e.g. "
+                                          "pip install 'haptic-testbed[dask]'")
+    if isinstance(exc, Busy | EnvironmentProblem):
+        return EXIT_ENVIRONMENT, one_line(exc)
+    module = type(exc).__module__ or ""
+    if isinstance(exc, _NUMERICAL) or type(exc).__name__ == "LinAlgError":
+        return EXIT_ENVIRONMENT, one_line(f"numerical failure ({type(exc).__name__}: {exc}); "
+                                          "the parameters are valid but the computation "
+                                          "overflowed")
+    if module.startswith("mujoco"):
+        return EXIT_ENVIRONMENT, one_line(f"MuJoCo: {exc}")
+    return EXIT_ENVIRONMENT, one_line(f"{type(exc).__name__}: {exc} (rerun with --debug for "
+                                      "the traceback)")
+
+
+def check_environment(*, spawn: bool = False, executor: str = "local") -> None:
+    """Before any work: what ``--spawn`` and ``--executor dask`` need is here, or
+    :class:`EnvironmentProblem` (exit 1) saying what is missing."""
+    if spawn:
+        from experiments.rerun_log import viewer_problem
+        problem = viewer_problem()
+        if problem is not None:
+            raise EnvironmentProblem(f"--spawn: cannot open a Rerun viewer: {problem}; run "
+                                     "without --spawn and open the run's recording.rrd later")
+    if executor == "dask":
+        import importlib.util
+        if importlib.util.find_spec("distributed") is None:
+            raise EnvironmentProblem("--executor dask: the optional dependency 'distributed' "
+                                     "is missing; pip install 'haptic-testbed[dask]'")
+
+
+class EnvironmentProblem(RuntimeError):
+    """Something the run needs is missing here (exit 1)."""
+
+
+def _silence_stdout() -> None:
+    """Point fd 1 at /dev/null so the interpreter's final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, AttributeError, ValueError):
+        pass
+
+
+def guarded(fn: Callable[[], int], debug: bool = False) -> int:
+    """``fn()``'s exit code, or the exit code of its failure after one line on stderr.
+
+    Standard output is flushed here, so a full disk or a closed pipe on it is reported too.
+    """
+    try:
+        code = fn()
+        if sys.stdout is not None:
+            sys.stdout.flush()
+        return code
+    except SystemExit:
+        raise
+    except BaseException as exc:
+        if debug:
+            raise
+        if isinstance(exc, OSError) and sys.stdout is not None:
+            _silence_stdout()
+        code, message = describe(exc)
+        try:
+            print(f"testbed: error: {message}", file=sys.stderr, flush=True)
+        except (OSError, AttributeError, ValueError):
+            pass
+        return code
+
+
+def entry() -> int:
+    """The ``testbed`` console script: :func:`experiments.cli.main` with its imports guarded
+    (``MUJOCO_GL=bogus`` or an unusable numba cache fail while importing)."""
+    argv = sys.argv[1:]
+
+    def run() -> int:
+        from experiments.cli import main
+        return main(argv)
+
+    sys.exit(guarded(run, debug="--debug" in argv))
