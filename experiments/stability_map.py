@@ -376,11 +376,12 @@ def axis_values(config: StabilityMapConfig, axis: str) -> list[float]:
         n = getattr(config, f"{axis}_points")
         space = np.geomspace if scale == "log" else np.linspace
         values = [float(v) for v in space(rng[0], rng[1], n)]
-    if scale == "log" and min(values) <= 0:
-        raise ValueError(f"{axis}_values: a log axis needs values > 0")
     field = _axis_field(config, name)
     if _base_type(field.type)[0] is int:
         values = [float(round(v)) for v in values]
+    if scale == "log" and not min(values) > 0:  # after rounding: 0.3 of an integer is 0
+        raise ValueError(f"{axis}_values: a log axis needs values > 0, got "
+                         f"{', '.join(f'{v:g}' for v in values)} ({name})")
     checked = [float(_validate(field, v, repr(v))) for v in values]
     if len(set(checked)) != len(checked):
         raise ValueError(f"{axis} values {checked}: must be distinct")

@@ -1,0 +1,418 @@
+"""Issue 11: a run never loses a user's files, and no input gives a traceback.
+
+Each class of hostile input of the issue has its cases here: output targets, sizes and
+cross-field rules checked before simulating, one-line failures of the environment, corrupt
+checkpoints and baselines, MuJoCo's warnings. The fuzz test is in ``test_fuzz_cli.py``.
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from experiments import errors
+from experiments.cli import main
+from experiments.config import BUDGETS, ConfigError, Size, build_config, check_sizes
+from experiments.elbow_cocontraction import ElbowCocontractionConfig
+from experiments.mjlog import warnings_to
+from experiments.outpath import MARKER, OutputBusy, OutputError, OutputLock, check_out
+from experiments.regress import SCENARIOS, BaselineError, load_baseline, regress
+from experiments.runfolder import RunFolder
+from experiments.sweep import Checkpoints, run_jobs
+from experiments.trace import Trace
+
+TESTBED = [sys.executable, "-m", "experiments.cli"]
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` (links as their target text) and its content."""
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        for name in filenames + [d for d in dirnames if os.path.islink(os.path.join(dirpath, d))]:
+            p = Path(dirpath, name)
+            out[str(p.relative_to(root))] = (os.readlink(p).encode() if p.is_symlink()
+                                             else p.read_bytes())
+    return out
+
+
+@pytest.fixture
+def sentinels(tmp_path, monkeypatch):
+    """A working folder holding a thesis, a non-run folder, a file and links to them."""
+    work = tmp_path / "work"
+    (work / "thesis").mkdir(parents=True)
+    (work / "thesis" / "chapter1.tex").write_text("years of work\n")
+    (work / "results.csv").write_text("a,b\n1,2\n")
+    (work / "link-dir").symlink_to("thesis")
+    (work / "link-file").symlink_to("results.csv")
+    (work / "link-cwd").symlink_to(".")
+    monkeypatch.chdir(work)
+    return work
+
+
+# --- 1. A run never deletes or moves anything it did not create ---------------------------
+
+@pytest.mark.parametrize("target, fragment", [
+    (".", "working folder"), ("", "empty"), ("..", "working folder"),
+    ("./", "working folder"), ("thesis/..", "working folder"), ("thesis", "not a testbed run"),
+    ("results.csv", "existing file"), ("link-dir", "symbolic link"),
+    ("link-file", "symbolic link"), ("link-cwd", "working folder"),
+])
+@pytest.mark.parametrize("command", [["run", "elbow-cocontraction"], ["paper"]])
+def test_out_refuses_what_it_did_not_create(sentinels, capsys, target, fragment, command):
+    before = _tree(sentinels.parent)
+    assert main([*command, "--out", target]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and fragment in err and "Traceback" not in err, err
+    assert _tree(sentinels.parent) == before
+
+
+def test_check_out_accepts_only_new_paths_and_run_folders(sentinels):
+    assert check_out("new/deeper") == sentinels / "new" / "deeper"
+    (sentinels / "old").mkdir()
+    (sentinels / "old" / MARKER).write_text("")
+    assert check_out("old") == sentinels / "old"
+    (sentinels / "fake").mkdir()
+    (sentinels / "fake" / MARKER).symlink_to("../results.csv")
+    with pytest.raises(OutputError, match="not a testbed run folder"):
+        check_out("fake")
+    with pytest.raises(OutputError, match="working folder"):
+        check_out(sentinels.parent)
+
+
+def test_a_previous_run_stays_intact_until_the_new_one_is_complete(sentinels):
+    with RunFolder("run") as tmp:
+        (tmp / "a.txt").write_text("first")
+    assert (sentinels / "run" / MARKER).is_file()
+    with pytest.raises(RuntimeError), RunFolder("run") as tmp:
+        (tmp / "a.txt").write_text("second, unfinished")
+        assert (sentinels / "run" / "a.txt").read_text() == "first"
+        raise RuntimeError("the run failed")
+    assert (sentinels / "run" / "a.txt").read_text() == "first"
+    with RunFolder("run") as tmp:
+        (tmp / "b.txt").write_text("second")
+    assert sorted(p.name for p in (sentinels / "run").iterdir()) == [MARKER, "b.txt"]
+    assert sorted(p.name for p in sentinels.iterdir()) == sorted(
+        ["thesis", "results.csv", "link-dir", "link-file", "link-cwd", "run"])
+
+
+def test_a_failed_run_removes_the_parents_it_created(sentinels):
+    with pytest.raises(RuntimeError), RunFolder("a/b/c"):
+        raise RuntimeError
+    assert not (sentinels / "a").exists()
+
+
+def test_a_second_run_into_the_same_out_is_refused_with_the_holders_pid(sentinels):
+    with RunFolder("run"):
+        with pytest.raises(OutputBusy, match=f"pid {os.getpid()}"):
+            RunFolder("run").__enter__()
+    assert not (sentinels / ".run.lock").exists()
+
+
+def test_a_stale_lock_and_a_killed_runs_leftovers_are_taken_over(sentinels):
+    (sentinels / ".run.lock").write_text("999999999\n")  # its holder is dead: no flock
+    leftover = sentinels / ".run.tmp-dead"
+    leftover.mkdir()
+    (leftover / MARKER).write_text("")
+    foreign = sentinels / ".run.tmp-mine"  # not the testbed's: kept
+    foreign.mkdir()
+    with RunFolder("run") as tmp:
+        assert (sentinels / ".run.lock").read_text().strip() == str(os.getpid())
+        (tmp / "x").write_text("1")
+    assert not leftover.exists() and foreign.is_dir()
+    assert not (sentinels / ".run.lock").exists()
+
+
+def test_a_lock_held_by_another_live_process_names_it(sentinels):
+    code = ("import sys, time; from experiments.outpath import OutputLock; from pathlib import "
+            "Path\nwith OutputLock(Path(sys.argv[1])):\n    print('held', flush=True); "
+            "time.sleep(60)")
+    holder = subprocess.Popen([sys.executable, "-c", code, str(sentinels / "run")],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(OutputBusy, match=f"pid {holder.pid}"), OutputLock(sentinels / "run"):
+            pass
+    finally:
+        holder.kill()
+        holder.wait()
+    with OutputLock(sentinels / "run"):  # the dead holder's lock is free
+        pass
+
+
+# --- 2. Validate everything before simulating ----------------------------------------------
+
+MANY = ",".join(f"{x:.7f}" for x in np.linspace(0, 1, 1_000_000))
+
+
+@pytest.mark.parametrize("experiment, sets, fragment", [
+    ("elbow-cocontraction", ["timestep_s=1e-300"], "physics steps"),
+    ("elbow-cocontraction", ["timestep_s=5e-324"], "inf physics steps"),
+    ("elbow-cocontraction", ["phase_duration_s=1e9"], "3e+12 physics steps"),
+    ("elbow-cocontraction", ["phase_duration_s=1e308"], "physics steps"),
+    ("elbow-cocontraction", ["ramp_period_s=1e-300"], "ramp_period_s=1e-300"),
+    ("elbow-cocontraction", ["sample_rate_hz=1e-310"], "sample_rate_hz=1e-310"),
+    ("elbow-cocontraction", ["scene_rate_hz=1e9"], "3D scene frames"),
+    ("elbow-cocontraction", [f"cocontraction={MANY}"], "physics steps"),
+    ("elbow-cocontraction", ["highpass_hz=1e6"], "Nyquist"),
+    ("elbow-cocontraction", ["cocontraction=0.5,5e-1"], "same value"),
+    ("integrator-study", ["phase_duration_s=1e9"], "physics steps"),
+    ("integrator-study", ["timesteps_s=1e-300"], "physics steps"),
+    ("integrator-study", ["timesteps_s=0.01,1e-2"], "same value"),
+    ("limb-stiffness", ["period_s=1e9"], "physics steps"),
+    ("limb-stiffness", ["band_hz=1,1.0001"], "fewer than 2 lines"),
+    ("limb-stiffness", ["band_hz=100,2000"], "Nyquist"),
+    ("limb-stiffness", ["period_s=0.01"], "fewer than 2 lines"),
+    ("limb-stiffness", ["mechanisms=+srs,srs"], "same set"),
+    ("virtual-wall", ["duration_s=1e9"], "physics steps"),
+    ("virtual-wall", ["limb_stiffness_sweep_n_m=1000,1e3"], "same value"),
+    ("sysid", ["servo_period_s=1e-300", "timestep_s=1e-300"], "physics steps"),
+    ("onset", ["duration_s=600", "timestep_s=1e-6"], "physics steps in all"),
+    ("stability-map", ["scene=1dof", "x_param=delay_samples", "x_values=0.3,2",
+                       "x_scale=log"], "a log axis needs values > 0, got 0, 2"),
+    ("stability-map", ["x_points=200", "y_points=200", "duration_s=600"], "physics steps"),
+])
+def test_sizes_and_rules_are_refused_before_simulating(cli_rejects, experiment, sets,
+                                                       fragment):
+    assert fragment in cli_rejects(experiment, sets)
+
+
+@pytest.mark.parametrize("kind", sorted(BUDGETS))
+def test_each_budget_is_held_at_its_edge(kind):
+    """Exactly the budget passes; a little more is refused with both numbers."""
+    @dataclass(frozen=True)
+    class Sized:
+        n: float = 1.0
+
+        def sizes(self):
+            return [Size(kind, self.n, ("n",), "things")]
+
+    check_sizes(Sized(BUDGETS[kind]))
+    with pytest.raises(ConfigError, match=r"^n=.*: .* things, past the budget of"):
+        check_sizes(Sized(BUDGETS[kind] * 1.001))
+
+
+def test_memory_estimate_is_refused_past_its_budget():
+    with pytest.raises(ConfigError, match=r"GiB of memory \(estimate\), past the budget of 4 GiB"):
+        build_config(ElbowCocontractionConfig, sets=["phase_duration_s=30000",
+                                                     "timestep_s=0.0001"])
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("phase_duration_s = 1" + "0" * 400, "too large"),
+    ("phase_duration_s = 1e400", "must be finite"),
+    ("cocontraction = [[0.5]]", "must be a number"),
+    ("cocontraction = [0.5, 0.50]", "same value"),
+    ("tendon = {a = 1}", "must be a string"),
+])
+def test_toml_documents_are_checked(tmp_path, capsys, text, fragment):
+    path = tmp_path / "c.toml"
+    path.write_text(text + "\n")
+    assert main(["run", "elbow-cocontraction", "--config", str(path),
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and fragment in err, err
+
+
+def test_euler_at_10ms_records_at_its_own_rate_and_is_analysed(tmp_path, capsys):
+    """The trace is recorded every step (100 Hz); the analysis counts samples at that rate."""
+    config = build_config(ElbowCocontractionConfig, sets=["integrator=euler", "timestep_s=0.01"])
+    assert config.record_every == 1 and config.recorded_rate_hz == pytest.approx(100.0)
+    assert main(["run", "elbow-cocontraction", "--set", "integrator=euler", "--set",
+                 "timestep_s=0.01", "--set", "phase_duration_s=2.5", "--set",
+                 "ramp_period_s=2.5", "--set", "settle_s=1.0", "--out", str(tmp_path / "e")]) == 0
+    summary = json.loads((tmp_path / "e" / "summary.json").read_text())
+    assert summary["status"] in ("ok", "diverged")
+
+
+# --- 3. One line, never a traceback ---------------------------------------------------------
+
+def _cli(args, **kwargs):
+    env = {**os.environ, **kwargs.pop("env", {})}
+    kwargs.setdefault("stdout", subprocess.PIPE)
+    return subprocess.run([*TESTBED, *args], stderr=subprocess.PIPE, text=True, env=env,
+                          timeout=300, **kwargs)
+
+
+def _one_line(proc, code):
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def test_a_full_disk_on_stdout_is_one_line():
+    with open("/dev/full", "w") as full:
+        proc = _cli(["list"], stdout=full)
+    assert "No space left on device" in _one_line(proc, 1)
+
+
+def test_a_broken_pipe_and_a_closed_stdin_are_handled():
+    proc = subprocess.run(f"{sys.executable} -m experiments.cli list | true", shell=True,
+                          capture_output=True, text=True, timeout=300)
+    assert "Traceback" not in proc.stderr
+    proc = _cli(["list"], stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0 and "sysid" in proc.stdout
+    proc = subprocess.run(f"{sys.executable} -m experiments.cli list <&-", shell=True,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr
+
+
+def test_bad_mujoco_gl_is_one_line():
+    proc = subprocess.run([sys.executable, "-c", "import sys; from experiments.errors import "
+                           "entry; sys.argv[1:] = ['list']; entry()"], capture_output=True,
+                          text=True, env={**os.environ, "MUJOCO_GL": "bogus"}, timeout=300)
+    assert "MUJOCO_GL" in _one_line(proc, 1)
+
+
+def test_a_deleted_working_folder_is_one_line(tmp_path):
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    proc = subprocess.run(f"cd {gone} && rmdir {gone} && {sys.executable} -m experiments.cli "
+                          "run elbow-cocontraction --out x", shell=True, capture_output=True,
+                          text=True, timeout=300, env={**os.environ, "PYTHONPATH": os.getcwd()})
+    assert proc.returncode in (1, 2) and "Traceback" not in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("parent, fragment", [
+    ("/proc/x", ""), ("results.csv/run", "Not a directory"), ("a" * 250, "File name too long"),
+])
+def test_unwritable_places_are_one_line(sentinels, capsys, parent, fragment):
+    before = _tree(sentinels.parent)
+    code = main(["run", "elbow-cocontraction", "--set", "phase_duration_s=2.5",
+                 "--set", "ramp_period_s=2.5", "--set", "settle_s=1", "--set",
+                 "cocontraction=0", "--out", parent])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and err.count("\n") == 0 and fragment in err, err
+    assert _tree(sentinels.parent) == before
+
+
+def test_a_read_only_parent_is_one_line(tmp_path, capsys):
+    if os.geteuid() == 0:
+        pytest.skip("root writes anywhere")
+    ro = tmp_path / "ro"
+    ro.mkdir(mode=0o500)
+    assert main(["run", "elbow-cocontraction", "--out", str(ro / "run")]) == 1
+    assert "Permission denied" in capsys.readouterr().err
+
+
+def test_spawn_without_a_display_and_dask_without_the_extra_fail_before_any_work(
+        tmp_path, capsys, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = tmp_path / "run"
+    assert main(["run", "elbow-cocontraction", "--spawn", "--out", str(out)]) == 1
+    assert "--spawn: cannot open a Rerun viewer" in capsys.readouterr().err
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else real(name, *a))
+    assert main(["run", "onset", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1",
+                 "--out", str(out)]) == 1
+    assert "'distributed' is missing" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_replay_of_a_file_that_is_not_a_recording_exits_2(tmp_path, capsys):
+    fake = tmp_path / "x.rrd"
+    fake.write_text("not a recording")
+    assert main(["replay", str(fake)]) == 2
+    assert "not a Rerun recording" in capsys.readouterr().err
+
+
+def test_debug_shows_the_traceback_and_exit_codes_are_by_class(tmp_path):
+    proc = _cli(["run", "elbow-cocontraction", "--out", "", "--debug"])
+    assert proc.returncode == 1 and "Traceback" in proc.stderr and "OutputError" in proc.stderr
+    assert errors.describe(OSError(28, "No space left on device", "x"))[0] == 1
+    assert errors.describe(ConfigError("a=1: bad"))[0] == 2
+    assert errors.describe(OverflowError("x"))[1].startswith("numerical failure")
+    assert errors.describe(np.linalg.LinAlgError("SVD did not converge"))[0] == 1
+    assert errors.describe(mujoco.FatalError("mj"))[1].startswith("MuJoCo")
+    assert errors.describe(ModuleNotFoundError("x", name="distributed"))[0] == 1
+    assert errors.describe(KeyboardInterrupt())[0] == 130
+
+
+def test_extreme_strength_is_refused_in_one_line(cli_rejects):
+    assert "overflows" in cli_rejects("elbow-cocontraction", ["muscle_strength_n=1e308"])
+
+
+# --- 4. Stores, baselines and MuJoCo's warnings -------------------------------------------
+
+def _square(x):
+    return {"x": x, "y": x * x}, Trace(np.arange(3.0), {"v": np.full(3, float(x))}, {"v": "1"})
+
+
+@pytest.mark.parametrize("damage", ["truncated", "binary", "list", "npz"])
+def test_a_corrupt_checkpoint_is_recomputed_with_one_warning(tmp_path, capsys, damage):
+    store = Checkpoints(tmp_path / ".s.partial", "k1")
+    keys = ["a", "b", "c"]
+    first = run_jobs(_square, [1, 2, 3], keys, checkpoints=store, progress=False)
+    json_path, npz_path = store.path / "b.json", store.path / "b.npz"
+    if damage == "truncated":
+        json_path.write_text(json_path.read_text()[:7])
+    elif damage == "binary":
+        json_path.write_bytes(b"\x00\xff\xfe" * 9)
+    elif damage == "list":
+        json_path.write_text("[1, 2]")
+    else:
+        npz_path.write_bytes(npz_path.read_bytes()[:20])
+    capsys.readouterr()
+    again = run_jobs(_square, [1, 2, 3], keys, checkpoints=store, progress=False)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert sum("warning: unreadable checkpoint, recomputed" in line for line in err) == 1
+    assert [r for r, _ in again] == [r for r, _ in first]
+    assert store.load("b")[0] == {"x": 2, "y": 4}
+
+
+def test_a_foreign_file_in_the_store_is_left_alone(tmp_path):
+    (tmp_path / ".s.partial").mkdir()
+    (tmp_path / ".s.partial" / "notes.txt").write_text("mine")
+    Checkpoints(tmp_path / ".s.partial", "k1")
+    assert (tmp_path / ".s.partial" / "notes.txt").read_text() == "mine"
+    assert zipfile  # (npz damage above)
+
+
+@pytest.mark.parametrize("content, fragment", [
+    (b'{"value": 0.5', "not valid JSON"),
+    (b"\x89PNG\r\n\x1a\n\x00\x00", "binary"),
+    (b'{"value": "0.5"}', "key 'value' is '0.5'"),
+    (b'{"scenario": "x"}', "key 'value' missing"),
+    (b"[0.5]", "not an object"),
+    (b'{"value": true}', "key 'value' is True"),
+])
+def test_a_bad_baseline_is_one_line_naming_file_and_key_before_any_run(
+        tmp_path, monkeypatch, content, fragment):
+    name = SCENARIOS[0].name
+    (tmp_path / f"{name}.json").write_bytes(content)
+    with pytest.raises(BaselineError, match=fragment) as info:
+        load_baseline(tmp_path / f"{name}.json")
+    assert str(tmp_path / f"{name}.json") in str(info.value)
+
+    def no_run(scenario):
+        raise AssertionError("ran before checking the baseline")
+    monkeypatch.setattr("experiments.regress._run", no_run)
+    with pytest.raises(BaselineError):
+        regress(names=[name], baselines=tmp_path)
+
+
+def test_mujoco_warnings_go_to_the_log_not_stderr_or_the_working_folder(tmp_path, monkeypatch,
+                                                                         capfd):
+    monkeypatch.chdir(tmp_path)
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><freejoint/><geom size="1"/></body></worldbody></mujoco>')
+    data = mujoco.MjData(model)
+    log = tmp_path / "run" / "mujoco.log"
+    log.parent.mkdir()
+    with warnings_to(log) as count:
+        data.qvel[:] = math.nan
+        mujoco.mj_step(model, data)
+    assert count[0] >= 1 and "QVEL" in log.read_text()
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert "WARNING" not in capfd.readouterr().err
