@@ -109,6 +109,12 @@ class ElbowCocontractionConfig:
     def __post_init__(self):
         if self.model_file is not None:
             check_elbow_file(self.model_file)
+            try:  # MuJoCo's own checks (masses, inertias, actuator types) before any run
+                self.model()
+            except ValueError as exc:
+                first = " ".join(str(exc).split()) or type(exc).__name__
+                raise ValueError(f"model_file={self.model_file}: MuJoCo cannot compile it with "
+                                 f"this config ({first})") from None
         if self.act_update == "exact" and self.integrator == "rk4":
             raise ValueError("act_update=exact: needs integrator euler, implicit or "
                              "implicitfast (MuJoCo's rk4 integrates act itself)")

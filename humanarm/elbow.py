@@ -91,6 +91,10 @@ def check_elbow_file(path: str | Path) -> mujoco.MjSpec:
                 if spec.actuator(n) is None]
     if missing:
         raise ValueError(f"model_file={path}: the elbow needs {', '.join(missing)}")
+    joint = spec.joint("elbow")
+    if joint.type != mujoco.mjtJoint.mjJNT_HINGE:
+        raise ValueError(f"model_file={path}: joint 'elbow' is a {joint.type.name[6:].lower()} "
+                         "joint; the elbow needs a hinge (angles in rad, torques in N m)")
     return spec
 
 

@@ -416,3 +416,23 @@ def test_mujoco_warnings_go_to_the_log_not_stderr_or_the_working_folder(tmp_path
     assert count[0] >= 1 and "QVEL" in log.read_text()
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert "WARNING" not in capfd.readouterr().err
+
+
+@pytest.mark.parametrize("old, new, fragment", [
+    ('<joint name="elbow" class="human_elbow"/>',
+     '<joint name="elbow" class="human_elbow" type="slide"/>', "is a slide joint"),
+    ('mass="1.77"', 'mass="0"', "mass and inertia of moving bodies"),
+    ('diaginertia="0.0015 ', 'diaginertia="-0.0015 ', "mass and inertia of moving bodies"),
+    ('<general name="flexor" class="human_elbow" joint="elbow" gear="0.059"/>',
+     '<motor name="flexor" joint="elbow" gear="0.059"/>', "Element name 'flexor'"),
+])
+def test_a_bad_model_file_is_one_line_before_any_run(tmp_path, cli_rejects, old, new, fragment):
+    source = Path(__file__).parents[1] / "models" / "human_elbow"
+    for f in source.glob("*.xml"):
+        text = f.read_text()
+        if f.name == "human_elbow.xml":
+            assert old in text
+            text = text.replace(old, new)
+        (tmp_path / f.name).write_text(text)
+    err = cli_rejects("elbow-cocontraction", [f"model_file={tmp_path / 'scene.xml'}"])
+    assert "model_file=" in err and fragment in err, err
