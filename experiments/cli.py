@@ -31,7 +31,12 @@ from pathlib import Path
 
 from experiments import executors
 from experiments.config import ConfigError, build_config, config_to_toml, describe_config
-from experiments.errors import check_environment, guarded
+from experiments.errors import (
+    NUMERICAL_FAILURES,
+    check_environment,
+    guarded,
+    numerical_failure_summary,
+)
 from experiments.mjlog import warnings_to
 from experiments.outpath import check_out
 from experiments.registry import EXPERIMENTS, get_experiment
@@ -75,7 +80,10 @@ def run_experiment(name: str, config, out: Path, *, spawn: bool = False) -> dict
     with RunFolder(out, store=store) as tmp:
         (tmp / "config.toml").write_text(config_to_toml(config, name))
         with warnings_to(tmp / "mujoco.log") as warnings:
-            summary = experiment.run(config, tmp, spawn=spawn, **extra)
+            try:
+                summary = experiment.run(config, tmp, spawn=spawn, **extra)
+            except NUMERICAL_FAILURES as exc:  # extreme but valid physics: a result
+                summary = numerical_failure_summary(exc)
         summary = {"experiment": name, "testbed_version": _version(), **summary,
                    "mujoco_warnings": warnings[0],
                    "total_wall_time_s": time.perf_counter() - start}

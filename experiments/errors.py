@@ -19,7 +19,10 @@ import os
 import sys
 from collections.abc import Callable
 
+import numpy as np
+
 __all__ = ["BadInput", "Busy", "EnvironmentProblem", "EXIT_USAGE", "EXIT_ENVIRONMENT",
+           "NUMERICAL_FAILURES", "numerical_failure_summary",
            "check_environment", "guarded", "describe", "one_line"]
 
 EXIT_USAGE = 2
@@ -40,7 +43,19 @@ def one_line(text: str, limit: int = 400) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-_NUMERICAL = (ArithmeticError, FloatingPointError)
+#: What extreme but valid parameters make the analysis after a simulation raise (an overflow,
+#: an SVD or eigen-solver that does not converge on non-finite data).
+NUMERICAL_FAILURES = (ArithmeticError, np.linalg.LinAlgError)
+_NUMERICAL = NUMERICAL_FAILURES
+
+
+def numerical_failure_summary(exc: BaseException) -> dict:
+    """The summary of a run whose analysis failed numerically: ``"status": "diverged"`` and
+    the failure as its cause (the files written before it stay in the run folder)."""
+    return {"status": "diverged",
+            "cause": one_line(f"numerical failure after the simulation "
+                              f"({type(exc).__name__}: {exc}): the parameters drive the "
+                              "model beyond floating-point range")}
 
 
 def describe(exc: BaseException) -> tuple[int, str]:
@@ -65,7 +80,7 @@ def describe(exc: BaseException) -> tuple[int, str]:
     if isinstance(exc, Busy | EnvironmentProblem):
         return EXIT_ENVIRONMENT, one_line(exc)
     module = type(exc).__module__ or ""
-    if isinstance(exc, _NUMERICAL) or type(exc).__name__ == "LinAlgError":
+    if isinstance(exc, _NUMERICAL):
         return EXIT_ENVIRONMENT, one_line(f"numerical failure ({type(exc).__name__}: {exc}); "
                                           "the parameters are valid but the computation "
                                           "overflowed")

@@ -339,6 +339,22 @@ def test_debug_shows_the_traceback_and_exit_codes_are_by_class(tmp_path):
     assert errors.describe(KeyboardInterrupt())[0] == 130
 
 
+@pytest.mark.parametrize("experiment, sets", [
+    ("elbow-cocontraction", ["cocontraction=0", "phase_duration_s=0.6", "settle_s=0.1",
+                             "ramp_period_s=0.6", "moment_arm_m=1e308"]),
+    ("virtual-wall", ["duration_s=0.3", "settle_s=0.1", "limit_cycle_duration_s=0.3",
+                      "limb_stiffness_sweep_n_m=", "workers=1", "device_mass_kg=1e-300"]),
+])
+def test_extreme_valid_physics_ends_as_diverged_with_a_cause(tmp_path, capsys, experiment,
+                                                             sets):
+    out = tmp_path / "run"
+    assert main(["run", experiment, *[a for s in sets for a in ("--set", s)],
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "diverged" and "numerical failure" in summary["cause"]
+    assert "Traceback" not in capsys.readouterr().err
+
+
 def test_extreme_strength_is_refused_in_one_line(cli_rejects):
     assert "overflows" in cli_rejects("elbow-cocontraction", ["muscle_strength_n=1e308"])
 
