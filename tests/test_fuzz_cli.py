@@ -23,10 +23,10 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from experiments import config as config_module
 from experiments.cli import main
-from experiments.config import _fields
-from experiments.outpath import MARKER
+from experiments.framework import config as config_module
+from experiments.framework.config import _fields
+from experiments.framework.outpath import MARKER
 from experiments.registry import EXPERIMENTS
 
 #: Lowered budgets: an accepted input simulates a few thousand steps at most.

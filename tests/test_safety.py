@@ -18,16 +18,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments import errors
 from experiments.cli import main
-from experiments.config import BUDGETS, ConfigError, Size, build_config, check_sizes
-from experiments.elbow_cocontraction import ElbowCocontractionConfig
-from experiments.mjlog import warnings_to
-from experiments.outpath import MARKER, OutputBusy, OutputError, OutputLock, check_out
+from experiments.framework import errors
+from experiments.framework.config import BUDGETS, ConfigError, Size, build_config, check_sizes
+from experiments.framework.mjlog import warnings_to
+from experiments.framework.outpath import MARKER, OutputBusy, OutputError, OutputLock, check_out
+from experiments.framework.runfolder import RunFolder
+from experiments.framework.sweep import Checkpoints, run_jobs
+from experiments.framework.trace import Trace
 from experiments.regress import SCENARIOS, BaselineError, load_baseline, regress
-from experiments.runfolder import RunFolder
-from experiments.sweep import Checkpoints, run_jobs
-from experiments.trace import Trace
+from experiments.studies.elbow_cocontraction import ElbowCocontractionConfig
 
 TESTBED = [sys.executable, "-m", "experiments.cli"]
 
@@ -131,9 +131,9 @@ def test_a_stale_lock_and_a_killed_runs_leftovers_are_taken_over(sentinels):
 
 
 def test_a_lock_held_by_another_live_process_names_it(sentinels):
-    code = ("import sys, time; from experiments.outpath import OutputLock; from pathlib import "
-            "Path\nwith OutputLock(Path(sys.argv[1])):\n    print('held', flush=True); "
-            "time.sleep(60)")
+    code = ("import sys, time; from experiments.framework.outpath import OutputLock; "
+            "from pathlib import Path\nwith OutputLock(Path(sys.argv[1])):\n"
+            "    print('held', flush=True); time.sleep(60)")
     holder = subprocess.Popen([sys.executable, "-c", code, str(sentinels / "run")],
                               stdout=subprocess.PIPE, text=True)
     try:
@@ -266,9 +266,10 @@ def test_a_broken_pipe_and_a_closed_stdin_are_handled():
 
 
 def test_bad_mujoco_gl_is_one_line():
-    proc = subprocess.run([sys.executable, "-c", "import sys; from experiments.errors import "
-                           "entry; sys.argv[1:] = ['list']; entry()"], capture_output=True,
-                          text=True, env={**os.environ, "MUJOCO_GL": "bogus"}, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", "import sys; from experiments.framework."
+                           "errors import entry; sys.argv[1:] = ['list']; entry()"],
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MUJOCO_GL": "bogus"})
     assert "MUJOCO_GL" in _one_line(proc, 1)
 
 

@@ -23,7 +23,7 @@ Examples
 >>> import tempfile
 >>> from pathlib import Path
 >>> import numpy as np
->>> from experiments.trace import Trace
+>>> from experiments.framework.trace import Trace
 >>> t = np.linspace(0.0, 1.0, 101)
 >>> trace = Trace(t, {"elbow_angle": np.sin(t)}, {"elbow_angle": "rad"})
 >>> path = Path(tempfile.mkdtemp()) / "run.rrd"
@@ -53,8 +53,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import RrdReader
 
-from experiments.errors import BadInput
-from experiments.trace import Trace
+from experiments.framework.errors import BadInput
+from experiments.framework.trace import Trace
 
 __all__ = [
     "TIMELINE",
@@ -93,7 +93,7 @@ _RRD_MAGIC = b"RRF"
 
 def _recording_file(path) -> Path:
     """``path`` as a Path; ``FileNotFoundError`` if there is no such file, ``ValueError``
-    (:class:`experiments.errors.BadInput`) if it is not a Rerun recording."""
+    (:class:`experiments.framework.errors.BadInput`) if it is not a Rerun recording."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no Rerun recording at {path}")
@@ -291,7 +291,7 @@ def log_trace(rec: rr.RecordingStream, trace: Trace, *, root: str = "traces",
     Parameters
     ----------
     rec : rerun.RecordingStream
-    trace : experiments.trace.Trace
+    trace : experiments.framework.trace.Trace
     root : str
         Entity path under which the groups go.
     groups : mapping of str to iterable of str, optional

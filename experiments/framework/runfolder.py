@@ -4,12 +4,12 @@ A run that fails or is interrupted leaves no half-written folder behind: the tem
 ``.NAME.tmp-XXXX`` is removed, and an earlier complete run folder at the same path stays intact
 until the new one is whole; it is then swapped with it in one step (Linux ``renameat2`` with
 ``RENAME_EXCHANGE``; elsewhere two renames) and removed. Only a new path or a previous run
-folder may be written (:func:`experiments.outpath.check_out`), and every run folder carries the
-testbed's marker file (:data:`experiments.outpath.MARKER`). The lock on the name
-(:class:`experiments.outpath.OutputLock`) is held from before the temporary folder exists until
-after the swap, so a run killed outright (SIGKILL, power loss) leaves temporary folders that the
-next run into the same path, holding the lock, removes (they carry the marker: the testbed made
-them).
+folder may be written (:func:`experiments.framework.outpath.check_out`), and every run folder
+carries the testbed's marker file (:data:`experiments.framework.outpath.MARKER`). The lock on
+the name (:class:`experiments.framework.outpath.OutputLock`) is held from before the temporary
+folder exists until after the swap, so a run killed outright (SIGKILL, power loss) leaves
+temporary folders that the next run into the same path, holding the lock, removes (they carry
+the marker: the testbed made them).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from experiments.outpath import MARKER, OutputLock, check_out, is_run_folder
+from experiments.framework.outpath import MARKER, OutputLock, check_out, is_run_folder
 
 __all__ = ["RunFolder", "write_json", "jsonable"]
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from experiments.errors import BadInput, Busy
+from experiments.framework.errors import BadInput, Busy
 
 try:
     import fcntl
