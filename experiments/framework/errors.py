@@ -4,7 +4,7 @@ Every failure of the command line ends in :func:`guarded`, which prints one line
 ``testbed: error: ...`` and returns the exit code:
 
 - 2, bad input: a configuration value, an ``--out`` target, a model file or a baseline file
-  (:class:`BadInput` and its subclasses, e.g. :class:`experiments.config.ConfigError`);
+  (:class:`BadInput` and its subclasses, e.g. :class:`experiments.framework.config.ConfigError`);
 - 1, the environment or the computation: an OS error (a full disk, a read-only folder, a
   deleted working folder), another run holding the output (:class:`Busy`), a missing optional
   dependency, MuJoCo, a numerical failure, no memory, a closed output pipe;
@@ -58,6 +58,9 @@ def numerical_failure_summary(exc: BaseException) -> dict:
                               "model beyond floating-point range")}
 
 
+_OWN_PACKAGES = ("experiments", "humanarm", "phantom")
+
+
 def describe(exc: BaseException) -> tuple[int, str]:
     """``(exit code, one-line message)`` of a failure."""
     if isinstance(exc, KeyboardInterrupt):
@@ -72,7 +75,7 @@ def describe(exc: BaseException) -> tuple[int, str]:
         return EXIT_ENVIRONMENT, one_line(f"{what}{where}" if exc.strerror else f"{what}: {exc}")
     if isinstance(exc, MemoryError):
         return EXIT_ENVIRONMENT, one_line(f"out of memory ({exc})")
-    if isinstance(exc, ImportError):
+    if isinstance(exc, ImportError) and not (exc.name or "").startswith(_OWN_PACKAGES):
         name = exc.name or str(exc)
         return EXIT_ENVIRONMENT, one_line(f"missing optional dependency {name!r} ({exc}); "
                                           "install the matching extra, e.g. "
@@ -94,7 +97,7 @@ def check_environment(*, spawn: bool = False, executor: str = "local") -> None:
     """Before any work: what ``--spawn`` and ``--executor dask`` need is here, or
     :class:`EnvironmentProblem` (exit 1) saying what is missing."""
     if spawn:
-        from experiments.rerun_log import viewer_problem
+        from experiments.framework.rerun_log import viewer_problem
         problem = viewer_problem()
         if problem is not None:
             raise EnvironmentProblem(f"--spawn: cannot open a Rerun viewer: {problem}; run "
