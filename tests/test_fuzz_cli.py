@@ -6,10 +6,11 @@ to them, a previous run folder). Every input must end with exit code 0, 1 or 2, 
 lines on stderr and no traceback; every sentinel must be intact and nothing may be left behind
 but one complete run folder (with the testbed's marker and a ``summary.json``).
 
-The size budgets (:data:`experiments.framework.config.BUDGETS`) are lowered for the test so that an input
-that passes validation is small by construction; a tiny base configuration per experiment
-(mutated by the random keys) lets some inputs through to a real simulation. Most inputs are
-refused by validation before any simulation, so a few hundred fit in the suite's budget.
+The size budgets (:data:`experiments.framework.config.BUDGETS`) are lowered for the test so
+that an input that passes validation is small by construction; a tiny base configuration per
+experiment (mutated by the random keys) lets some inputs through to a real simulation. Most
+inputs are refused by validation before any simulation, so a few hundred fit in the suite's
+budget.
 """
 
 import contextlib
