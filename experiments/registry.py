@@ -8,6 +8,7 @@ __all__ = ["Experiment", "EXPERIMENTS", "get_experiment"]
 
 
 def _experiments() -> dict[str, Experiment]:
+    from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, run_arx_noise_study
     from experiments.studies.elbow_cocontraction import (
         ElbowCocontractionConfig,
         run_elbow_cocontraction,
@@ -15,12 +16,16 @@ def _experiments() -> dict[str, Experiment]:
     from experiments.studies.integrator_study import IntegratorStudyConfig, run_integrator_study
     from experiments.studies.limb_stiffness import LimbStiffnessConfig, run_limb_stiffness
     from experiments.studies.onset import OnsetConfig, run_onset
+    from experiments.studies.seed_map import SeedMapConfig, run_seed_map
     from experiments.studies.stability_map import StabilityMapConfig, run_stability_map
     from experiments.studies.sysid.run import run_sysid
     from experiments.studies.sysid.trials import SysidConfig
     from experiments.studies.virtual_wall import VirtualWallConfig, run_virtual_wall
 
     items = [
+        Experiment("arx-noise-study",
+                   "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
+                   ArxNoiseStudyConfig, run_arx_noise_study),
         Experiment("elbow-cocontraction",
                    "the seed's elbow (Fig 3/4): torque ramps under three co-contraction levels",
                    ElbowCocontractionConfig, run_elbow_cocontraction),
@@ -37,6 +42,10 @@ def _experiments() -> dict[str, Experiment]:
         Experiment("stability-map",
                    "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
                    StabilityMapConfig, run_stability_map),
+        Experiment("seed-map",
+                   "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small "
+                   "amount' of stiffening and a clean RK4 hold, over F_max x k x filter x step",
+                   SeedMapConfig, run_seed_map),
         Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth", SysidConfig, run_sysid),
         Experiment("virtual-wall",
                    "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",

@@ -6,7 +6,11 @@ configured tendon law, eccentric reading, integrator and timestep, applies the s
 
 ``effective_stiffness_nm_rad``
     least-squares slope of applied torque against elbow angle over the phase after ``settle_s``
-    (the "gradient of the position" the seed reads off Fig 3);
+    (the "gradient of the position" the seed reads off Fig 3). A dynamic stiffness, not a
+    static one: without a force-length relation (``HillMuscle.force_length``, off in the
+    seed's configuration) the isometric force does not depend on length and the static
+    stiffness is KP at every co-contraction; the slope sees the Hill damper (behind the
+    velocity filter) in series with the tendon at the ramp's frequency (1/6 Hz by default);
 ``peak_excursion_rad``
     largest ``|angle|`` in the phase;
 ``limit_cycle``
@@ -96,8 +100,8 @@ class ElbowCocontractionConfig:
                                    "limit-cycle analysis", unit="s", ge=0)
     lc_edge_s: float = param(0.25, "end of the record left out after high-pass filtering",
                              unit="s", ge=0)
-    lc_growth_tolerance: float = param(0.1, "relative amplitude change over a piece still "
-                                       "counted as sustained", gt=0, lt=1)
+    lc_rate_tolerance_per_s: float = param(0.05, "largest |growth rate| of an oscillation "
+                                           "still counted as sustained", unit="1/s", gt=0)
     lc_min_angle_rad: float = param(1e-4, "smallest angle oscillation counted as a limit cycle",
                                     unit="rad", gt=0)
     lc_min_force_n: float = param(10.0, "smallest muscle-force oscillation counted (forced "
@@ -253,7 +257,7 @@ def elbow_trace(preset: ElbowPreset, rec, model=None) -> Trace:
         layout = muscle_act_layout(model, name)
         w1, w2, a = (rec.act[:, layout[k]] for k in ("w1", "w2", "activation"))
         v = pole * (w1 - w2)
-        if m.actdim == 3:
+        if m.actdim == 3 and not m.force_length:
             force = m.max_force_n * a * hill_force_factor(v, m.vmax_m_s, m.hill_af,
                                                           m.eccentric_p, m.eccentric)
         else:
@@ -304,7 +308,7 @@ def _detect(config, trace: Trace, channel: str, pieces, min_amplitude, unit):
         v = detect_limit_cycle(trace.time_s, trace[channel], window=window,
                                min_amplitude=min_amplitude, highpass_hz=config.highpass_hz,
                                edge_s=config.lc_edge_s,
-                               growth_tolerance=config.lc_growth_tolerance, unit=unit)
+                               rate_tolerance_per_s=config.lc_rate_tolerance_per_s, unit=unit)
         saturated = best is not None and best[1].status == "diverged" \
             and v.status == "limit_cycle"
         key = (_VERDICT_RANK[v.status], v.amplitude if np.isfinite(v.amplitude) else np.inf)
