@@ -31,9 +31,12 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import os
 import sys
 from pathlib import Path
 
+from experiments.framework.errors import check_environment, guarded
+from experiments.framework.outpath import check_out
 from experiments.registry import EXPERIMENTS, get_experiment
 
 __all__ = ["main"]
@@ -43,10 +46,13 @@ EXIT_USAGE = 2
 EXIT_CODES = """exit codes:
   0    the command finished; a run's status line says what its parts did (e.g. "ok, 1 of 3
        phases diverged")
-  1    regress: a baseline moved beyond its tolerance; replay, show, export: no such file
-  2    bad input (unknown experiment or key, value out of range, option not allowed)
+  1    the environment: an OS error, MuJoCo, a missing optional dependency, no display, a
+       numerical failure, another run holding the output's lock; regress: a baseline moved
+       beyond its tolerance; replay, show, export: no such file
+  2    bad input (unknown experiment or key, value out of range, option not allowed, an --out
+       that is not a new path or a previous run folder of the testbed)
   130  interrupted (Ctrl-C); no run folder written
-see docs/cli.md"""
+--debug shows the traceback of a failure; see docs/cli.md"""
 
 
 class _Version(argparse.Action):
@@ -89,6 +95,8 @@ def _parser() -> argparse.ArgumentParser:
                                 "Hill-muscle limbs, co-contraction and limit cycles.",
                                 epilog=EXIT_CODES, formatter_class=fmt)
     p.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")
+    p.add_argument("--debug", action="store_true",
+                   help="show the traceback of a failure (allowed anywhere on the line)")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     sub.add_parser("list", help="list the experiments", description="List the experiments.")
     run = sub.add_parser("run", help="run one experiment", add_help=False, formatter_class=fmt,
@@ -101,7 +109,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a parameter (repeatable)")
     run.add_argument("--config", metavar="FILE.toml", help="parameters from a TOML file")
-    run.add_argument("--out", metavar="DIR", type=Path, help="run folder (default runs/NAME-TIME)")
+    run.add_argument("--out", metavar="DIR", help="run folder (default runs/NAME-TIME)")
     run.add_argument("--spawn", action="store_true", help="also stream to a live Rerun viewer")
     run.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--executor", choices=("local", "dask"),
@@ -111,7 +119,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="Dask scheduler of an existing cluster, e.g. tcp://127.0.0.1:8786")
     paper = sub.add_parser("paper", help="reproduce every figure of the README",
                            description="Reproduce the seed's figures and the integrator study.")
-    paper.add_argument("--out", metavar="DIR", type=Path, default=Path("runs/paper"))
+    paper.add_argument("--out", metavar="DIR", default="runs/paper")
     paper.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     show = sub.add_parser("show", help="print a run's headline table again",
                           description="Print the status and headline numbers of a run folder "
@@ -172,9 +180,11 @@ def _cmd_run(args) -> int:
         config = build_config(experiment.config_cls, sets=args.set, file=args.config)
     except ConfigError as exc:
         return _error(str(exc))
-    out = args.out or _default_out(args.name)
+    out = Path(args.out) if args.out is not None else _default_out(args.name)
+    check_out(out)
+    check_environment(spawn=args.spawn, executor=args.executor or "local")
     if (out / "summary.json").is_file():
-        print(f"testbed: replacing the previous run in {out.resolve()}", file=sys.stderr)
+        print(f"testbed: replacing the previous run in {os.path.abspath(out)}", file=sys.stderr)
     progress.set_quiet(args.quiet)
     try:
         with executors.using(args.executor or "local", args.scheduler):
@@ -194,8 +204,9 @@ def _cmd_paper(args) -> int:
     from experiments.paper import run_paper
 
     progress.set_quiet(args.quiet)
+    check_out(args.out)
     folder = run_paper(args.out)
-    print(f"paper: run folder {folder.resolve()}")
+    print(f"paper: run folder {os.path.abspath(folder)}")
     return 0
 
 
@@ -253,6 +264,14 @@ def _cmd_replay(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv``; its exit code. Every failure is one line on stderr
+    (:func:`experiments.framework.errors.guarded`); ``--debug`` shows the traceback instead."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    return guarded(lambda: _main([a for a in argv if a != "--debug"]), debug=debug)
+
+
+def _main(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
     if args.command == "list":
         print(_experiment_lines().replace("\n  ", "\n")[2:])

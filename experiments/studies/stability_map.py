@@ -71,7 +71,14 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-from experiments.framework.config import config_to_dict, field_kind, param, validate_value
+from experiments.framework.config import (
+    Size,
+    config_to_dict,
+    field_kind,
+    param,
+    run_sizes,
+    validate_value,
+)
 from experiments.framework.headline import Row
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map, virtual_wall
@@ -304,6 +311,14 @@ class StabilityMapConfig(VirtualWallConfig):
         for axis in ("x", "y"):
             axis_values(cfg, axis)
 
+    def sizes(self) -> list[Size]:
+        """Points of the map, steps and memory of each of its runs (:func:`check_sizes`)."""
+        cfg = self.resolved()
+        n = [len(getattr(cfg, f"{a}_values")) or getattr(cfg, f"{a}_points") for a in "xy"]
+        steps = cfg.duration_s / cfg.timestep_s
+        return run_sizes(steps, steps, n[0] * n[1], ("duration_s", "timestep_s"),
+                         workers=cfg.workers, point_keys=("x_points", "y_points"))
+
     def _check_scene_keys(self) -> None:
         """A parameter of the other scene set away from its default is an error."""
         if self.scene not in SCENES:
@@ -387,11 +402,12 @@ def axis_values(config: StabilityMapConfig, axis: str) -> list[float]:
         n = getattr(config, f"{axis}_points")
         space = np.geomspace if scale == "log" else np.linspace
         values = [float(v) for v in space(rng[0], rng[1], n)]
-    if scale == "log" and min(values) <= 0:
-        raise ValueError(f"{axis}_values: a log axis needs values > 0")
     field = _axis_field(config, name)
     if field_kind(field.type)[0] is int:
         values = [float(round(v)) for v in values]
+    if scale == "log" and not min(values) > 0:  # after rounding: 0.3 of an integer is 0
+        raise ValueError(f"{axis}_values: a log axis needs values > 0, got "
+                         f"{', '.join(f'{v:g}' for v in values)} ({name})")
     checked = [float(validate_value(field, v, repr(v))) for v in values]
     if len(set(checked)) != len(checked):
         raise ValueError(f"{axis} values {checked}: must be distinct")
