@@ -37,3 +37,15 @@ def test_dask_sweep():
     out = _run("dask_sweep.py", "--points", "2", "--duration-s", "0.4", "--tolerance", "0.5")
     assert "2 workers" in out and re.search(r"status (ok|no_onset)", out), out
     assert re.search(r"onset_theory\s+(none|[\d.]+)", out), out
+
+
+def test_trace_to_pandas(tmp_path):
+    pytest.importorskip("pandas", reason="pandas is not installed (the dev extra has it)")
+    csv = tmp_path / "elbow.csv"
+    out = _run("trace_to_pandas.py", "--phase-duration-s", "2", "--out", str(csv))
+    slopes = [float(x) for x in re.findall(r"^\d\s+\S+\s+\S+\s+\S+\s+([\d.]+)$", out, re.M)]
+    assert len(slopes) == 3, out
+    # co-contraction stiffens the elbow: the torque/angle slope rises phase by phase
+    assert slopes[0] < slopes[1] < slopes[2], out
+    header = csv.read_text().splitlines()[0]
+    assert header.startswith("time_s,applied_torque[N m],angle[rad]")
