@@ -56,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     run = simulate_elbow(config)
     frame = run.trace.to_dataframe()
     print(f"{len(frame)} samples x {frame.shape[1]} channels, status {run.status}")
-    print(phase_table(frame, args.phase_duration_s, len(config.cocontraction)).to_string(float_format=lambda x: f"{x:.4g}"))
+    table = phase_table(frame, args.phase_duration_s, len(config.cocontraction))
+    print(table.to_string(float_format=lambda x: f"{x:.4g}"))
     if args.out:
         print(f"CSV: {run.trace.to_csv(args.out)}")
     return 0
