@@ -43,13 +43,10 @@ import importlib.util
 import mujoco
 
 from humanarm.muscle import (
-    MUSCLE_ACTDIM,
     is_testbed_muscle,
-    muscle_act_dot,
-    muscle_act_dot_state,
-    muscle_act_exact,
-    muscle_force,
-    muscle_gain_state,
+    muscle_act_dot_into,
+    muscle_excitation,
+    muscle_gain,
 )
 
 __all__ = ["BACKENDS", "DEFAULT_BACKEND", "HillMuscleCallbacks", "muscle_act_dyn",
@@ -60,55 +57,35 @@ BACKENDS = ("compiled", "python")
 DEFAULT_BACKEND = "compiled" if importlib.util.find_spec("numba") else "python"
 
 
-def _excitation(model, data, i: int) -> float:
-    """``ctrl`` clamped as MuJoCo would (callbacks see it raw), and to [0, 1]."""
-    u = float(data.ctrl[i])
-    if model.actuator_ctrllimited[i]:
-        lo, hi = model.actuator_ctrlrange[i].tolist()
-        u = min(max(u, lo), hi)
-    return min(max(u, 0.0), 1.0)
-
-
 def muscle_act_dyn(model, data, i: int) -> float:
-    """``mjcb_act_dyn`` for testbed muscle ``i``: writes ``act_dot[adr:adr+actdim]``."""
+    """``mjcb_act_dyn`` for testbed muscle ``i``: writes ``act_dot[adr:adr+actdim]``
+    (:func:`humanarm.muscle.muscle_act_dot_into` on the model's and data's values)."""
     adr = int(model.actuator_actadr[i])
     n = int(model.actuator_actnum[i])
     gainprm = model.actuator_gainprm[i].tolist()
     dynprm = model.actuator_dynprm[i].tolist()
-    length_mt = -float(data.actuator_length[i])
-    u = _excitation(model, data, i)
-    if n != MUSCLE_ACTDIM:
-        x = data.act[adr:adr + n].tolist()
-        user = model.actuator_user[i].tolist() if dynprm[6] > 0.0 else (0.0, 0.0, 0.0)
-        data.act_dot[adr:adr + n] = muscle_act_dot_state(
-            gainprm, dynprm, user, length_mt, -float(data.actuator_velocity[i]), u, x)
-        return 0.0
-    w1, w2, a = data.act[adr:adr + 3].tolist()
-    if dynprm[5] == 1.0:
-        h = float(model.opt.timestep)
-        n1, n2, na = muscle_act_exact(gainprm, dynprm, length_mt, u, w1, w2, a, h)
-        data.act_dot[adr:adr + 3] = ((n1 - w1) / h, (n2 - w2) / h, (na - a) / h)
-    else:
-        data.act_dot[adr:adr + 3] = muscle_act_dot(gainprm, dynprm, length_mt, u, w1, w2, a)
+    lower, upper = model.actuator_ctrlrange[i].tolist()
+    u = muscle_excitation(float(data.ctrl[i]), model.actuator_ctrllimited[i], lower, upper)
+    user = model.actuator_user[i].tolist() if dynprm[6] > 0.0 else (0.0, 0.0, 0.0)
+    out = [0.0] * n
+    muscle_act_dot_into(out, gainprm, dynprm, user, -float(data.actuator_length[i]),
+                        -float(data.actuator_velocity[i]), u, data.act[adr:adr + n].tolist(),
+                        float(model.opt.timestep))
+    data.act_dot[adr:adr + n] = out
     return 0.0
 
 
 def muscle_act_gain(model, data, i: int) -> float:
-    """``mjcb_act_gain`` for testbed muscle ``i``: force per unit activation (N).
+    """``mjcb_act_gain`` for testbed muscle ``i``: force per unit activation (N),
+    :func:`humanarm.muscle.muscle_gain`.
 
     ``F_max max(f_hill(v), 0)``, plus the short-range spring ``k_srs clip(L_ce - r_s)`` when
     it is on (clipped at zero: a muscle pulls, it never pushes).
     """
     adr = int(model.actuator_actadr[i])
     n = int(model.actuator_actnum[i])
-    if n != MUSCLE_ACTDIM:
-        return muscle_gain_state(model.actuator_gainprm[i].tolist(),
-                                 model.actuator_dynprm[i].tolist(),
-                                 data.act[adr:adr + n].tolist(),
-                                 -float(data.actuator_length[i]))
-    w1, w2 = data.act[adr:adr + 2].tolist()
-    return muscle_force(model.actuator_gainprm[i].tolist(), model.actuator_dynprm[i].tolist(),
-                        w1, w2, 1.0)
+    return muscle_gain(model.actuator_gainprm[i].tolist(), model.actuator_dynprm[i].tolist(),
+                       data.act[adr:adr + n].tolist(), -float(data.actuator_length[i]))
 
 
 _MUJOCO_DEFAULT = {"dyn": 0.0, "gain": 1.0, "bias": 0.0}

@@ -139,6 +139,10 @@ __all__ = [
     "srs_contractile_length",
     "muscle_force_state",
     "muscle_act_dot_state",
+    "testbed_muscle_row",
+    "muscle_excitation",
+    "muscle_act_dot_into",
+    "muscle_gain",
     "act_layout",
     "muscle_actdim",
     "muscle_act_layout",
@@ -451,6 +455,19 @@ _DYN_USER = int(mujoco.mjtDyn.mjDYN_USER)
 _GAIN_USER = int(mujoco.mjtGain.mjGAIN_USER)
 
 
+def testbed_muscle_row(dyntype: int, gaintype: int, gainprm, dynprm, actnum: int,
+                       nuser: int) -> bool:
+    """:func:`is_testbed_muscle` on one actuator's values (jitable: the compiled callbacks
+    call it on values read from the raw struct)."""
+    if not (dynprm[9] == MUSCLE_TAG and dyntype == _DYN_USER and gaintype == _GAIN_USER):
+        return False
+    lags = dynprm[6]
+    if lags != 0.0 and not (lags == math.floor(lags) and lags > 0 and nuser >= MUSCLE_NUSER):
+        return False
+    srs = 1 if gainprm[5] > 0.0 else 0
+    return actnum == MUSCLE_ACTDIM + srs + int(lags)
+
+
 def is_testbed_muscle(model, actuator_id: int) -> bool:
     """Whether actuator ``actuator_id`` of a compiled model is a testbed Hill muscle.
 
@@ -458,16 +475,50 @@ def is_testbed_muscle(model, actuator_id: int) -> bool:
     the mechanisms its parameters switch on and, with reflexes, room for their ``user`` gains.
     """
     i = actuator_id
-    if not (model.actuator_dynprm[i, 9] == MUSCLE_TAG
-            and model.actuator_dyntype[i] == _DYN_USER
-            and model.actuator_gaintype[i] == _GAIN_USER):
-        return False
-    lags = model.actuator_dynprm[i, 6]
-    if lags != 0.0 and not (lags == math.floor(lags) and lags > 0
-                            and model.nuser_actuator >= MUSCLE_NUSER):
-        return False
-    srs = 1 if model.actuator_gainprm[i, 5] > 0.0 else 0
-    return bool(model.actuator_actnum[i] == MUSCLE_ACTDIM + srs + int(lags))
+    return bool(testbed_muscle_row(int(model.actuator_dyntype[i]),
+                                   int(model.actuator_gaintype[i]), model.actuator_gainprm[i],
+                                   model.actuator_dynprm[i], int(model.actuator_actnum[i]),
+                                   int(model.nuser_actuator)))
+
+
+def muscle_excitation(u: float, limited, lower: float, upper: float) -> float:
+    """The excitation a muscle's callback uses: ``ctrl`` clamped to ``ctrlrange`` when the
+    actuator is ``ctrllimited`` (as MuJoCo would; the callbacks see ``ctrl`` raw), then to
+    [0, 1]."""
+    if limited:
+        u = min(max(u, lower), upper)
+    return min(max(u, 0.0), 1.0)
+
+
+def muscle_act_dot_into(out, gainprm, dynprm, userprm, length_mt: float, velocity_mt: float,
+                        u: float, x, timestep_s: float) -> None:
+    """The act callback's law: writes ``act_dot`` of one muscle into ``out`` (``len(x)``).
+
+    Any layout goes through :func:`muscle_act_dot_state`; the seed's three states through
+    the seed's own arithmetic (:func:`muscle_act_dot`), or in the ``"exact"`` act update
+    (``dynprm[5] == 1``) as ``(x_next - x) / h``, so that MuJoCo's explicit-Euler act update
+    lands on the exact zero-order-hold step :func:`muscle_act_exact`.
+    """
+    n = len(x)
+    if n != MUSCLE_ACTDIM:
+        dx = muscle_act_dot_state(gainprm, dynprm, userprm, length_mt, velocity_mt, u, x)
+        for k in range(n):
+            out[k] = dx[k]
+        return
+    w1, w2, a = x[0], x[1], x[2]
+    if dynprm[5] == 1.0:
+        h = timestep_s
+        n1, n2, na = muscle_act_exact(gainprm, dynprm, length_mt, u, w1, w2, a, h)
+        out[0], out[1], out[2] = (n1 - w1) / h, (n2 - w2) / h, (na - a) / h
+    else:
+        out[0], out[1], out[2] = muscle_act_dot(gainprm, dynprm, length_mt, u, w1, w2, a)
+
+
+def muscle_gain(gainprm, dynprm, x, length_mt: float) -> float:
+    """The gain callback's law: force per unit activation (N) of one muscle in state ``x``."""
+    if len(x) != MUSCLE_ACTDIM:
+        return muscle_gain_state(gainprm, dynprm, x, length_mt)
+    return muscle_force(gainprm, dynprm, x[0], x[1], 1.0)
 
 
 def _muscle_id(model, actuator) -> int:

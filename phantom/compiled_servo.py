@@ -1,157 +1,166 @@
 """The servo loop as a compiled MuJoCo control callback: closed-loop runs without Python.
 
 :class:`phantom.servo.ServoLoop` ticks in Python once per servo period and then lets MuJoCo
-take the period's physics steps; at 1 kHz that Python tick costs as much as the physics of the
-coupled scene. :class:`CompiledServo` runs the same sampled-data logic (module docstring of
-:mod:`phantom.servo`: encoder quantisation, backward-difference velocity with optional
-low-pass, the controller, a delay of whole samples, saturation, zero-order hold) inside a numba
-``cfunc`` installed as ``mjcb_control``, so that one ``mj_step(model, data, nstep)`` call runs
-thousands of ticks, releases the GIL, and can run in parallel threads. Python drains a per-tick
-log every ``log_ticks`` ticks (:class:`phantom.servo.ServoRecord`, the same record
-``ServoLoop.run`` gives, bit for bit: ``tests/test_compiled_servo.py``).
+take the period's physics steps. :class:`CompiledServo` runs the same tick (the laws of
+:mod:`phantom.laws`: encoder quantisation, backward-difference velocity with optional
+low-pass, a delay of whole samples, saturation, zero-order hold; and the controller's own
+:class:`phantom.control_law.ControlLaw`) inside a numba ``cfunc`` installed as
+``mjcb_control``, so that one ``mj_step(model, data, nstep)`` call runs thousands of ticks,
+releases the GIL, and can run in parallel threads. The laws are the same functions the Python
+route calls, compiled; Python drains a per-tick log every ``log_ticks`` ticks into the
+:class:`phantom.servo.ServoRecord` that ``ServoLoop.run`` gives, bit for bit
+(``tests/test_compiled_servo.py``, ``tests/test_control_law.py``).
 
 Scope: one joint and one actuator (the 1-DOF wall and the PHANToM's base joint, which is what
-the experiments close the loop on), and the controllers with a closed form,
-:class:`phantom.controllers.VirtualSpringDamper` and :class:`phantom.controllers.VirtualWall`.
-Any other controller (the passivity controller, a user's own class) runs in ``ServoLoop``.
-Every integrator: Euler, implicit and implicitfast call the control callback once a step, RK4
-at each of its four stages; the servo counts the calls and ticks on the first call of a tick's
-first step, so the command is held over all stages. Only :meth:`CompiledServo.run` must step
-the data while the callback is installed (an extra ``mj_forward`` would count as a step).
+the experiments close the loop on), and any :class:`~phantom.control_law.ControlLaw` (the
+built-in spring, wall and passivity controller, or a user's). Any other controller runs in
+``ServoLoop`` (:func:`make_servo` chooses). Each law gets its own callback, compiled on first
+use and cached on disk. Every integrator: Euler, implicit and implicitfast call the control
+callback once a step, RK4 at each of its four stages; the servo counts the calls and ticks on
+the first call of a tick's first step, so the command is held over all stages. Only
+:meth:`CompiledServo.run` must step the data while the callback is installed (an extra
+``mj_forward`` would count as a step).
 
-Where the state lives: a float64 buffer owned by the :class:`CompiledServo` holds the
-parameters, the servo's state, the delay line and the log; its address goes into
-``data.userdata[0]`` (as a 64-bit integer) with a marker in ``data.userdata[1]``, so the model
-needs ``nuserdata >= 2`` (``<size nuserdata="2"/>``; the testbed's coupled and 1-DOF scenes
-reserve it). The callback does nothing for data whose marker is absent, so other models step
-as if it were not installed. If MuJoCo resets the data after an instability warning
-(``mj_resetData`` zeroes ``userdata``) the servo stops, and :meth:`CompiledServo.run` reports
-the run as diverged.
+Where the state lives: a float64 buffer owned by the :class:`CompiledServo` holds the servo's
+parameters and state, the law's parameters and state, the delay line and the log. The callback
+finds it through ``data.userdata``: the buffer's address in ``userdata[0]`` (as a 64-bit
+integer) and a marker in ``userdata[1]``, so the model needs ``nuserdata >= 2`` (``<size
+nuserdata="2"/>``; the testbed's coupled and 1-DOF scenes reserve it). ``userdata`` is the one
+per-``mjData`` slot MuJoCo leaves to the user; the alternatives (a table keyed by the
+``mjData`` address, whose own address would then be compiled into the callback and defeat its
+on-disk cache, or a C engine plugin) are not cleaner. The callback does nothing for data whose
+marker is absent, so other models step as if it were not installed. If MuJoCo resets the data
+after an instability warning (``mj_resetData`` zeroes ``userdata``) the servo stops, and
+:meth:`CompiledServo.run` reports the run as diverged.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 
 import mujoco
 import numpy as np
 
-from phantom.controllers import VirtualSpringDamper, VirtualWall
+from phantom import laws
+from phantom.control_law import ControlLaw, compilable, law_stamp
 from phantom.servo import (
     SERVO_NUSERDATA,
     ServoRecord,
-    _ids,
     low_pass_coefficient,
+    object_ids,
     quantise_position,
     substeps_per_period,
 )
 
-__all__ = ["SERVO_NUSERDATA", "CompiledServo", "compiled_controller_kind", "control_callback",
-           "make_servo"]
+__all__ = ["SERVO_NUSERDATA", "CompiledServo", "control_callback", "make_servo"]
 
 _MARKER = 7301.25  # data.userdata[1] while a CompiledServo owns the data
 _TAG = 7301.5      # buffer[0]
-_KINDS = {VirtualSpringDamper: 0, VirtualWall: 1}
 
-# buffer layout: parameters, state, then the delay line and the log
-(_H_TAG, _H_KIND, _H_K, _H_B, _H_X0, _H_T, _H_RES, _H_ALPHA, _H_LO, _H_HI, _H_QADR,
+# buffer layout: the header (servo parameters and state), the law's parameters and state,
+# the delay line, the log
+(_H_TAG, _H_NPARAMS, _H_NSTATE, _H_T, _H_T0, _H_RES, _H_ALPHA, _H_LO, _H_HI, _H_QADR,
  _H_CALLS_PER_TICK, _H_CTRL, _H_DELAY, _H_CAP, _H_NQ, _H_NV, _S_TICKS, _S_CALLS, _S_XPREV,
- _S_VPREV, _S_APPLIED, _S_HEAD, _S_LOGGED, _HEADER) = range(25)
+ _S_VPREV, _S_APPLIED, _S_HEAD, _S_LOGGED, _HEADER) = range(24)
 _FIXED_COLUMNS = 6  # time, position, measured, velocity, command, applied; then qpos, qvel
-
-
-def compiled_controller_kind(controller) -> int | None:
-    """The compiled law's code for ``controller``, or ``None`` if it has none."""
-    return _KINDS.get(type(controller))
-
 
 try:
     import numba
     from numba import types
 
-    from humanarm.compiled import _array, _as_pointer, _scalar
+    from humanarm.mjstruct import as_pointer, read_array, read_scalar, struct_offsets
 except ImportError:  # pragma: no cover - numba is a dependency
     numba = None
 
-
-if numba is not None:
-    @numba.njit(inline="always")
-    def _tick(buf, delay, log, t, x_true, qpos, qvel):
-        """One servo tick on the buffer (the arithmetic of ``DiscreteServo.tick``)."""
-        res = buf[_H_RES]
-        x = math.floor(x_true / res) * res if res > 0.0 else x_true
-        period = buf[_H_T]
-        first = buf[_S_TICKS] == 0.0
-        raw = 0.0 if first else (x - buf[_S_XPREV]) / period
-        previous_v = 0.0 if first else buf[_S_VPREV]
-        alpha = buf[_H_ALPHA]
-        v = alpha * previous_v + (1.0 - alpha) * raw
-        if buf[_H_KIND] == 0.0:
-            c = -buf[_H_K] * (x - buf[_H_X0]) - buf[_H_B] * v
-        else:
-            p = x - buf[_H_X0]
-            c = -(buf[_H_K] * p + buf[_H_B] * v) if p > 0.0 else 0.0
-        n_delay = delay.size
-        if n_delay == 0:
-            u = c
-        else:
-            head = int(buf[_S_HEAD])
-            u = delay[head]
-            delay[head] = c
-            buf[_S_HEAD] = (head + 1) % n_delay
-        u = min(max(u, buf[_H_LO]), buf[_H_HI])
-        buf[_S_XPREV], buf[_S_VPREV], buf[_S_APPLIED] = x, v, u
-        buf[_S_TICKS] += 1.0
-        row = int(buf[_S_LOGGED])
-        if row < int(buf[_H_CAP]):
-            entry = log[row]
-            entry[0], entry[1], entry[2], entry[3], entry[4], entry[5] = t, x_true, x, v, c, u
-            nq, nv = qpos.size, qvel.size
-            for j in range(nq):
-                entry[_FIXED_COLUMNS + j] = qpos[j]
-            for j in range(nv):
-                entry[_FIXED_COLUMNS + nq + j] = qvel[j]
-            buf[_S_LOGGED] = row + 1
+_CALLBACKS: dict = {}  # law function -> its compiled callback
 
 
-@functools.cache
-def control_callback():
-    """The ``mjcb_control`` numba ``CFunc`` (compiled on first use, cached on disk)."""
+def control_callback(controller: ControlLaw):
+    """The ``mjcb_control`` numba ``CFunc`` running ``controller``'s law (compiled on first
+    use, cached on disk and per process).
+
+    Raises
+    ------
+    ValueError
+        When numba cannot compile the law (one line: the law and numba's reason).
+    """
     if numba is None:
         raise RuntimeError("numba is not installed: CompiledServo needs it; use ServoLoop")
-    from humanarm.compiled import struct_offsets
+    law = controller.law
+    if law not in _CALLBACKS:
+        try:
+            _CALLBACKS[law] = _build(compilable(law), law_stamp(controller))
+        except numba.core.errors.NumbaError as error:
+            reason = next((line.strip() for line in str(error).splitlines()
+                           if line.strip() and not line.startswith(("\x1b", "During"))),
+                          type(error).__name__)
+            raise ValueError(f"controller {type(controller).__name__}: numba cannot compile "
+                             f"its law {law.__qualname__}: {reason}") from None
+    return _CALLBACKS[law]
 
+
+def _build(law, stamp: int):
+    """The callback for one law; ``stamp`` keys numba's disk cache to the law's source."""
     o = struct_offsets()
     nuserdata_at, userdata_at = o["m_nuserdata"], o["d_userdata"]
     time_at = o["d_time"]
     qpos_at, qvel_at, ctrl_at = o["d_qpos"], o["d_qvel"], o["d_ctrl"]
+    quantise, velocity_estimate = laws.quantise, laws.velocity_estimate
+    delay_push, saturate = laws.delay_push, laws.saturate
 
     @numba.cfunc(types.void(types.int64, types.int64), cache=True, error_model="numpy")
     def control(m, d):
-        if _scalar(m, nuserdata_at, np.int32) < SERVO_NUSERDATA:
+        if stamp == 0:  # never; makes the law's stamp part of the cache key
             return
-        if _array(d, userdata_at, 2, np.float64)[1] != _MARKER:
+        if read_scalar(m, nuserdata_at, np.int64) < SERVO_NUSERDATA:
             return
-        address = _array(d, userdata_at, 1, np.int64)[0]
-        head = numba.carray(_as_pointer(address), _HEADER, np.float64)
+        if read_array(d, userdata_at, 2, np.float64)[1] != _MARKER:
+            return
+        address = read_array(d, userdata_at, 1, np.int64)[0]
+        head = numba.carray(as_pointer(address), _HEADER, np.float64)
         if head[_H_TAG] != _TAG:
             return
+        n_params, n_state = int(head[_H_NPARAMS]), int(head[_H_NSTATE])
         n_delay, cap = int(head[_H_DELAY]), int(head[_H_CAP])
         nq, nv = int(head[_H_NQ]), int(head[_H_NV])
         width = _FIXED_COLUMNS + nq + nv
-        buf = numba.carray(_as_pointer(address), _HEADER + n_delay + cap * width, np.float64)
-        delay = buf[_HEADER:_HEADER + n_delay]
-        log = buf[_HEADER + n_delay:].reshape((cap, width))
+        start = _HEADER + n_params + n_state + n_delay
+        buf = numba.carray(as_pointer(address), start + cap * width, np.float64)
+        params = buf[_HEADER:_HEADER + n_params]
+        state = buf[_HEADER + n_params:_HEADER + n_params + n_state]
+        delay = buf[_HEADER + n_params + n_state:start]
+        log = buf[start:].reshape((cap, width))
         # MuJoCo calls the control callback once a step (four times under RK4, at its
         # stages): a tick is every calls-per-tick-th call, the first of a tick's first step.
         calls = buf[_S_CALLS]
         buf[_S_CALLS] = calls + 1.0
         if calls % buf[_H_CALLS_PER_TICK] == 0.0:
-            qpos = _array(d, qpos_at, nq, np.float64)
-            _tick(buf, delay, log, _scalar(d, time_at, np.float64), qpos[int(buf[_H_QADR])],
-                  qpos, _array(d, qvel_at, nv, np.float64))
-        _array(d, ctrl_at, int(buf[_H_CTRL]) + 1, np.float64)[int(buf[_H_CTRL])] = \
+            qpos = read_array(d, qpos_at, nq, np.float64)
+            qvel = read_array(d, qvel_at, nv, np.float64)
+            x_true = qpos[int(buf[_H_QADR])]
+            # the tick of DiscreteServo.tick, on one joint
+            x = quantise(x_true, buf[_H_RES])
+            first = buf[_S_TICKS] == 0.0
+            x_previous = x if first else buf[_S_XPREV]
+            v_previous = 0.0 if first else buf[_S_VPREV]
+            v = velocity_estimate(x, x_previous, v_previous, buf[_H_T], buf[_H_ALPHA])
+            c = float(law(buf[_H_T0] + buf[_S_TICKS] * buf[_H_T], x, v, state, params))
+            u, next_head = delay_push(delay, int(buf[_S_HEAD]), c)
+            buf[_S_HEAD] = next_head
+            u = saturate(u, buf[_H_LO], buf[_H_HI])
+            buf[_S_XPREV], buf[_S_VPREV], buf[_S_APPLIED] = x, v, u
+            buf[_S_TICKS] += 1.0
+            row = int(buf[_S_LOGGED])
+            if row < cap:
+                entry = log[row]
+                entry[0] = read_scalar(d, time_at, np.float64)
+                entry[1], entry[2], entry[3], entry[4], entry[5] = x_true, x, v, c, u
+                for j in range(nq):
+                    entry[_FIXED_COLUMNS + j] = qpos[j]
+                for j in range(nv):
+                    entry[_FIXED_COLUMNS + nq + j] = qvel[j]
+                buf[_S_LOGGED] = row + 1
+        read_array(d, ctrl_at, int(buf[_H_CTRL]) + 1, np.float64)[int(buf[_H_CTRL])] = \
             buf[_S_APPLIED]
 
     return control
@@ -164,8 +173,9 @@ class CompiledServo:
     ----------
     model : mujoco.MjModel
         Needs ``nuserdata >= 2``; ``model.opt.timestep`` must divide ``period_s``.
-    controller : VirtualSpringDamper or VirtualWall
-        Its parameters are copied at :meth:`reset` (scalar stiffness, damping and point).
+    controller : phantom.control_law.ControlLaw
+        Its law is compiled into the callback; its parameters and initial state are copied at
+        :meth:`reset`.
     joint, actuator : str or int
         The slide or hinge joint the encoder reads; the actuator the command goes to.
     period_s, delay_samples, encoder_resolution, velocity_cutoff_hz, force_limits
@@ -176,6 +186,7 @@ class CompiledServo:
     Examples
     --------
     >>> import mujoco
+    >>> from phantom.controllers import VirtualSpringDamper
     >>> xml = ('<mujoco><size nuserdata="2"/><option timestep="0.0002"/><worldbody><body>'
     ...        '<joint name="x" type="slide" axis="1 0 0"/><geom size="0.01" mass="0.1"/>'
     ...        '</body></worldbody><actuator><motor name="m" joint="x" ctrlrange="-5 5"/>'
@@ -189,14 +200,13 @@ class CompiledServo:
     (500, True)
     """
 
-    def __init__(self, model: mujoco.MjModel, controller, *, joint, actuator,
+    def __init__(self, model: mujoco.MjModel, controller: ControlLaw, *, joint, actuator,
                  period_s: float = 1e-3, delay_samples: int = 0,
                  encoder_resolution: float = 0.0, velocity_cutoff_hz: float | None = None,
                  force_limits: tuple[float, float] | None = None, log_ticks: int = 1000):
-        kind = compiled_controller_kind(controller)
-        if kind is None:
+        if not isinstance(controller, ControlLaw):
             raise ValueError(f"controller {type(controller).__name__}: the compiled servo runs "
-                             f"VirtualSpringDamper and VirtualWall; use ServoLoop for others")
+                             f"a ControlLaw (phantom.control_law); use ServoLoop for others")
         if model.nuserdata < SERVO_NUSERDATA:
             raise ValueError(f"model has nuserdata={model.nuserdata}: the compiled servo needs "
                              f">= {SERVO_NUSERDATA} (<size nuserdata=\"{SERVO_NUSERDATA}\"/>)")
@@ -212,11 +222,12 @@ class CompiledServo:
         self.substeps = substeps_per_period(period_s, model.opt.timestep)
         rk4 = model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
         self.calls_per_step = 4 if rk4 else 1
-        (self.joint_id,) = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, [joint], "joint")
+        (self.joint_id,) = object_ids(model, mujoco.mjtObj.mjOBJ_JOINT, [joint], "joint")
         if int(model.jnt_type[self.joint_id]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE),
                                                       int(mujoco.mjtJoint.mjJNT_HINGE)):
             raise ValueError(f"joint {joint!r}: the servo reads slide and hinge joints only")
-        (self.actuator_id,) = _ids(model, mujoco.mjtObj.mjOBJ_ACTUATOR, [actuator], "actuator")
+        (self.actuator_id,) = object_ids(model, mujoco.mjtObj.mjOBJ_ACTUATOR, [actuator],
+                                         "actuator")
         if force_limits is None:
             i = self.actuator_id
             limited = bool(model.actuator_ctrllimited[i])
@@ -229,38 +240,49 @@ class CompiledServo:
         self.encoder_resolution = float(encoder_resolution)
         self.alpha = low_pass_coefficient(velocity_cutoff_hz, self.period_s)
         self.log_ticks = int(log_ticks)
+        self.callback = control_callback(controller)  # compiles now: errors show here
         self._width = _FIXED_COLUMNS + model.nq + model.nv
-        self.buffer = np.zeros(_HEADER + self.delay_samples + self.log_ticks * self._width)
+        self._law_size = controller.params.size + controller.initial_state.size
+        self.buffer = np.zeros(_HEADER + self._law_size + self.delay_samples
+                               + self.log_ticks * self._width)
 
     @property
     def log(self) -> np.ndarray:
-        start = _HEADER + self.delay_samples
+        start = _HEADER + self._law_size + self.delay_samples
         return self.buffer[start:].reshape(self.log_ticks, self._width)
 
     @property
     def ticks(self) -> int:
         return int(self.buffer[_S_TICKS])
 
+    @property
+    def law_state(self) -> np.ndarray:
+        """The law's state vector now (a copy)."""
+        start = _HEADER + self.controller.params.size
+        return self.buffer[start:start + self.controller.initial_state.size].copy()
+
     def reset(self, data: mujoco.MjData, initial_command: float = 0.0) -> None:
         """Write parameters and a fresh state into the buffer and bind it to ``data``.
 
-        The next physics step is a tick; the delay line and the hold start at
+        The next physics step is a tick at ``data.time``; the delay line and the hold start at
         ``initial_command``.
         """
         c = self.controller
-        point = c.anchor if isinstance(c, VirtualSpringDamper) else c.position
         b = self.buffer
         b[:] = 0.0
-        b[_H_TAG], b[_H_KIND] = _TAG, compiled_controller_kind(c)
-        b[_H_K], b[_H_B], b[_H_X0] = c.stiffness, c.damping, float(np.asarray(point).item())
-        b[_H_T], b[_H_RES], b[_H_ALPHA] = self.period_s, self.encoder_resolution, self.alpha
+        b[_H_TAG], b[_H_NPARAMS], b[_H_NSTATE] = _TAG, c.params.size, c.initial_state.size
+        b[_H_T], b[_H_T0] = self.period_s, float(data.time)
+        b[_H_RES], b[_H_ALPHA] = self.encoder_resolution, self.alpha
         b[_H_CALLS_PER_TICK] = self.substeps * self.calls_per_step
         b[_H_LO], b[_H_HI] = self.force_lower, self.force_upper
         b[_H_QADR] = self.model.jnt_qposadr[self.joint_id]
         b[_H_CTRL] = self.actuator_id
         b[_H_DELAY], b[_H_CAP] = self.delay_samples, self.log_ticks
         b[_H_NQ], b[_H_NV] = self.model.nq, self.model.nv
-        b[_HEADER:_HEADER + self.delay_samples] = initial_command
+        law = b[_HEADER:_HEADER + self._law_size + self.delay_samples]
+        law[:c.params.size] = c.params
+        law[c.params.size:self._law_size] = c.initial_state
+        law[self._law_size:] = initial_command
         b[_S_APPLIED] = min(max(float(initial_command), self.force_lower), self.force_upper)
         data.userdata[:SERVO_NUSERDATA] = 0.0
         data.userdata.view(np.int64)[0] = b.ctypes.data
@@ -281,7 +303,8 @@ class CompiledServo:
         if isinstance(record_every, bool) or int(record_every) != record_every \
                 or record_every < 1:
             raise ValueError(f"record_every={record_every!r}: must be a whole number >= 1")
-        if mujoco.get_mjcb_control() not in (None, control_callback().ctypes):
+        own = [cb.ctypes for cb in _CALLBACKS.values()]
+        if mujoco.get_mjcb_control() not in (None, *own):
             raise RuntimeError("another mjcb_control is installed; the compiled servo cannot "
                                "chain to it")
         if reset:
@@ -289,7 +312,7 @@ class CompiledServo:
         n = int(round(duration_s / self.period_s))
         rows, status, cause = [], "ok", ""
         previous = mujoco.get_mjcb_control()
-        mujoco.set_mjcb_control(control_callback().ctypes)
+        mujoco.set_mjcb_control(self.callback.ctypes)
         try:
             done = 0
             while done < n and status == "ok":
@@ -345,12 +368,14 @@ def make_servo(model: mujoco.MjModel, controller, *, joint, actuator, **servo):
     """A :class:`CompiledServo` where it applies (module docstring), else a
     :class:`phantom.servo.ServoLoop`; both ``run`` to the same :class:`ServoRecord`.
 
-    ``servo`` takes the keywords both share (``period_s``, ``delay_samples``,
-    ``encoder_resolution``, ``velocity_cutoff_hz``, ``force_limits``).
+    ``controller`` is a :class:`~phantom.control_law.ControlLaw` (compiled, when numba is
+    there and the model reserves ``nuserdata``) or any object with ``reset()`` and
+    ``__call__(t, x, v)`` (Python). ``servo`` takes the keywords both share (``period_s``,
+    ``delay_samples``, ``encoder_resolution``, ``velocity_cutoff_hz``, ``force_limits``).
     """
     from phantom.servo import ServoLoop
 
-    if (numba is not None and compiled_controller_kind(controller) is not None
+    if (numba is not None and isinstance(controller, ControlLaw)
             and model.nuserdata >= SERVO_NUSERDATA):
         return CompiledServo(model, controller, joint=joint, actuator=actuator, **servo)
     return ServoLoop(model, controller, joints=[joint], actuators=[actuator], **servo)

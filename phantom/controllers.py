@@ -1,10 +1,10 @@
-"""Virtual environments the servo renders, and the passivity controller that guards them.
+"""Built-in controllers: virtual environments and the passivity controller that guards them.
 
-Each controller follows the servo's protocol (:mod:`phantom.servo`): ``reset()`` and
-``__call__(t, position, velocity) -> force``, with ``position`` the encoder reading ``x_k`` and
-``velocity`` the servo's estimate ``v_k`` (by default the backward difference
-``(x_k - x_{k-1}) / T``). Forces are on the device, positive along the joint axis. All of them
-work elementwise on arrays of joints.
+Each is a :class:`phantom.control_law.ControlLaw`: a law ``force = law(t, x, v, state,
+params)`` of one joint's encoder position ``x`` and velocity estimate ``v``, written once and
+run either tick by tick from Python (:class:`phantom.servo.ServoLoop`) or compiled into the
+servo's callback (:class:`phantom.compiled_servo.CompiledServo`). Forces are on the device,
+positive along the joint axis.
 
 :class:`VirtualSpringDamper`
     ``F = -K (x - x_0) - B v``: holds a point (a position servo, a haptic "detent").
@@ -14,7 +14,7 @@ work elementwise on arrays of joints.
     (1997) and of Gil et al. (2004) and Hulin et al. (2008):
     ``F_k = -(K x_k + B (x_k - x_{k-1}) / T)``. The damping term acts whenever the device is
     inside, so on the way out it can pull (``K p + B v < 0``); that is the linear wall the
-    stability theory assumes (:mod:`experiments.sampled_theory`).
+    stability theory assumes (docs/design.md, "the sampled-data wall").
 :class:`PassivityController`
     Hannaford and Ryu (2002): a passivity observer measures the energy the wrapped environment
     has exchanged with the device; when the environment has generated energy (the observed
@@ -36,18 +36,42 @@ References
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["VirtualSpringDamper", "VirtualWall", "PassivityController", "OBSERVERS"]
+from phantom.control_law import ControlLaw, compilable
+
+__all__ = ["VirtualSpringDamper", "VirtualWall", "PassivityController", "OBSERVERS",
+           "spring_damper_law", "wall_law", "passivity_law"]
 
 OBSERVERS = ("held_force", "instantaneous")
-"""Energy observers of :class:`PassivityController`."""
+"""Energy observers of :class:`PassivityController` (their code in its parameters: 0, 1)."""
 
 
-class VirtualSpringDamper:
+def spring_damper_law(t, x, v, state, params):
+    """``F = -K (x - x_0) - B v`` with ``params = (K, B, x_0)``; stateless."""
+    return -params[0] * (x - params[2]) - params[1] * v
+
+
+def wall_law(t, x, v, state, params):
+    """``F = -(K p + B v)`` for ``p = x - x_wall > 0``, else 0; ``params = (K, B, x_wall)``."""
+    p = x - params[2]
+    if p > 0.0:
+        return -(params[0] * p + params[1] * v)
+    return 0.0
+
+
+def _scalar(value, name: str) -> float:
+    array = np.asarray(value, dtype=float)
+    if array.size != 1:
+        raise ValueError(f"{name}={value!r}: must be one number (one law per joint)")
+    return float(array.reshape(-1)[0])
+
+
+class VirtualSpringDamper(ControlLaw):
     """A virtual spring-damper holding the point ``anchor``: ``F = -K (x - x_0) - B v``.
 
     Parameters
@@ -56,7 +80,7 @@ class VirtualSpringDamper:
         ``K`` (N/m, or N m/rad on a hinge).
     damping : float
         ``B`` (N s/m), acting on the servo's velocity estimate.
-    anchor : float or array_like
+    anchor : float
         ``x_0``, the point held.
 
     Examples
@@ -66,21 +90,13 @@ class VirtualSpringDamper:
     -1.2
     """
 
-    def __init__(self, stiffness: float, damping: float = 0.0, anchor: ArrayLike = 0.0):
-        self.stiffness = float(stiffness)
-        self.damping = float(damping)
-        self.anchor = np.asarray(anchor, dtype=float)
-
-    def reset(self) -> None:
-        """Stateless: nothing to forget."""
-
-    def __call__(self, t: float, position: ArrayLike, velocity: ArrayLike) -> NDArray:
-        x = np.asarray(position, dtype=float)
-        v = np.asarray(velocity, dtype=float)
-        return -self.stiffness * (x - self.anchor) - self.damping * v
+    def __init__(self, stiffness: float, damping: float = 0.0, anchor: float = 0.0):
+        self.stiffness, self.damping = float(stiffness), float(damping)
+        self.anchor = _scalar(anchor, "anchor")
+        super().__init__(spring_damper_law, (self.stiffness, self.damping, self.anchor))
 
 
-class VirtualWall:
+class VirtualWall(ControlLaw):
     """A unilateral virtual wall at ``position``, occupying ``x > position``.
 
     ``F = -(K p + B v)`` for ``p = x - x_wall > 0`` (penetrating), ``F = 0`` for ``p <= 0``.
@@ -93,7 +109,7 @@ class VirtualWall:
         ``K`` (N/m).
     damping : float
         ``B`` (N s/m), on the estimated velocity; may be negative (to study the bounds).
-    position : float or array_like
+    position : float
         ``x_wall`` (m): the wall's surface.
 
     Examples
@@ -103,22 +119,55 @@ class VirtualWall:
     [0.0, -2.5]
     """
 
-    def __init__(self, stiffness: float, damping: float = 0.0, position: ArrayLike = 0.0):
-        self.stiffness = float(stiffness)
-        self.damping = float(damping)
-        self.position = np.asarray(position, dtype=float)
-
-    def reset(self) -> None:
-        """Stateless: nothing to forget."""
-
-    def __call__(self, t: float, position: ArrayLike, velocity: ArrayLike) -> NDArray:
-        p = np.asarray(position, dtype=float) - self.position
-        v = np.asarray(velocity, dtype=float)
-        return np.where(p > 0.0, -(self.stiffness * p + self.damping * v), 0.0)
+    def __init__(self, stiffness: float, damping: float = 0.0, position: float = 0.0):
+        self.stiffness, self.damping = float(stiffness), float(damping)
+        self.position = _scalar(position, "position")
+        super().__init__(wall_law, (self.stiffness, self.damping, self.position))
 
 
-class PassivityController:
-    """Hannaford-Ryu passivity observer and controller around any servo controller.
+# passivity observer/controller: its state and parameters ahead of the environment's
+(_STARTED, _T_PREVIOUS, _X_PREVIOUS, _F_PREVIOUS, _ENERGY, _ALPHA, _PO_STATE) = range(7)
+(_MAX_DAMPING, _OBSERVER, _PO_PARAMS) = range(3)
+
+
+@functools.cache
+def passivity_law(environment_law):
+    """The Hannaford-Ryu law around ``environment_law`` (:class:`PassivityController`).
+
+    ``state = (started, t_{k-1}, x_{k-1}, F_{k-1}, W_{k-1}, alpha_{k-1}, *environment's)``,
+    ``params = (max_damping, observer code, *environment's)``.
+    """
+    environment = compilable(environment_law)
+
+    def law(t, x, v, state, params):
+        force = environment(t, x, v, state[_PO_STATE:], params[_PO_PARAMS:])
+        if state[_STARTED] == 0.0:  # the first tick only initialises
+            state[_STARTED], state[_T_PREVIOUS], state[_X_PREVIOUS] = 1.0, t, x
+            state[_F_PREVIOUS], state[_ENERGY], state[_ALPHA] = force, 0.0, 0.0
+            return force
+        period = t - state[_T_PREVIOUS]
+        held_force = params[_OBSERVER] == 0.0
+        if held_force:
+            energy = state[_ENERGY] - state[_F_PREVIOUS] * (x - state[_X_PREVIOUS])
+        else:
+            energy = state[_ENERGY] - force * v * period
+        needed = 0.0
+        if energy < 0.0 and v != 0.0:
+            needed = -energy / (period * v * v)
+        alpha = min(needed, params[_MAX_DAMPING])
+        force = force - alpha * v
+        if not held_force:
+            energy = energy + alpha * v * v * period
+        state[_T_PREVIOUS], state[_X_PREVIOUS], state[_F_PREVIOUS] = t, x, force
+        state[_ENERGY], state[_ALPHA] = energy, alpha
+        return force
+
+    law.__qualname__ = f"passivity_law({environment_law.__qualname__})"
+    return law
+
+
+class PassivityController(ControlLaw):
+    """Hannaford-Ryu passivity observer and controller around a :class:`ControlLaw`.
 
     The one-port is the virtual environment: it receives the device's velocity and returns a
     force ``F`` on the device, so the power it *absorbs* is ``-F v``. It is passive when the
@@ -140,11 +189,11 @@ class PassivityController:
        next tick like any other force.
 
     ``T`` is the time between ticks (from ``t``); the first tick only initialises. Per joint
-    (elementwise) for several joints.
+    for several joints. Compiled like any other law, so it runs in the compiled servo too.
 
     Parameters
     ----------
-    environment : ServoController
+    environment : ControlLaw
         The controller whose activity is observed, e.g. :class:`VirtualWall`.
     max_damping : float
         Upper bound on ``alpha`` (N s/m): when ``v_k`` is nearly 0 the damper needed is huge and
@@ -154,9 +203,9 @@ class PassivityController:
     Attributes
     ----------
     energy : numpy.ndarray
-        ``W_k`` (J), energy absorbed by the environment plus controller so far.
+        ``W_k`` (J) per joint, energy absorbed by the environment plus controller so far.
     alpha : numpy.ndarray
-        The last adaptive damping (N s/m).
+        The last adaptive damping (N s/m) per joint.
 
     Examples
     --------
@@ -173,46 +222,31 @@ class PassivityController:
     (-0.001, 1.0)
     """
 
-    def __init__(self, environment, *, max_damping: float = math.inf,
+    def __init__(self, environment: ControlLaw, *, max_damping: float = math.inf,
                  observer: str = "held_force"):
         if observer not in OBSERVERS:
             raise ValueError(f"observer={observer!r}: must be one of {', '.join(OBSERVERS)}")
         if not max_damping >= 0.0:
             raise ValueError(f"max_damping={max_damping!r}: must be >= 0")
+        if not isinstance(environment, ControlLaw):
+            raise ValueError(f"environment {type(environment).__name__}: the passivity "
+                             f"controller wraps a ControlLaw (phantom.control_law)")
         self.environment = environment
         self.max_damping = float(max_damping)
         self.observer = observer
-        self.reset()
+        super().__init__(
+            passivity_law(environment.law),
+            (self.max_damping, float(OBSERVERS.index(observer)), *environment.params),
+            (*np.zeros(_PO_STATE), *environment.initial_state),
+            sources=(inspect.getsourcefile(environment.law), *environment.sources))
 
-    def reset(self) -> None:
-        if hasattr(self.environment, "reset"):
-            self.environment.reset()
-        self.energy = np.zeros(1)
-        self.alpha = np.zeros(1)
-        self._t: float | None = None
-        self._x: NDArray | None = None
-        self._force: NDArray | None = None
+    def _column(self, i: int) -> np.ndarray:
+        return np.zeros(1) if self.state is None else self.state[:, i].copy()
 
-    def __call__(self, t: float, position: ArrayLike, velocity: ArrayLike) -> NDArray:
-        x = np.asarray(position, dtype=float)
-        v = np.asarray(velocity, dtype=float)
-        force = np.asarray(self.environment(t, x, v), dtype=float) * np.ones_like(x)
-        if self._t is None:
-            self.energy = np.zeros_like(x)
-            self.alpha = np.zeros_like(x)
-            self._t, self._x, self._force = t, x.copy(), force.copy()
-            return force
-        period = t - self._t
-        if self.observer == "held_force":
-            self.energy = self.energy - self._force * (x - self._x)
-        else:
-            self.energy = self.energy - force * v * period
-        active = (self.energy < 0.0) & (v != 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            needed = np.where(active, -self.energy / (period * v * v), 0.0)
-        self.alpha = np.minimum(needed, self.max_damping)
-        force = force - self.alpha * v
-        if self.observer == "instantaneous":
-            self.energy = self.energy + self.alpha * v * v * period
-        self._t, self._x, self._force = t, x.copy(), force.copy()
-        return force
+    @property
+    def energy(self) -> np.ndarray:
+        return self._column(_ENERGY)
+
+    @property
+    def alpha(self) -> np.ndarray:
+        return self._column(_ALPHA)

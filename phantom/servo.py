@@ -58,7 +58,6 @@ Examples
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -66,6 +65,8 @@ from typing import Protocol, runtime_checkable
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from phantom import laws
 
 __all__ = [
     "ServoController",
@@ -79,6 +80,7 @@ __all__ = [
     "ServoRecord",
     "ServoLoop",
     "substeps_per_period",
+    "object_ids",
     "SERVO_NUSERDATA",
 ]
 
@@ -116,10 +118,7 @@ def quantise_position(x: ArrayLike, resolution: float) -> NDArray[np.float64]:
     """
     if not (resolution >= 0.0 and math.isfinite(resolution)):
         raise ValueError(f"resolution={resolution!r}: must be finite and >= 0 (0: off)")
-    x = np.asarray(x, dtype=float)
-    if resolution == 0.0:
-        return x.copy()
-    return np.floor(x / resolution) * resolution
+    return np.array(laws.quantise(np.asarray(x, dtype=float), resolution), dtype=float)
 
 
 def backward_difference(x: ArrayLike, period_s: float) -> NDArray[np.float64]:
@@ -133,7 +132,7 @@ def backward_difference(x: ArrayLike, period_s: float) -> NDArray[np.float64]:
     """
     x = np.asarray(x, dtype=float)
     v = np.zeros_like(x)
-    v[1:] = np.diff(x, axis=0) / period_s
+    v[1:] = laws.velocity_estimate(x[1:], x[:-1], 0.0, period_s, 0.0)
     return v
 
 
@@ -164,7 +163,7 @@ def saturate(u: ArrayLike, lower: ArrayLike, upper: ArrayLike) -> NDArray[np.flo
     >>> saturate([-3.0, 0.5, 7.0], -1.0, 2.0).tolist()
     [-1.0, 0.5, 2.0]
     """
-    return np.clip(np.asarray(u, dtype=float), lower, upper)
+    return laws.saturate(np.asarray(u, dtype=float), lower, upper)
 
 
 # --- stateful pieces -----------------------------------------------------------------------
@@ -199,9 +198,10 @@ class VelocityEstimator:
 
     def __call__(self, x: NDArray) -> NDArray:
         x = np.asarray(x, dtype=float)
-        raw = np.zeros_like(x) if self._previous is None else (x - self._previous) / self.period_s
-        previous_v = np.zeros_like(x) if self._velocity is None else self._velocity
-        v = self.alpha * previous_v + (1.0 - self.alpha) * raw
+        if self._previous is None:  # no previous sample: v_0 = 0
+            self._previous, self._velocity = x, np.zeros_like(x)
+        v = laws.velocity_estimate(x, self._previous, self._velocity, self.period_s,
+                                   self.alpha)
         self._previous, self._velocity = x.copy(), v
         return v
 
@@ -228,15 +228,25 @@ class DelayLine:
         self.reset(initial)
 
     def reset(self, initial: ArrayLike = 0.0) -> None:
-        value = np.asarray(initial, dtype=float)
-        self._buffer: deque = deque([value.copy() for _ in range(self.delay_samples)])
+        self._initial = np.asarray(initial, dtype=float).copy()
+        self._ring: NDArray | None = None  # (channels, d), made at the first push
+        self._head = 0
 
     def push(self, u: ArrayLike) -> NDArray:
         u = np.asarray(u, dtype=float)
         if self.delay_samples == 0:
             return u
-        self._buffer.append(u.copy())
-        return self._buffer.popleft()
+        if self._ring is None:
+            shape = np.broadcast_shapes(self._initial.shape, u.shape)
+            self._shape = shape
+            self._ring = np.empty((int(np.prod(shape)), self.delay_samples))
+            self._ring[:] = np.broadcast_to(self._initial, shape).reshape(-1, 1)
+        values = np.broadcast_to(u, self._shape).reshape(-1)
+        out = np.empty(values.size)
+        for j in range(values.size):
+            out[j], head = laws.delay_push(self._ring[j], self._head, values[j])
+        self._head = head
+        return out.reshape(self._shape)
 
 
 @dataclass
@@ -353,7 +363,9 @@ class ServoRecord:
     cause: str = ""
 
 
-def _ids(model, obj, names, what: str) -> list[int]:
+def object_ids(model, obj, names, what: str) -> list[int]:
+    """Ids of the model's joints or actuators (``obj``) named or numbered in ``names``;
+    ``ValueError`` naming the first that does not exist."""
     out = []
     for name in names:
         if isinstance(name, int | np.integer):
@@ -422,14 +434,14 @@ class ServoLoop:
                  force_limits: tuple[ArrayLike, ArrayLike] | None = None):
         self.model = model
         self.substeps = substeps_per_period(period_s, model.opt.timestep)
-        self.joint_ids = _ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints, "joint")
+        self.joint_ids = object_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints, "joint")
         for j in self.joint_ids:
             if int(model.jnt_type[j]) not in (int(mujoco.mjtJoint.mjJNT_SLIDE),
                                               int(mujoco.mjtJoint.mjJNT_HINGE)):
                 raise ValueError(f"joint {joints[self.joint_ids.index(j)]!r}: the servo reads "
                                  f"slide and hinge joints only")
         self.qpos_adr = np.array([model.jnt_qposadr[j] for j in self.joint_ids])
-        self.actuator_ids = np.array(_ids(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuators,
+        self.actuator_ids = np.array(object_ids(model, mujoco.mjtObj.mjOBJ_ACTUATOR, actuators,
                                           "actuator"))
         if force_limits is None:
             limited = model.actuator_ctrllimited[self.actuator_ids].astype(bool)

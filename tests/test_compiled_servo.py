@@ -19,7 +19,7 @@ from experiments.sysid import _excitations
 from humanarm import HillMuscleCallbacks
 from phantom import coupling
 from phantom.compiled_servo import CompiledServo, control_callback
-from phantom.controllers import PassivityController, VirtualSpringDamper, VirtualWall
+from phantom.controllers import VirtualSpringDamper, VirtualWall
 from phantom.servo import ServoLoop
 
 FIELDS = ("time_s", "qpos", "qvel", "position", "measured", "velocity", "command", "applied")
@@ -136,8 +136,8 @@ def test_mujoco_reset_is_reported_as_diverged():
 
 
 @pytest.mark.parametrize("make, match", [
-    (lambda m: CompiledServo(m, PassivityController(VirtualWall(1.0)), joint="x",
-                             actuator="m"), "use ServoLoop"),
+    (lambda m: CompiledServo(m, lambda t, x, v: -x, joint="x", actuator="m"),
+     "use ServoLoop"),
     (lambda m: CompiledServo(mujoco.MjModel.from_xml_string(
         SLIDER.replace('<size nuserdata="2"/>', "").format(integrator="Euler")),
         VirtualWall(1.0), joint="x", actuator="m"), "nuserdata=0"),
@@ -162,7 +162,7 @@ def test_callback_leaves_other_models_alone_and_is_restored():
         data.userdata[:] = (12.0, 7301.0)  # a user's own userdata, not the servo's marker
     mujoco.mj_step(model, plain, nstep=300)
     assert mujoco.get_mjcb_control() is None
-    mujoco.set_mjcb_control(control_callback().ctypes)
+    mujoco.set_mjcb_control(control_callback(VirtualWall(1.0)).ctypes)
     try:
         mujoco.mj_step(model, with_cb, nstep=300)
     finally:
@@ -189,7 +189,7 @@ def test_threads_give_the_serial_results():
         run(k, k)
         serial[k] = records.pop(k)
     threads = [threading.Thread(target=run, args=(k, k)) for k in (1500.0, 4000.0)]
-    mujoco.set_mjcb_control(control_callback().ctypes)  # installed once for both threads
+    mujoco.set_mjcb_control(control_callback(VirtualWall(1.0)).ctypes)  # installed once for both threads
     try:
         for t in threads:
             t.start()
