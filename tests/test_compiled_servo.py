@@ -9,17 +9,20 @@ and the callback's silence for models it does not own.
 
 from __future__ import annotations
 
+import functools
 import threading
 
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
 
 from experiments.sysid import _excitations
 from humanarm import HillMuscleCallbacks
 from phantom import coupling
 from phantom.compiled_servo import CompiledServo, control_callback
-from phantom.controllers import VirtualSpringDamper, VirtualWall
+from phantom.controllers import PassivityController, VirtualSpringDamper, VirtualWall
 from phantom.servo import ServoLoop
 
 FIELDS = ("time_s", "qpos", "qvel", "position", "measured", "velocity", "command", "applied")
@@ -189,7 +192,8 @@ def test_threads_give_the_serial_results():
         run(k, k)
         serial[k] = records.pop(k)
     threads = [threading.Thread(target=run, args=(k, k)) for k in (1500.0, 4000.0)]
-    mujoco.set_mjcb_control(control_callback(VirtualWall(1.0)).ctypes)  # installed once for both threads
+    # installed once for both threads
+    mujoco.set_mjcb_control(control_callback(VirtualWall(1.0)).ctypes)
     try:
         for t in threads:
             t.start()
@@ -217,3 +221,101 @@ def _start(model):
     data = mujoco.MjData(model)
     _displaced(data)
     return data
+
+
+# --- the servo laws over randomised parameters ------------------------------------------------
+
+FALLING = """<mujoco><size nuserdata="2"/>
+<option timestep="{timestep}" integrator="{integrator}" gravity="9.81 0 0"/>
+<worldbody><body><joint name="x" type="slide" axis="1 0 0" damping="0.2"/>
+<geom size="0.01" mass="0.1"/></body></worldbody>
+<actuator><motor name="m" joint="x" ctrlrange="-50 50" ctrllimited="true"/></actuator></mujoco>"""
+
+_LAWS = {
+    "spring": lambda k, b, x0: VirtualSpringDamper(k, b, anchor=x0),
+    "wall": lambda k, b, x0: VirtualWall(k, b, position=x0),
+    "po-wall": lambda k, b, x0: PassivityController(VirtualWall(k, b, position=x0)),
+    "po-wall-instantaneous": lambda k, b, x0: PassivityController(
+        VirtualWall(k, b, position=x0), observer="instantaneous", max_damping=3.0),
+    "po-spring": lambda k, b, x0: PassivityController(VirtualSpringDamper(k, b, anchor=x0),
+                                                      max_damping=5.0),
+}
+
+
+@functools.cache
+def _falling(integrator: str, timestep: float):
+    return mujoco.MjModel.from_xml_string(FALLING.format(integrator=integrator,
+                                                         timestep=timestep))
+
+
+@st.composite
+def servo_cases(draw):
+    """A law and servo drawn so that every mechanism acts: the slider falls (gravity along +x)
+    from a few counts outside onto the law's point at a quantised position, so the encoder
+    reads the wall's surface exactly (``p == 0``) with a non-zero velocity estimate."""
+    law = draw(st.sampled_from(sorted(_LAWS)))
+    resolution = draw(st.sampled_from([0.0, 2.0**-12, 2.0**-10, 1e-4]))
+    counts = draw(st.integers(-40, 40))
+    point = counts * resolution if resolution > 0 else draw(st.floats(-0.01, 0.01))
+    servo = {"delay_samples": draw(st.integers(0, 3)), "encoder_resolution": resolution,
+             "period_s": draw(st.sampled_from([1e-3, 2e-3])),
+             "velocity_cutoff_hz": draw(st.sampled_from([None, 40.0, 150.0]))}
+    if draw(st.booleans()):
+        lower = -draw(st.floats(0.2, 3.0))
+        servo["force_limits"] = (lower, draw(st.floats(0.0, 2.0)))
+    return (law, draw(st.floats(100.0, 4000.0)), draw(st.floats(-0.3, 1.0)), point,
+            draw(st.integers(1, 6)) * max(resolution, 1e-4),
+            draw(st.sampled_from(["implicitfast", "Euler", "RK4"])),
+            draw(st.sampled_from([2e-4, 5e-4])), servo)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(case=servo_cases())
+def test_laws_bit_identical_over_random_parameters(case):
+    """Spring, wall and passivity controller, every servo mechanism at random parameters:
+    the compiled callback's record equals ServoLoop's to the last bit."""
+    law, k, b, point, gap, integrator, timestep, servo = case
+    model = _falling(integrator, timestep)
+
+    def start(data):
+        data.qpos[0] = point - gap + 1e-9
+
+    python, fast = _pair(model, lambda: _LAWS[law](k, b, point), start, duration=0.3, **servo)
+    _assert_same(python, fast)
+    on_surface = (python.measured[:, 0] == point) & (python.velocity[:, 0] != 0.0)
+    if servo["encoder_resolution"] > 0:
+        assert np.any(on_surface), "the encoder never read the surface while moving"
+        event("surface read exactly while moving")
+    if servo["delay_samples"]:
+        event("delayed")
+    if np.any(python.applied != python.command) and not servo["delay_samples"]:
+        event("saturated")
+    if servo["velocity_cutoff_hz"]:
+        event("low-passed")
+    event(f"law {law}")
+
+
+def test_passivity_controller_on_the_phantom_bit_identical():
+    """The Hannaford-Ryu controller around a stiff wall, compiled, on the PHANToM holding a
+    co-contracting wrist: the record of ServoLoop to the last bit."""
+    model = coupling.coupled_model("wrist", pad_stiffness_n_m=200.0, integrator="rk4",
+                                   timestep_s=5e-4)
+    layout = coupling.CoupledLayout.from_model(model)
+    joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
+                              int(model.dof_jntid[layout.yaw_dof]))
+    q0 = float(model.qpos0[layout.yaw_qpos])
+
+    def start(data):
+        coupling.reset_coupled(model, data)
+        for i, u in _excitations(model, 0.7, coupling.LIMB_PREFIX).items():
+            data.ctrl[i] = u
+        data.qpos[layout.yaw_qpos] += 0.01
+
+    def make():
+        return PassivityController(VirtualWall(40.0 / layout.yaw_gear, 0.0, position=q0))
+
+    python, fast = _pair(model, make, start, duration=0.3, muscles=True, joint=joint,
+                         actuator=layout.yaw_actuator, delay_samples=1,
+                         encoder_resolution=2.0**-13)
+    assert python.status == "ok" and np.ptp(python.applied) > 0
+    _assert_same(python, fast)
