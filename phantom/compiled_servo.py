@@ -37,6 +37,7 @@ after an instability warning (``mj_resetData`` zeroes ``userdata``) the servo st
 from __future__ import annotations
 
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -91,12 +92,23 @@ def control_callback(controller: ControlLaw):
         try:
             _CALLBACKS[law] = _build(compilable(law), law_stamp(controller))
         except numba.core.errors.NumbaError as error:
-            reason = next((line.strip() for line in str(error).splitlines()
-                           if line.strip() and not line.startswith(("\x1b", "During"))),
-                          type(error).__name__)
             raise ValueError(f"controller {type(controller).__name__}: numba cannot compile "
-                             f"its law {law.__qualname__}: {reason}") from None
+                             f"its law {law.__qualname__}: {_reason(error)}") from None
     return _CALLBACKS[law]
+
+
+_NOISE = ("Failed in", "No implementation", ">>>", "There are", "- Of which", "Overload in",
+          "With argument", "Rejected as", "TypingError: Failed", "During", "raised from",
+          "<source elided>")
+
+
+def _reason(error) -> str:
+    """The innermost cause in numba's error text, with the law's file and line."""
+    lines = [line.strip() for line in re.sub(r"\x1b\[[0-9;]*m", "", str(error)).splitlines()]
+    lines = [line for line in lines if line and not line.startswith(_NOISE)]
+    reason = next((line for line in lines if not line.startswith("File")), "")
+    where = next((line for line in lines if line.startswith("File")), "")
+    return f"{reason} ({where})" if where else reason or type(error).__name__
 
 
 def _build(law, stamp: int):

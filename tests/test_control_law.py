@@ -1,0 +1,108 @@
+"""The controller-under-test interface: a user's law compiled into the servo's callback and
+run tick by tick in Python give the same record bit for bit; the loader's errors are one line.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from phantom.compiled_servo import CompiledServo, make_servo
+from phantom.control_law import ControlLaw, load_controller
+from phantom.controllers import PassivityController, VirtualWall
+from phantom.servo import ServoLoop
+from tests.test_compiled_servo import _assert_same, _falling, _pair
+
+
+def _start(data):
+    data.qpos[0] = 0.003
+
+
+@pytest.mark.parametrize("integrator", ["implicitfast", "RK4"])
+@pytest.mark.parametrize("servo", [{}, {"delay_samples": 2, "encoder_resolution": 2.0**-12,
+                                        "velocity_cutoff_hz": 100.0,
+                                        "force_limits": (-0.8, 0.6)}],
+                         ids=["plain", "all-mechanisms"])
+def test_user_law_compiled_equals_python(integrator, servo):
+    """A stateful user law (PID with anti-windup and a cubic term) from a user's file."""
+    make = lambda: load_controller("tests.user_controllers:SaturatingPid", kp=400.0,  # noqa: E731
+                                   ki=900.0, kd=0.8, kc=2e6, x_ref=0.001, i_max=2e-4)
+    python, fast = _pair(_falling(integrator, 5e-4), make, _start, duration=0.5, **servo)
+    assert python.status == "ok" and np.ptp(python.command) > 0.1
+    _assert_same(python, fast)
+
+
+def test_compiled_law_state_is_the_python_state():
+    """After a run, the law's state in the compiled buffer equals the Python controller's."""
+    model = _falling("implicitfast", 5e-4)
+    states = []
+    for cls in (ServoLoop, CompiledServo):
+        data = mujoco.MjData(model)
+        _start(data)
+        controller = load_controller("tests.user_controllers:SaturatingPid", kp=300.0,
+                                     ki=500.0, i_max=1e-3)
+        kw = {"joints": ["x"], "actuators": ["m"]} if cls is ServoLoop else {
+            "joint": "x", "actuator": "m"}
+        loop = cls(model, controller, **kw)
+        loop.run(data, 0.2)
+        states.append(controller.state[0] if cls is ServoLoop else loop.law_state)
+    assert states[0][0] != 0.0
+    np.testing.assert_array_equal(states[0], states[1])
+
+
+def test_routes_chosen_by_the_controller():
+    model = _falling("Euler", 5e-4)
+    compiled = make_servo(model, load_controller("tests.user_controllers:SaturatingPid",
+                                                 kp=1.0), joint="x", actuator="m")
+    python = make_servo(model, load_controller("tests.user_controllers:PythonSpring", k=2.0),
+                        joint="x", actuator="m")
+    assert isinstance(compiled, CompiledServo) and isinstance(python, ServoLoop)
+    assert python.run(mujoco.MjData(model), 0.05).status == "ok"
+
+
+@pytest.mark.parametrize("spec, kwargs, match", [
+    ("tests.user_controllers", {}, "expected 'package.module:Name'"),
+    ("tests.no_such_module:X", {}, "no module 'tests.no_such_module'"),
+    ("tests.user_controllers:Missing", {}, "has no 'Missing'"),
+    ("tests.user_controllers:SaturatingPid", {"kp": 1.0, "gain": 2.0},
+     "unexpected keyword argument 'gain'"),
+    ("tests.user_controllers:SaturatingPid", {}, "missing a required argument: 'kp'"),
+    ("tests.user_controllers:NotAController", {}, "has no reset"),
+    ("tests.user_controllers:__all__", {}, "is not a class or function"),
+])
+def test_loader_errors_in_one_line(spec, kwargs, match):
+    with pytest.raises(ValueError, match=match) as info:
+        load_controller(spec, **kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_a_law_numba_cannot_compile_is_one_line():
+    controller = load_controller("tests.user_controllers:NotCompilable")
+    with pytest.raises(ValueError, match="numba cannot compile its law _uses_a_fraction") as info:
+        CompiledServo(_falling("Euler", 5e-4), controller, joint="x", actuator="m")
+    assert "\n" not in str(info.value)
+    # the Python route runs it
+    assert ServoLoop(_falling("Euler", 5e-4), controller, joints=["x"],
+                     actuators=["m"]).run(mujoco.MjData(_falling("Euler", 5e-4)),
+                                          0.01).status == "ok"
+
+
+def test_loader_finds_a_module_in_the_working_folder(tmp_path, monkeypatch):
+    (tmp_path / "my_wall.py").write_text(
+        "from phantom.control_law import ControlLaw\n"
+        "def law(t, x, v, state, params):\n"
+        "    return -params[0] * x if x > 0.0 else 0.0\n"
+        "class Wall(ControlLaw):\n"
+        "    def __init__(self, k):\n"
+        "        super().__init__(law, (k,))\n")
+    monkeypatch.chdir(tmp_path)
+    wall = load_controller("my_wall:Wall", k=1000.0)
+    assert isinstance(wall, ControlLaw)
+    np.testing.assert_array_equal(wall(0.0, [0.002, -0.001], [0.0, 0.0]), [-2.0, 0.0])
+
+
+def test_passivity_controller_wraps_only_a_law():
+    with pytest.raises(ValueError, match="wraps a ControlLaw"):
+        PassivityController(lambda t, x, v: -x)
+    assert isinstance(PassivityController(VirtualWall(1.0)), ControlLaw)

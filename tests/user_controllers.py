@@ -1,0 +1,60 @@
+"""A user's own controllers, as a user would write them in their own file (used by
+``tests/test_control_law.py`` through :func:`phantom.control_law.load_controller`)."""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+from phantom.control_law import ControlLaw
+
+__all__ = ["SaturatingPid", "NotCompilable", "NotAController", "PythonSpring"]
+
+
+def saturating_pid_law(t, x, v, state, params):
+    """PID towards ``x_ref`` with a clamped integral (anti-windup) and a cubic stiffening:
+    ``F = -(kp e + kc e^3 + ki I + kd v)``, ``I' = e`` clamped to ``[-i_max, i_max]``;
+    ``state = (I, t_previous, started)``."""
+    kp, ki, kd, kc, x_ref, i_max = params[0], params[1], params[2], params[3], params[4], \
+        params[5]
+    e = x - x_ref
+    if state[2] != 0.0:
+        state[0] = min(max(state[0] + e * (t - state[1]), -i_max), i_max)
+    state[1], state[2] = t, 1.0
+    return -(kp * e + kc * e * e * e + ki * state[0] + kd * v)
+
+
+class SaturatingPid(ControlLaw):
+    """The law above, with its parameters as keyword arguments."""
+
+    def __init__(self, kp: float, ki: float = 0.0, kd: float = 0.0, kc: float = 0.0,
+                 x_ref: float = 0.0, i_max: float = math.inf):
+        super().__init__(saturating_pid_law, (kp, ki, kd, kc, x_ref, i_max), (0.0, 0.0, 0.0))
+
+
+def _uses_a_fraction(t, x, v, state, params):
+    return -float(Fraction(params[0]) * Fraction(x))
+
+
+class NotCompilable(ControlLaw):
+    """A law numba cannot compile (Python's exact fractions)."""
+
+    def __init__(self, k: float = 1.0):
+        super().__init__(_uses_a_fraction, (k,))
+
+
+class NotAController:
+    """Neither ``reset`` nor ``__call__``."""
+
+
+class PythonSpring:
+    """Any Python object with reset() and __call__: the ServoLoop route."""
+
+    def __init__(self, k: float):
+        self.k = k
+
+    def reset(self):
+        pass
+
+    def __call__(self, t, x, v):
+        return -self.k * x
