@@ -9,9 +9,9 @@ that installs them for a block of stepping and puts back whatever was installed 
         mujoco.mj_step(model, data)
 
 Two backends compute the same law: ``"compiled"`` (the default) installs the numba ``cfunc``
-callbacks of :mod:`humanarm.compiled`, built from this module's Python law and bit-identical to
-it (an RK4 step of the elbow with its two muscles: 5.9 us, 1.04x MuJoCo's native muscle, against
-84 us with the Python callbacks; ``bench/bench.py``);
+callbacks of :mod:`humanarm.compiled`, built from the same source as the Python functions below
+(the laws and the glue of :mod:`humanarm.muscle`) and bit-identical to them (speed:
+``bench/bench.py``);
 ``"python"`` installs the functions below, the readable reference. The compiled callbacks
 cannot chain to a *Python* callback installed before them, so when one is, the block falls
 back to the Python backend (``HillMuscleCallbacks.backend`` tells which one is active).

@@ -4,7 +4,7 @@ The Python callbacks of :mod:`humanarm.callbacks` cost a trip through the interp
 muscle per call, several times a step under RK4. This module compiles *the same source* (the
 scalar laws of :mod:`humanarm.hill`, :mod:`humanarm.tendon`, :mod:`humanarm.dynamics` and
 :mod:`humanarm.muscle`, down to the callbacks' glue ``muscle_excitation``,
-``muscle_act_dot_into``, ``muscle_gain`` and ``testbed_muscle_row``, registered with
+``muscle_act_dot_into``, ``muscle_gain`` and ``is_testbed_muscle_row``, registered with
 :func:`numba.extending.register_jitable`, so they stay plain Python when called from Python)
 into two C functions with MuJoCo's ``mjfAct`` signature, ``mjtNum f(const mjModel* m, const
 mjData* d, int id)``, installed with ``mujoco.set_mjcb_act_dyn`` / ``set_mjcb_act_gain``. What
@@ -79,7 +79,7 @@ def _register_laws() -> None:
                         "activation_exact_step")),
             (muscle, ("muscle_force", "_contractile_length", "muscle_act_dot",
                       "muscle_act_exact", "_clip", "_hill_gain", "srs_contractile_length",
-                      "muscle_gain_state", "muscle_act_dot_state", "testbed_muscle_row",
+                      "muscle_gain_state", "muscle_act_dot_state", "is_testbed_muscle_row",
                       "muscle_excitation", "muscle_act_dot_into", "muscle_gain"))):
         for name in names:
             register_jitable(getattr(module, name))
@@ -106,7 +106,7 @@ if numba is not None:
 
     @numba.njit(inline="always")
     def _is_muscle(o, m, i, gainprm, dynprm):
-        return muscle.testbed_muscle_row(
+        return muscle.is_testbed_muscle_row(
             read_array(m, o[_DYNTYPE], i + 1, np.int32)[i],
             read_array(m, o[_GAINTYPE], i + 1, np.int32)[i], gainprm, dynprm,
             read_array(m, o[_ACTNUM], i + 1, np.int32)[i],

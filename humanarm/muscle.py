@@ -139,7 +139,7 @@ __all__ = [
     "srs_contractile_length",
     "muscle_force_state",
     "muscle_act_dot_state",
-    "testbed_muscle_row",
+    "is_testbed_muscle_row",
     "muscle_excitation",
     "muscle_act_dot_into",
     "muscle_gain",
@@ -455,7 +455,7 @@ _DYN_USER = int(mujoco.mjtDyn.mjDYN_USER)
 _GAIN_USER = int(mujoco.mjtGain.mjGAIN_USER)
 
 
-def testbed_muscle_row(dyntype: int, gaintype: int, gainprm, dynprm, actnum: int,
+def is_testbed_muscle_row(dyntype: int, gaintype: int, gainprm, dynprm, actnum: int,
                        nuser: int) -> bool:
     """:func:`is_testbed_muscle` on one actuator's values (jitable: the compiled callbacks
     call it on values read from the raw struct)."""
@@ -475,7 +475,7 @@ def is_testbed_muscle(model, actuator_id: int) -> bool:
     the mechanisms its parameters switch on and, with reflexes, room for their ``user`` gains.
     """
     i = actuator_id
-    return bool(testbed_muscle_row(int(model.actuator_dyntype[i]),
+    return bool(is_testbed_muscle_row(int(model.actuator_dyntype[i]),
                                    int(model.actuator_gaintype[i]), model.actuator_gainprm[i],
                                    model.actuator_dynprm[i], int(model.actuator_actnum[i]),
                                    int(model.nuser_actuator)))

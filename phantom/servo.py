@@ -4,26 +4,28 @@ A haptic device's controller does not see the continuous motion: every ``period_
 default) it reads the encoder, estimates the velocity, computes a force, and the amplifier holds
 that force until the next tick (zero-order hold), possibly after a computation delay of whole
 samples. That sampling is what makes a stiff virtual wall active and, past a critical stiffness,
-unstable (DESIGN.md section 5; :mod:`experiments.sampled_theory` is the exact linear theory of
-this loop). One tick ``k`` at ``t_k = t_0 + k T``::
+unstable (Colgate and Schenkel 1997; docs/design.md, "the servo loop"). One tick ``k`` at
+``t_k = t_0 + k T``::
 
-    x_k   = quantise(q(t_k), D)                       encoder, resolution D (0: off)
+    x_k   = floor(q(t_k) / D) D                       encoder, resolution D (0: off)
     r_k   = (x_k - x_{k-1}) / T                       backward difference (r_0 = 0)
     v_k   = a v_{k-1} + (1 - a) r_k,  a = exp(-2 pi f_c T)   optional first-order low-pass
     c_k   = controller(t_k, x_k, v_k)
     u_k   = clip(c_{k-d}, lo, hi)                     d samples of delay, motor saturation
     ctrl  = u_k  held over [t_k, t_{k+1})             zero-order hold
 
-The pieces are small and pure where the physics allows: :func:`quantise_position`,
-:func:`backward_difference`, :func:`low_pass_coefficient`, :func:`saturate`, the stateful
-:class:`VelocityEstimator` and :class:`DelayLine`, and :class:`DiscreteServo`, which runs the
-sequence above on numbers and knows nothing of MuJoCo (so its output can be checked against
-hand-computed sequences). :class:`ServoLoop` binds a :class:`DiscreteServo` to any MuJoCo model:
-positions from named joints, forces to named actuators (``data.ctrl``), split like dm_control's
-``composer`` into a control timestep (the servo period) and a physics timestep
-(``model.opt.timestep``, which must divide the period); :meth:`ServoLoop.before_substep` is the
-hook to call before every physics step, and :meth:`ServoLoop.run` the fast path that ticks and
-then takes the period's physics steps in one ``mj_step(..., nstep)`` call.
+Each line's law is written once in :mod:`phantom.laws` (jitable), and called here from Python
+and by the compiled callback of :mod:`phantom.compiled_servo`. This module wraps them for
+arrays of joints: :func:`quantise_position`, :func:`backward_difference`,
+:func:`low_pass_coefficient`, :func:`saturate`, the stateful :class:`VelocityEstimator` and
+:class:`DelayLine`, and :class:`DiscreteServo`, which runs the sequence above on numbers and
+knows nothing of MuJoCo (so its output can be checked against hand-computed sequences).
+:class:`ServoLoop` binds a :class:`DiscreteServo` to any MuJoCo model: positions from named
+joints, forces to named actuators (``data.ctrl``), split like dm_control's ``composer`` into a
+control timestep (the servo period) and a physics timestep (``model.opt.timestep``, which must
+divide the period); :meth:`ServoLoop.before_substep` is the hook to call before every physics
+step, and :meth:`ServoLoop.run` the fast path that ticks and then takes the period's physics
+steps in one ``mj_step(..., nstep)`` call.
 
 The controller protocol
 -----------------------
@@ -32,15 +34,16 @@ A controller is any object with::
     reset() -> None
         Forget all state (called by ServoLoop.reset / DiscreteServo.reset).
     __call__(t, position, velocity) -> force
-        t         tick time (s), float
+        t         tick time t_0 + k T (s), float
         position  measured (quantised) positions, float array of shape (n_joints,), in the
                   joints' units (m for slide joints, rad for hinges)
         velocity  estimated velocities, the same shape (m/s or rad/s)
         force     the actuator commands, array-like broadcastable to (n_actuators,), in the
                   actuators' ctrl units (N for a gear-1 motor on a slide joint)
 
-called exactly once per tick, in time order. :mod:`phantom.controllers` has the virtual wall,
-a spring-damper and the Hannaford-Ryu passivity controller; a minimal user controller::
+called exactly once per tick, in time order. A :class:`phantom.control_law.ControlLaw` is such
+a controller whose law numba can also compile into the servo's callback; the built-in ones are
+in :mod:`phantom.controllers`. A minimal Python-only controller::
 
     class Spring:
         def __init__(self, k): self.k = k
