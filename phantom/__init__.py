@@ -6,10 +6,15 @@
 - :mod:`phantom.device`: the MJCF model (``models/phantom_premium_1_5``) loaded through
   ``mujoco.MjSpec`` with parameter overrides, and the pose helpers.
 - :mod:`phantom.coupling`: one scene of the device and a splinted limb, through a pad.
+- :mod:`phantom.laws`: the servo tick's laws (encoder quantisation, velocity estimate, delay
+  line, saturation), written once for the Python and the compiled servo.
 - :mod:`phantom.servo`: the sampled-data servo loop (encoder quantisation, velocity estimate,
   computation delay, saturation, zero-order hold) over a finer physics step.
+- :mod:`phantom.compiled_servo`: the same servo as MuJoCo's compiled control callback.
+- :mod:`phantom.control_law`: the controller-under-test interface (:class:`ControlLaw`,
+  :func:`load_controller`).
 - :mod:`phantom.controllers`: virtual spring-damper, unilateral virtual wall, and the
-  Hannaford-Ryu passivity observer/controller around either.
+  Hannaford-Ryu passivity observer/controller around either, as control laws.
 """
 
 from phantom.device import (

@@ -15,7 +15,8 @@ Scope: one joint and one actuator (the 1-DOF wall and the PHANToM's base joint, 
 the experiments close the loop on), and any :class:`~phantom.control_law.ControlLaw` (the
 built-in spring, wall and passivity controller, or a user's). Any other controller runs in
 ``ServoLoop`` (:func:`make_servo` chooses). Each law gets its own callback, compiled on first
-use and cached on disk. Every integrator: Euler, implicit and implicitfast call the control
+use and cached on disk; MuJoCo has one control callback per process, so the threads of one
+process run one law at a time. Every integrator: Euler, implicit and implicitfast call the control
 callback once a step, RK4 at each of its four stages; the servo counts the calls and ticks on
 the first call of a tick's first step, so the command is held over all stages. Only
 :meth:`CompiledServo.run` must step the data while the callback is installed (an extra
@@ -315,10 +316,10 @@ class CompiledServo:
         if isinstance(record_every, bool) or int(record_every) != record_every \
                 or record_every < 1:
             raise ValueError(f"record_every={record_every!r}: must be a whole number >= 1")
-        own = [cb.ctypes for cb in _CALLBACKS.values()]
-        if mujoco.get_mjcb_control() not in (None, *own):
-            raise RuntimeError("another mjcb_control is installed; the compiled servo cannot "
-                               "chain to it")
+        if mujoco.get_mjcb_control() not in (None, self.callback.ctypes):
+            raise RuntimeError("another mjcb_control is installed (a user's, or another law's "
+                               "compiled servo: threads of one process must run one law); the "
+                               "compiled servo cannot chain to it")
         if reset:
             self.reset(data, initial_command)
         n = int(round(duration_s / self.period_s))

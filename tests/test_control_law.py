@@ -106,3 +106,18 @@ def test_passivity_controller_wraps_only_a_law():
     with pytest.raises(ValueError, match="wraps a ControlLaw"):
         PassivityController(lambda t, x, v: -x)
     assert isinstance(PassivityController(VirtualWall(1.0)), ControlLaw)
+
+
+def test_another_laws_callback_installed_is_refused():
+    """One control callback per process: a servo does not run over another law's."""
+    from phantom.compiled_servo import control_callback
+    from phantom.controllers import VirtualSpringDamper
+
+    model = _falling("Euler", 5e-4)
+    servo = CompiledServo(model, VirtualWall(1.0), joint="x", actuator="m")
+    mujoco.set_mjcb_control(control_callback(VirtualSpringDamper(1.0)).ctypes)
+    try:
+        with pytest.raises(RuntimeError, match="threads of one process must run one law"):
+            servo.run(mujoco.MjData(model), 0.01)
+    finally:
+        mujoco.set_mjcb_control(None)
