@@ -307,7 +307,7 @@ def test_passivity_controller_on_the_phantom_bit_identical():
 
     def start(data):
         coupling.reset_coupled(model, data)
-        for i, u in _excitations(model, 0.7, coupling.LIMB_PREFIX).items():
+        for i, u in excitations(model, 0.7, coupling.LIMB_PREFIX).items():
             data.ctrl[i] = u
         data.qpos[layout.yaw_qpos] += 0.01
 
