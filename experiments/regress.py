@@ -16,11 +16,11 @@ value too, for the reader.
 Tolerances: the co-contraction onset is found by bisection to a bracket of 0.01 (in practice
 1/160 = 0.00625 with 11 coarse points), so two honest runs can differ by one bracket: 0.01;
 ``k_crit_sim`` by bisection to 0.2 % relative, so 0.5 %. Against the theory: the simulated
-verdict counts a decay slower than ``growth_tolerance`` over the window as sustained, which
-moves the simulated onset below the theory's by ``ln(1 + growth_tolerance) / N / (d rho / d
-level)`` (``N`` ticks in the verdict window, ``d rho / d level`` the slope of the spectral
-radius at the onset): at most 0.004 in the scenarios here (the finger behind the pad, where the
-radius is flattest, 1.2e-3 per unit level), plus one bracket each side, so 0.015; the 1-DOF
+verdict counts a decay slower than ``growth_rate_tolerance_per_s`` (``r``) as sustained, which
+moves the simulated onset below the theory's by ``r T / (d rho / d level)`` (``T`` the servo
+period, ``d rho / d level`` the slope of the spectral radius at the onset): at most 0.001 in
+the scenarios here (the finger behind the pad, where the radius is flattest, 1.2e-3 per unit
+level), plus one bracket each side, so 0.015; the 1-DOF
 wall's ``k_crit_sim`` agrees with ``k_crit_theory`` within 2 % (issue 4's criterion).
 
 The onset scenarios (``experiments.studies.onset``, spring on ``q1``, 1 kHz, one sample of delay,
@@ -29,7 +29,7 @@ RK4 at 1 ms: converged, see ``experiments.studies.onset``) and why co-contractio
 
 ``onset-wrist-spring-pad``
     the wrist behind a 200 N/m pad, K = 17: the stiffened wrist acts as ground behind the pad
-    and hides its damping (DESIGN.md section 5); 18.1, up to 25.6 at level 0.5, then a second
+    and hides its damping (docs/design.md section 5); 18.1, up to 25.6 at level 0.5, then a second
     mode at 16.4 (level 0.6) falling to 14.8.
 ``onset-finger-spring-pad``
     the finger behind the same pad, K = 21: the same route; the finger's stiffness at the
@@ -53,15 +53,17 @@ the critical K stays at 17.8 N m/rad from relaxed to full co-contraction.
 from __future__ import annotations
 
 import json
+import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from experiments.framework.config import build_config
+from experiments.framework.errors import BadInput
 from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
 
-__all__ = ["Scenario", "SCENARIOS", "BASELINES", "regress"]
+__all__ = ["Scenario", "SCENARIOS", "BASELINES", "BaselineError", "load_baseline", "regress"]
 
 BASELINES = Path(__file__).parent / "baselines"
 
@@ -175,6 +177,39 @@ def _compare(scenario: Scenario, new, baseline, path: Path) -> str:
                     f" ({path})")
 
 
+class BaselineError(BadInput):
+    """A baseline file that cannot be used (one line naming the file and the key)."""
+
+
+def load_baseline(path: Path) -> dict:
+    """The baseline record in ``path``, checked: a JSON object whose ``"value"`` is a finite
+    number or ``null`` (no onset).
+
+    Raises
+    ------
+    BaselineError
+        Truncated, binary or not JSON, not an object, ``"value"`` missing or not a number.
+    """
+    try:
+        record = json.loads(path.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError:
+        raise BaselineError(f"baseline {path}: not text (binary file)") from None
+    except json.JSONDecodeError as exc:
+        raise BaselineError(f"baseline {path}: not valid JSON ({exc.msg} at line "
+                            f"{exc.lineno})") from None
+    if not isinstance(record, dict):
+        raise BaselineError(f"baseline {path}: a JSON {type(record).__name__}, not an object "
+                            "with key 'value'")
+    if "value" not in record:
+        raise BaselineError(f"baseline {path}: key 'value' missing")
+    value = record["value"]
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)
+                              or not math.isfinite(value)):
+        raise BaselineError(f"baseline {path}: key 'value' is {value!r}, must be a number or "
+                            "null")
+    return record
+
+
 def regress(*, update: bool = False, names: list[str] | None = None,
             baselines: Path = BASELINES, log=print) -> int:
     """Run the scenarios; 0 when every one is within tolerance of its baseline (or ``update``)
@@ -190,6 +225,11 @@ def regress(*, update: bool = False, names: list[str] | None = None,
     if unknown:
         raise KeyError(f"unknown scenario {sorted(unknown)[0]!r}; allowed: "
                        f"{', '.join(s.name for s in SCENARIOS)}")
+    if not update:  # a bad baseline is found before the runs, not after them
+        for scenario in chosen:
+            path = baselines / f"{scenario.name}.json"
+            if path.is_file():
+                load_baseline(path)
     failures = []
     for scenario in chosen:
         summary = _run(scenario)
@@ -215,7 +255,7 @@ def regress(*, update: bool = False, names: list[str] | None = None,
             problems.append(f"{scenario.name}: no baseline at {path} (run testbed regress "
                             "--update)")
         else:
-            problems.append(_compare(scenario, new, json.loads(path.read_text()), path))
+            problems.append(_compare(scenario, new, load_baseline(path), path))
         problems = [m for m in problems if m]
         failures += problems
         if not problems and not update:

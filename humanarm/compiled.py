@@ -9,7 +9,7 @@ scalar laws of :mod:`humanarm.hill`, :mod:`humanarm.tendon`, :mod:`humanarm.dyna
 into two C functions with MuJoCo's ``mjfAct`` signature, ``mjtNum f(const mjModel* m, const
 mjData* d, int id)``, installed with ``mujoco.set_mjcb_act_dyn`` / ``set_mjcb_act_gain``. What
 is left here is reading the values from the raw structs; the Python callbacks read the same
-values through the bindings. ``tests/test_compiled.py`` steps every muscle layout with both
+values through the bindings. ``tests/humanarm/test_compiled.py`` steps every muscle layout with both
 and requires bit-identical trajectories.
 
 A compiled callback reads every parameter from the compiled model, so one pair of C functions
@@ -72,7 +72,7 @@ _LAW_MODULES = ("hill", "tendon", "dynamics", "muscle")
 def _register_laws() -> None:
     """Make the reference's scalar laws callable from numba code (they stay plain Python)."""
     for module, names in (
-            (hill, ("hill_factor",)),
+            (hill, ("hill_factor", "force_length_factor")),
             (tendon, ("tendon_stretch_scalar",)),
             (dynamics, ("filter_derivative", "filter_velocity", "filter_exact_step",
                         "activation_time_constant", "activation_derivative",
@@ -80,7 +80,8 @@ def _register_laws() -> None:
             (muscle, ("muscle_force", "_contractile_length", "muscle_act_dot",
                       "muscle_act_exact", "_clip", "_hill_gain", "srs_contractile_length",
                       "muscle_gain_state", "muscle_act_dot_state", "is_testbed_muscle_row",
-                      "muscle_excitation", "muscle_act_dot_into", "muscle_gain"))):
+                      "muscle_excitation", "muscle_act_dot_into", "muscle_gain",
+                      "fl_contractile_length", "uses_state_law"))):
         for name in names:
             register_jitable(getattr(module, name))
 

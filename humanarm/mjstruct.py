@@ -7,8 +7,8 @@ it needs the field's byte offset inside the struct. :func:`struct_offsets` takes
 C headers the installed MuJoCo wheel ships (``mujoco/include/mujoco/mjmodel.h`` and
 ``mjdata.h``): the struct definitions are parsed into :mod:`ctypes` structures, which lay the
 fields out by the platform's C rules, the same rules the compiler of the MuJoCo library
-followed. ``tests/test_compiled.py`` checks every offset against the bindings' own arrays and
-scalars.
+followed. ``tests/humanarm/test_compiled.py`` checks every offset against the bindings' own
+arrays and scalars.
 
 The jitable readers :func:`as_pointer`, :func:`read_scalar` and :func:`read_array` turn an
 address (a 64-bit integer, as the callbacks receive their pointers) plus an offset into a value

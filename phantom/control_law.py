@@ -13,7 +13,7 @@ place; it starts as ``initial_state`` at every reset), ``params`` its float64 pa
 vector. The same function then runs both ways: called from Python for each joint at each tick
 of a ``ServoLoop`` (a ``ControlLaw`` is an ordinary controller), or compiled by
 :class:`phantom.compiled_servo.CompiledServo` into the servo's ``mjcb_control`` callback, with
-no Python per tick. The two give bit-identical trajectories (``tests/test_control_law.py``).
+no Python per tick. The two give bit-identical trajectories (``tests/phantom/test_control_law.py``).
 
 A user's controller, in its own file::
 

@@ -14,7 +14,7 @@ integrated by ``scipy.integrate.solve_ivp`` at tight tolerance piece by piece be
 the protocol's breakpoints, so the corners of the torque ramp and the co-contraction steps never
 fall inside a step. This is the testbed's independent check of MuJoCo's integration, transmission
 and callback plumbing; the muscle law itself is checked against the seed's equations in
-``tests/test_hill.py``.
+``tests/humanarm/test_hill.py``.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def elbow_rhs(preset: ElbowPreset, protocol: ElbowProtocol):
     p = preset.muscle.dynprm().tolist()
     r, inertia = preset.moment_arm_m, preset.inertia_kg_m2
     kp, bp = preset.stiffness_nm_rad, preset.damping_nms_rad
-    if preset.muscle.actdim != MUSCLE_ACTDIM:
+    if preset.muscle.actdim != MUSCLE_ACTDIM or preset.muscle.force_length:
         return _elbow_rhs_state(preset, protocol)
 
     def rhs(t, y, u):

@@ -6,7 +6,11 @@ configured tendon law, eccentric reading, integrator and timestep, applies the s
 
 ``effective_stiffness_nm_rad``
     least-squares slope of applied torque against elbow angle over the phase after ``settle_s``
-    (the "gradient of the position" the seed reads off Fig 3);
+    (the "gradient of the position" the seed reads off Fig 3). A dynamic stiffness, not a
+    static one: without a force-length relation (``HillMuscle.force_length``, off in the
+    seed's configuration) the isometric force does not depend on length and the static
+    stiffness is KP at every co-contraction; the slope sees the Hill damper (behind the
+    velocity filter) in series with the tendon at the ramp's frequency (1/6 Hz by default);
 ``peak_excursion_rad``
     largest ``|angle|`` in the phase;
 ``limit_cycle``
@@ -35,7 +39,8 @@ import numpy as np
 
 from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.analysis.protocols import ElbowProtocol
-from experiments.framework.config import param
+from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.headline import Row, status_with
 from experiments.framework.trace import Trace
 from experiments.references.elbow_linear import linear_stability
 from experiments.scenes.runner import simulate, step_times
@@ -46,7 +51,7 @@ from humanarm.muscle import HillMuscle, muscle_act_layout, muscle_force_state
 from humanarm.tendon import TENDON_LAWS, quartic_k_matching, tendon_stretch
 
 __all__ = ["ElbowCocontractionConfig", "ElbowRun", "simulate_elbow", "analyse_phases",
-           "run_elbow_cocontraction"]
+           "run_elbow_cocontraction", "headline"]
 
 _VERDICT_RANK = {"unknown": -1, "stable": 0, "limit_cycle": 1, "diverged": 2}
 
@@ -96,8 +101,8 @@ class ElbowCocontractionConfig:
                                    "limit-cycle analysis", unit="s", ge=0)
     lc_edge_s: float = param(0.25, "end of the record left out after high-pass filtering",
                              unit="s", ge=0)
-    lc_growth_tolerance: float = param(0.1, "relative amplitude change over a piece still "
-                                       "counted as sustained", gt=0, lt=1)
+    lc_rate_tolerance_per_s: float = param(0.05, "largest |growth rate| of an oscillation "
+                                           "still counted as sustained", unit="1/s", gt=0)
     lc_min_angle_rad: float = param(1e-4, "smallest angle oscillation counted as a limit cycle",
                                     unit="rad", gt=0)
     lc_min_force_n: float = param(10.0, "smallest muscle-force oscillation counted (forced "
@@ -109,12 +114,56 @@ class ElbowCocontractionConfig:
     def __post_init__(self):
         if self.model_file is not None:
             check_elbow_file(self.model_file)
+            try:  # MuJoCo's own checks (masses, inertias, actuator types) before any run
+                self.model()
+            except ValueError as exc:
+                first = " ".join(str(exc).split()) or type(exc).__name__
+                raise ValueError(f"model_file={self.model_file}: MuJoCo cannot compile it with "
+                                 f"this config ({first})") from None
         if self.act_update == "exact" and self.integrator == "rk4":
             raise ValueError("act_update=exact: needs integrator euler, implicit or "
                              "implicitfast (MuJoCo's rk4 integrates act itself)")
         if self.settle_s >= self.phase_duration_s:
             raise ValueError(f"settle_s={self.settle_s}: must be < phase_duration_s="
                              f"{self.phase_duration_s}")
+        steps = self.phase_duration_s / self.timestep_s
+        if not steps >= 16:
+            raise ValueError(f"phase_duration_s={self.phase_duration_s}: must hold at least 16 "
+                             f"steps of timestep_s={self.timestep_s}")
+        if not self.ramp_period_s >= 4 * self.timestep_s:
+            raise ValueError(f"ramp_period_s={self.ramp_period_s}: must be at least 4 "
+                             f"timesteps ({4 * self.timestep_s:g} s)")
+        rate = self.recorded_rate_hz
+        if rate * (self.phase_duration_s - self.settle_s) < 16:
+            raise ValueError(f"sample_rate_hz={self.sample_rate_hz}: records {rate:.3g} "
+                             f"samples/s, fewer than 16 in the analysed part of a phase")
+        if not self.highpass_hz < 0.5 * rate:
+            raise ValueError(f"highpass_hz={self.highpass_hz}: must be below the Nyquist "
+                             f"frequency {0.5 * rate:g} Hz of the recorded trace")
+
+    @property
+    def record_every(self) -> int:
+        """Physics steps per recorded sample: ``sample_rate_hz`` rounded to the step grid."""
+        every = 1.0 / (self.sample_rate_hz * self.timestep_s)
+        return max(1, int(round(every))) if every < 2**62 else 2**62
+
+    @property
+    def recorded_rate_hz(self) -> float:
+        """The rate the trace is recorded at: ``1 / (record_every h)``, at most ``1 / h``."""
+        return 1.0 / (self.record_every * self.timestep_s)
+
+    def sizes(self) -> list[Size]:
+        """Steps, samples, corners, scene frames and memory of the run (:func:`check_sizes`)."""
+        keys = ("phase_duration_s", "timestep_s")
+        phases = len(self.cocontraction)
+        steps = phases * self.phase_duration_s / self.timestep_s
+        duration = phases * self.phase_duration_s
+        return [*run_sizes(steps, steps / self.record_every, 1, keys,
+                           point_keys=("cocontraction",)),
+                Size("samples", 2 * duration / self.ramp_period_s,
+                     ("phase_duration_s", "ramp_period_s"), "torque-ramp corners"),
+                Size("samples", duration * self.scene_rate_hz,
+                     ("phase_duration_s", "scene_rate_hz"), "3D scene frames")]
 
     @property
     def tendon_k(self) -> float:
@@ -179,7 +228,7 @@ def simulate_elbow(config: ElbowCocontractionConfig, *, progress: str | None = N
     t_mid = step_times(model, protocol.duration_s) + 0.5 * h
     u = protocol.excitation(t_mid)
     controls = np.column_stack([protocol.torque(t_mid), u, u])
-    record_every = max(1, int(round(1.0 / (config.sample_rate_hz * h))))
+    record_every = config.record_every
     start = time.perf_counter()
     rec = simulate(model, controls, record_every=record_every, progress=progress)
     wall = time.perf_counter() - start
@@ -209,7 +258,7 @@ def elbow_trace(preset: ElbowPreset, rec, model=None) -> Trace:
         layout = muscle_act_layout(model, name)
         w1, w2, a = (rec.act[:, layout[k]] for k in ("w1", "w2", "activation"))
         v = pole * (w1 - w2)
-        if m.actdim == 3:
+        if m.actdim == 3 and not m.force_length:
             force = m.max_force_n * a * hill_force_factor(v, m.vmax_m_s, m.hill_af,
                                                           m.eccentric_p, m.eccentric)
         else:
@@ -244,7 +293,7 @@ def _analysis_pieces(config: ElbowCocontractionConfig, start: float, stop: float
     for k, (a, b) in enumerate(zip(edges[:-1], edges[1:], strict=True)):
         a = max(a + (config.corner_settle_s if k > 0 else 0.0), config.lc_edge_s)
         b = min(b, record_end - config.lc_edge_s)
-        if (b - a) * config.sample_rate_hz >= 16:
+        if (b - a) * config.recorded_rate_hz >= 16:
             pieces.append((a, b))
     return pieces
 
@@ -260,7 +309,7 @@ def _detect(config, trace: Trace, channel: str, pieces, min_amplitude, unit):
         v = detect_limit_cycle(trace.time_s, trace[channel], window=window,
                                min_amplitude=min_amplitude, highpass_hz=config.highpass_hz,
                                edge_s=config.lc_edge_s,
-                               growth_tolerance=config.lc_growth_tolerance, unit=unit)
+                               rate_tolerance_per_s=config.lc_rate_tolerance_per_s, unit=unit)
         saturated = best is not None and best[1].status == "diverged" \
             and v.status == "limit_cycle"
         key = (_VERDICT_RANK[v.status], v.amplitude if np.isfinite(v.amplitude) else np.inf)
@@ -319,7 +368,8 @@ def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
     plots.elbow_figure(run, phases, folder / "elbow.png")
     log_elbow_recording(run, folder / "recording.rrd", spawn=spawn)
     summary = {
-        "status": run.status,
+        "status": run.status if run.diverged_at_s is not None else status_with(
+            "ok", (p["verdict"] for p in phases), "phases"),
         "tendon": config.tendon,
         "eccentric": config.eccentric,
         "integrator": config.integrator,
@@ -332,6 +382,25 @@ def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
     if run.status == "diverged":
         summary.update(diverged_at_s=run.diverged_at_s, cause=run.cause)
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Per phase: its verdict, the effective stiffness, the peak angle and any limit cycle."""
+    rows: list[Row] = [("tendon, integrator", f"{summary['tendon']}, {summary['integrator']} "
+                        f"at {summary['timestep_s'] * 1e3:g} ms", "")]
+    for k, p in enumerate(summary["phases"], 1):
+        name = f"phase {k} (co-contraction {p['cocontraction']:g})"
+        rows.append((f"{name}: verdict", p["verdict"], ""))
+        rows.append((f"{name}: effective stiffness", p.get("effective_stiffness_nm_rad"),
+                     "N m/rad"))
+        rows.append((f"{name}: peak |angle|", p.get("peak_excursion_rad"), "rad"))
+        lc = next((c for c in (p.get("limit_cycle") or {}).values()
+                   if c["status"] == "limit_cycle"), None)
+        if p["verdict"] == "limit_cycle" and lc is not None:
+            rows.append((f"{name}: limit cycle", lc["frequency_hz"], "Hz"))
+    if summary.get("diverged_at_s") is not None:
+        rows.append(("simulation diverged at", summary["diverged_at_s"], "s"))
+    return rows
 
 
 ELBOW_GROUPS = {

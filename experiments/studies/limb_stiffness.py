@@ -40,7 +40,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.framework.config import param
+from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.headline import Row, status_with
 from experiments.framework.trace import Trace
 from experiments.references.limb import fit_impedance, frequency_response, limb_equations
 from experiments.scenes.runner import simulate
@@ -58,21 +59,21 @@ from humanarm.limbs import (
 from humanarm.muscle import muscle_act_layout
 
 __all__ = ["LimbStiffnessConfig", "BAND_DEFAULTS", "LITERATURE", "parse_mechanisms",
-           "identify_limb", "run_limb_stiffness", "stiffness_table"]
+           "identify_limb", "run_limb_stiffness", "stiffness_table", "headline"]
 
 #: Per limb: (band_hz, period_s) used when the config leaves them ``auto``.
 BAND_DEFAULTS = {"elbow": ((0.5, 6.0), 4.0), "wrist": ((1.0, 20.0), 2.0),
                  "finger": ((2.0, 50.0), 1.0)}
 
-#: Published ranges the presets aim at (DESIGN.md 3.2; *recollection* where marked there).
+#: Published ranges the presets aim at (docs/design.md 3.2; *recollection* where marked there).
 LITERATURE = {
     "wrist": {"relaxed_stiffness_nm_rad": (0.5, 1.5), "cocontracted_stiffness_nm_rad": (3.0, 20.0),
               "inertia_kg_m2": (2.5e-3, 4e-3),
-              "source": "DESIGN.md 3.2 (recollection): relaxed 0.5-1.5, co-contracted several "
+              "source": "docs/design.md 3.2 (recollection): relaxed 0.5-1.5, co-contracted several "
                         "to about 20 N m/rad; passive cadaver wrists 8.6-23 N m/rad"},
     "finger": {"tip_stiffness_n_m": (255.0, 1230.0), "tip_damping_ns_m": (4.0, 7.4),
                "tip_mass_kg": (3.5e-3, 8.7e-3),
-               "source": "Hajian and Howe 1997 (recollection, DESIGN.md 3.2): stiffness and "
+               "source": "Hajian and Howe 1997 (recollection, docs/design.md 3.2): stiffness and "
                          "damping rising about linearly with force"},
     "elbow": {"relaxed_stiffness_nm_rad": (0.5, 2.0), "cocontracted_stiffness_nm_rad": (10.0, 30.0),
               "inertia_kg_m2": (0.06, 0.08),
@@ -144,6 +145,26 @@ class LimbStiffnessConfig:
             if len(self.band_hz) != 2 or not self.band_hz[0] < self.band_hz[1]:
                 raise ValueError(f"band_hz={','.join(map(str, self.band_hz))}: must be lo,hi "
                                  "with lo < hi")
+        labels = [parse_mechanisms(t)[0] for t in self.mechanisms]
+        for i, label in enumerate(labels):
+            if label in labels[:i]:
+                raise ValueError(f"mechanisms={','.join(self.mechanisms)}: "
+                                 f"{self.mechanisms[labels.index(label)]!r} and "
+                                 f"{self.mechanisms[i]!r} are the same set ({label})")
+        nyquist = 0.5 / self.timestep_s
+        if not self.band[1] < nyquist:
+            raise ValueError(f"band_hz={','.join(map(str, self.band))}: hi must be below the "
+                             f"Nyquist frequency {nyquist:g} Hz of timestep_s={self.timestep_s}")
+        self.frequencies_hz()  # the band must hold 2 lines of the period's grid
+
+    def sizes(self) -> list[Size]:
+        """Steps, samples and memory of each identification (:func:`check_sizes`)."""
+        steps = self.periods * self.period / self.timestep_s
+        return [*run_sizes(steps, steps, len(self.cocontraction) * len(self.mechanisms),
+                           ("period_s", "periods", "timestep_s"),
+                           point_keys=("cocontraction", "mechanisms")),
+                Size("samples", self.periods * self.period * self.scene_rate_hz,
+                     ("period_s", "scene_rate_hz"), "3D scene frames")]
 
     @property
     def band(self) -> tuple[float, float]:
@@ -359,14 +380,27 @@ def run_limb_stiffness(config: LimbStiffnessConfig, folder: Path, *, spawn: bool
         + table)
     plots.limb_stiffness_figure(config, rows, LITERATURE[config.limb], folder / "stiffness.png")
     log_limb_recording(config, runs, folder / "recording.rrd", spawn=spawn)
-    print(table, end="", flush=True)
-    status = "ok" if all(r["status"] == "ok" for r in rows) else "diverged"
+    status = status_with("ok", (r["status"] for r in rows), "runs")
     return {"status": status, "limb": config.limb, "band_hz": list(config.band),
             "frequencies_hz": config.frequencies_hz().tolist(),
             "method": "multisine through applied_torque; least squares of "
                       "T = J th'' + B th' + K th at the excited frequencies; checked against "
                       "the same fit of the linearised equations",
             "literature": LITERATURE[config.limb], "trend": trend, "rows": rows}
+
+
+def headline(summary: dict) -> list[Row]:
+    """Identified K and B per mechanism set and co-contraction, and the literature check."""
+    rows: list[Row] = [("limb, band", f"{summary['limb']}, {summary['band_hz'][0]:g}-"
+                        f"{summary['band_hz'][1]:g} Hz", "")]
+    for r in summary["rows"]:
+        sim = r["identified"] or {}
+        name = f"{r['mechanisms']}, co-contraction {r['cocontraction']:g}"
+        rows.append((f"{name}: K", sim.get("stiffness_nm_rad"), "N m/rad"))
+        rows.append((f"{name}: B", sim.get("damping_nms_rad"), "N m s/rad"))
+    for label, t in summary["trend"].items():
+        rows.append((f"{label}: follows the literature", t.get("follows_literature"), ""))
+    return rows
 
 
 def log_limb_recording(config: LimbStiffnessConfig, runs: list[IdentificationRun], path: Path,

@@ -39,12 +39,13 @@ simulation
     the closed loop is run for ``duration_s`` from the settled state with ``q1`` displaced by
     ``initial_offset_rad``; :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on ``q1``
     over ``[verdict_settle_s, duration_s]`` gives the verdict (unstable: ``limit_cycle`` or
-    ``diverged``, i.e. not decaying by more than ``growth_tolerance``), amplitude and
+    ``diverged``, i.e. not decaying faster than ``growth_rate_tolerance_per_s``), amplitude,
+    growth rate and
     frequency. A coarse sweep over ``points`` levels (parallel jobs of
     :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the
     first unstable level to ``tolerance`` give ``onset_sim``.
 
-Why an onset exists (DESIGN.md section 5): behind a compliant pad a relaxed limb moves with
+Why an onset exists (docs/design.md section 5): behind a compliant pad a relaxed limb moves with
 the device and its damping adds to the device's; once the muscles are much stiffer than the
 pad the limb acts as ground, its damping is hidden, and the critical stiffness falls. The
 defaults (wrist, 200 N/m / 0.5 N s/m pad, ``d = 1``, ``K = 17`` N m/rad) were chosen from the
@@ -58,7 +59,7 @@ balance of small dampings: the theory's onset is 0.5771 at 1, 0.5 and 0.25 ms al
 first-order integrator is not: implicitfast, whose numerical damping ``w^2 h / 2`` (1.4 1/s at
 12 Hz and 0.5 ms) outweighs the loop's margin, hides this onset altogether at 0.5 ms (the
 coupled scene's default step) and gives 0.681, 0.616 and 0.595 at 0.25, 0.125 and 0.0625 ms,
-converging at first order to RK4's value (``tests/test_onset.py``).
+converging at first order to RK4's value (``tests/experiments/studies/test_onset.py``).
 
 Files: ``summary.json``, ``onset.png`` (verdict and amplitude against co-contraction with both
 onsets, the spectral radius), ``trace.npz`` (the two runs bracketing the onset),
@@ -76,8 +77,10 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.framework.config import config_to_dict, param
-from experiments.framework.plots import save_figure
+from experiments.framework.config import Size, config_to_dict, param, run_sizes
+from experiments.framework.headline import Row
+from experiments.framework.plots import loop_figures, save_figure
+from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
@@ -89,7 +92,9 @@ from phantom.controllers import VirtualSpringDamper, VirtualWall
 from phantom.servo import substeps_per_period
 
 __all__ = ["CONTROLLERS", "OnsetConfig", "OperatingPoint", "operating_point", "closed_loop",
-           "spectral_radius", "theory_at", "start_closed_loop", "simulate_level", "run_onset"]
+           "spectral_radius", "open_loop", "theory_at", "start_closed_loop", "simulate_level",
+           "run_onset",
+           "headline"]
 
 CONTROLLERS = ("spring", "wall")
 
@@ -132,8 +137,10 @@ class OnsetConfig:
                                     unit="s", ge=0)
     initial_offset_rad: float = param(0.002, "initial displacement of q1 from the operating "
                                       "point (into the wall)", unit="rad", gt=0, le=0.2)
-    growth_tolerance: float = param(0.01, "relative amplitude change over the window still "
-                                    "counted as sustained", gt=0, lt=1)
+    growth_rate_tolerance_per_s: float = param(0.001, "largest |growth rate| of an oscillation "
+                                               "still counted as sustained (0.001 1/s: a "
+                                               "spectral radius within 1e-6 of 1 per 1 ms "
+                                               "tick)", unit="1/s", gt=0)
     min_amplitude_rad: float = param(1e-6, "smallest oscillation counted as motion",
                                      unit="rad", gt=0)
     workers: int = param(2, "parallel processes of the coarse sweep", ge=1, le=64)
@@ -145,6 +152,15 @@ class OnsetConfig:
         if self.verdict_settle_s >= self.duration_s:
             raise ValueError(f"verdict_settle_s={self.verdict_settle_s}: must be < "
                              f"duration_s={self.duration_s}")
+
+    def sizes(self) -> list[Size]:
+        """Steps, runs (coarse sweep and both bisections) and memory (:func:`check_sizes`)."""
+        steps = (self.settle_s + self.duration_s) / self.timestep_s
+        runs = self.points + 2 * math.ceil(math.log2(max(2.0, 1.0 / self.tolerance)))
+        return [*run_sizes(steps, steps, runs, ("settle_s", "duration_s", "timestep_s"),
+                           workers=self.workers, point_keys=("points", "tolerance")),
+                Size("samples", self.duration_s * self.scene_rate_hz,
+                     ("duration_s", "scene_rate_hz"), "3D scene frames")]
 
     def model(self) -> mujoco.MjModel:
         return coupling.coupled_model(
@@ -223,6 +239,33 @@ def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gea
     return m
 
 
+def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint):
+    """The sampled open loop ``L(z) = C(z) P(z)`` at ``point``, a discrete ``control`` system.
+
+    ``P``: the linearised scene over one servo period, from the held motor command (ctrl
+    units) to ``q1`` (``Phi = A^n``, ``Gamma = sum A^i b``, ``n`` physics steps per period);
+    ``C(z) = z^-d (K + B (1 - z^-1) / T) / gear``, the controller with its delay. The closed
+    loop ``1 / (1 + L)`` is the map of :func:`closed_loop`.
+    """
+    import control
+
+    layout = coupling.CoupledLayout.from_model(model)
+    n = substeps_per_period(config.period_s, model.opt.timestep)
+    a, b = point.a, point.b_q1
+    phi = np.linalg.matrix_power(a, n)
+    gamma = sum(np.linalg.matrix_power(a, i) @ b for i in range(n))
+    c = np.zeros((1, a.shape[0]))
+    c[0, layout.yaw_dof] = 1.0
+    plant = control.ss(phi, gamma[:, None], c, [[0.0]], config.period_s)
+    z = control.tf([1.0, 0.0], [1.0], config.period_s)
+    k, b_d, T = config.stiffness_nm_rad, config.damping_nms_rad, config.period_s
+    controller = (k + b_d * (1 - z ** -1) / T) * z ** (-int(config.delay_samples)) / (
+        layout.yaw_gear)
+    # kept in state space: the product as one transfer function of this order (~30) has
+    # polynomial coefficients too ill-conditioned to evaluate on the unit circle
+    return control.ss(controller) * plant
+
+
 def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
                     ) -> tuple[float, float]:
     """Spectral radius of the closed sampled loop at ``point`` and the frequency (Hz) of its
@@ -296,12 +339,14 @@ def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
                                      window=(config.verdict_settle_s, float(t[-1])),
                                      min_amplitude=config.min_amplitude_rad,
                                      divergence_amplitude=1.0,
-                                     growth_tolerance=config.growth_tolerance, unit="rad")
+                                     rate_tolerance_per_s=config.growth_rate_tolerance_per_s,
+                                     unit="rad")
     v = verdict.as_dict()
     return {"level": float(level), "status": v["status"],
             "unstable": v["status"] in ("limit_cycle", "diverged"),
             "amplitude_rad": v["amplitude"], "frequency_hz": v["frequency_hz"],
-            "growth_ratio": v["growth_ratio"], "cause": v["cause"],
+            "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
+            "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
             "amplitude_end_rad": _end_amplitude(rec, point.q1_rad),
             "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= model.
                                                     actuator_ctrlrange[layout.yaw_actuator, 1]
@@ -381,49 +426,52 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
         store = Checkpoints(checkpoint_dir, config_key({"experiment": "onset", **data}))
     results = run_jobs(_point_job, [(config, x) for x in levels],
                        [f"level_{i:03d}" for i in range(len(levels))], workers=config.workers,
-                       checkpoints=store, desc="onset sweep", progress=False)
+                       checkpoints=store, desc="onset sweep")
     points = [r for r, _ in results]
     sweep_s = time.perf_counter() - start
     model = config.model()
 
-    # theory: bisection on the spectral radius
-    t0 = time.perf_counter()
-    th_unstable = [p["spectral_radius"] > 1.0 for p in points]
-    th_bracket = _bracket(levels, th_unstable)
-    theory = {"onset": None, "bracket": None, "reason": None, "evaluations": []}
-    if th_bracket is None:
-        theory["reason"] = _no_onset_reason(th_unstable, "linear theory")
-    else:
-        def th_bad(x):
-            r = theory_at(config, model, x)
-            theory["evaluations"].append({"level": x, **r})
-            return r["spectral_radius"] > 1.0
-        lo, hi, _ = _bisect(th_bad, *th_bracket, config.tolerance)
-        theory.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
-                      spectral_radius_bracket=[theory_at(config, model, lo)["spectral_radius"],
-                                               theory_at(config, model, hi)["spectral_radius"]])
-    theory["wall_time_s"] = time.perf_counter() - t0
+    with _progress("onset bisections", unit="run") as bar:
+        # theory: bisection on the spectral radius
+        t0 = time.perf_counter()
+        th_unstable = [p["spectral_radius"] > 1.0 for p in points]
+        th_bracket = _bracket(levels, th_unstable)
+        theory = {"onset": None, "bracket": None, "reason": None, "evaluations": []}
+        if th_bracket is None:
+            theory["reason"] = _no_onset_reason(th_unstable, "linear theory")
+        else:
+            def th_bad(x):
+                r = theory_at(config, model, x)
+                bar.update()
+                theory["evaluations"].append({"level": x, **r})
+                return r["spectral_radius"] > 1.0
+            lo, hi, _ = _bisect(th_bad, *th_bracket, config.tolerance)
+            theory.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
+                          spectral_radius_bracket=[theory_at(config, model, lo)["spectral_radius"],
+                                                   theory_at(config, model, hi)["spectral_radius"]])
+        theory["wall_time_s"] = time.perf_counter() - t0
 
-    # simulation: bisection on the verdict
-    t0 = time.perf_counter()
-    sim_unstable = [p["unstable"] for p in points]
-    sim_bracket = _bracket(levels, sim_unstable)
-    sim = {"onset": None, "bracket": None, "reason": None, "runs": []}
-    runs = {levels[i]: None for i in range(len(levels))}
-    below = above = None
-    if sim_bracket is None:
-        sim["reason"] = _no_onset_reason(sim_unstable, "simulation")
-    else:
-        def sim_bad(x):
-            r = simulate_level(config, model, x)
-            runs[x] = r
-            sim["runs"].append({k: v for k, v in r.items() if k != "record"})
-            return r["unstable"]
-        lo, hi, _ = _bisect(sim_bad, *sim_bracket, config.tolerance)
-        sim.update(onset=0.5 * (lo + hi), bracket=[lo, hi])
-        below = runs.get(lo) or simulate_level(config, model, lo)
-        above = runs.get(hi) or simulate_level(config, model, hi)
-    sim["wall_time_s"] = time.perf_counter() - t0
+        # simulation: bisection on the verdict
+        t0 = time.perf_counter()
+        sim_unstable = [p["unstable"] for p in points]
+        sim_bracket = _bracket(levels, sim_unstable)
+        sim = {"onset": None, "bracket": None, "reason": None, "runs": []}
+        runs = {levels[i]: None for i in range(len(levels))}
+        below = above = None
+        if sim_bracket is None:
+            sim["reason"] = _no_onset_reason(sim_unstable, "simulation")
+        else:
+            def sim_bad(x):
+                r = simulate_level(config, model, x)
+                bar.update()
+                runs[x] = r
+                sim["runs"].append({k: v for k, v in r.items() if k != "record"})
+                return r["unstable"]
+            lo, hi, _ = _bisect(sim_bad, *sim_bracket, config.tolerance)
+            sim.update(onset=0.5 * (lo + hi), bracket=[lo, hi])
+            below = runs.get(lo) or simulate_level(config, model, lo)
+            above = runs.get(hi) or simulate_level(config, model, hi)
+        sim["wall_time_s"] = time.perf_counter() - t0
 
     if below is None:                       # no onset: keep the ends of the sweep
         below = simulate_level(config, model, levels[0])
@@ -431,6 +479,12 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     trace = _pair_trace(below, above)
     trace.save(folder / "trace.npz")
     onset_figure(config, points, theory, sim, folder / "onset.png")
+    shown = sorted({levels[0], levels[-1], *(theory["bracket"] or [])[:1]})
+    loop_figures({f"co-contraction {x:.3g}": open_loop(config, model,
+                                                        operating_point(config, model, x))
+                  for x in shown}, folder,
+                 f"onset: sampled open loop L = C P at q1 ({config.controller}, "
+                 f"K = {config.stiffness_nm_rad:g} N m/rad)")
     _log_recording(config, model, trace, above, folder / "recording.rrd", spawn=spawn)
     onset_sim, onset_theory = sim["onset"], theory["onset"]
     both = onset_sim is not None and onset_theory is not None
@@ -453,6 +507,28 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
                       "total": time.perf_counter() - start},
         "wall_time_s": time.perf_counter() - start,
     }
+
+
+def headline(summary: dict) -> list[Row]:
+    """The simulated and predicted onsets, their difference and the brackets."""
+    sim, theory = summary["simulation"], summary["theory"]
+    rows: list[Row] = [
+        ("limb, controller", f"{summary['limb']}, {summary['controller']}", ""),
+        ("onset, simulated", summary["onset_sim"], "co-contraction"),
+        ("onset, linearised theory", summary["onset_theory"], "co-contraction"),
+        ("difference (simulated - theory)", summary["onset_difference"], "co-contraction"),
+        ("simulated bracket", _bracket_text(sim["bracket"]), "co-contraction"),
+        ("theory bracket", _bracket_text(theory["bracket"]), "co-contraction"),
+        ("sweep points unstable (simulated)",
+         f"{sum(p['unstable'] for p in summary['points'])} of {len(summary['points'])}", ""),
+    ]
+    if summary.get("reason"):
+        rows.append(("no onset", summary["reason"], ""))
+    return rows
+
+
+def _bracket_text(bracket) -> str:
+    return "-" if bracket is None else f"[{bracket[0]:.4g}, {bracket[1]:.4g}]"
 
 
 def _pair_trace(below: dict, above: dict) -> Trace:
@@ -499,11 +575,13 @@ def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dic
     ax.set_xlabel("co-contraction level")
     ax.set_ylabel("q1 amplitude, last 10 % of the run [rad]")
     ax.set_title("blue: stable, red: oscillating (o sweep, x bisection)", fontsize=9)
-    for a in (ax, ax2):
-        if sim["onset"] is not None:
-            a.axvline(sim["onset"], color="C3", ls="--", label=f"onset sim {sim['onset']:.3f}")
+    for a in (ax, ax2):  # theory wide and pale under the simulation's thin dashes: both show
         if theory["onset"] is not None:
-            a.axvline(theory["onset"], color="C2", label=f"onset theory {theory['onset']:.3f}")
+            a.axvline(theory["onset"], color="C2", lw=5, alpha=0.45, zorder=1,
+                      label=f"onset theory {theory['onset']:.3f}")
+        if sim["onset"] is not None:
+            a.axvline(sim["onset"], color="C3", ls="--", lw=1.5, zorder=2,
+                      label=f"onset sim {sim['onset']:.3f}")
         a.grid(alpha=0.3)
     ax2.plot(x, [p["spectral_radius"] for p in points], "o-", color="k")
     ax2.axhline(1.0, color="0.5", ls=":")

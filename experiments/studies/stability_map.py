@@ -21,7 +21,7 @@ closed loop and compares its verdict with the linear theory at the same point. T
 
     The controller is the virtual spring (``controller=spring``), not the unilateral wall:
     the spring's loop is the one the linear theory describes, so the map tests the theory, and
-    the map shows the mechanism of DESIGN.md section 5 on the real device: the critical
+    the map shows the mechanism of docs/design.md section 5 on the real device: the critical
     stiffness rises with moderate co-contraction (18.1 N m/rad relaxed, 25.6 at 0.5: the
     limb's damping reaches the device) and then a second mode takes over and it falls (16.4 at
     0.6, 14.8 at 1: the stiff limb hides its damping behind the pad), with a pocket between the
@@ -71,7 +71,15 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-from experiments.framework.config import config_to_dict, field_kind, param, validate_value
+from experiments.framework.config import (
+    Size,
+    config_to_dict,
+    field_kind,
+    param,
+    run_sizes,
+    validate_value,
+)
+from experiments.framework.headline import Row
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map, virtual_wall
 from experiments.studies.onset import OnsetConfig
@@ -84,7 +92,7 @@ from experiments.studies.virtual_wall import (
 )
 
 __all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
-           "map_points", "theory_curve", "run_stability_map"]
+           "map_points", "theory_curve", "run_stability_map", "headline"]
 
 SCENES = ("phantom", "1dof")
 WALL = "wall_stiffness_n_m"
@@ -145,14 +153,14 @@ _PHANTOM_ONLY = ("limb", "controller", PHANTOM_K, "damping_nms_rad", "pad_mass_k
                  "cocontraction", "operating_point_settle_s")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
-           "integrator", "duration_s", "growth_tolerance", "workers")
+           "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
 _MAP_KEYS = ("scene", "x_param", "y_param", "x_values", "x_range", "x_points", "x_scale",
              "y_values", "y_range", "y_points", "y_scale", "boundary_margin", "settle_s",
              "scene_rate_hz")
 
 _SCENE_DEFAULTS = {
     "1dof": dict(delay_samples=0, pad_stiffness_n_m=2000.0, timestep_s=2e-4, integrator="rk4",
-                 duration_s=4.0, settle_s=2.0, growth_tolerance=0.2,
+                 duration_s=4.0, settle_s=2.0, growth_rate_tolerance_per_s=0.1,
                  x_param="limb_stiffness_n_m", y_param=WALL, x_points=10, y_points=10),
     "phantom": dict(delay_samples=_ONSET_FIELDS["delay_samples"].default,
                     pad_stiffness_n_m=_ONSET_FIELDS["pad_stiffness_n_m"].default,
@@ -162,9 +170,10 @@ _SCENE_DEFAULTS = {
                     settle_s=_ONSET_FIELDS["verdict_settle_s"].default,
                     # far above the boundary the motor saturates and the relay-like limit
                     # cycle's amplitude wanders by a few per cent (1.3 % at co-contraction 0.6,
-                    # K = 48); 5 % misjudges only decays slower than a spectral radius of
-                    # 1 - 2.6e-5 per tick over the 2 s window, i.e. points at the boundary
-                    growth_tolerance=0.05,
+                    # K = 48); 0.025 1/s (5 % over the 2 s window) misjudges only decays
+                    # slower than a spectral radius of 1 - 2.5e-5 per tick, i.e. points at
+                    # the boundary
+                    growth_rate_tolerance_per_s=0.025,
                     x_param="cocontraction", y_param=PHANTOM_K, x_points=11, y_points=8),
 }
 _1DOF_AXIS_AUTO = {"x": ((30.0, 1e5), "log"), "y": ((1000.0, 3e4), "log")}
@@ -173,6 +182,10 @@ PHANTOM_CURVE_N = 41
 """Evaluation points of the PHANToM theory's critical-stiffness curve along the other axis."""
 
 STATUS_CODES = {"stable": 0, "limit_cycle": 1, "diverged": 2}
+
+#: colour of diverged cells: a blue-grey, off the red ramp that shades the limit cycles'
+#: amplitude, so a diverged cell never reads as the largest limit cycle
+_DIVERGED_COLOUR = "#5a6f8f"
 
 
 def _auto(name: str, help: str, **rules):
@@ -205,12 +218,19 @@ class StabilityMapConfig(VirtualWallConfig):
     The 1-DOF verdict settings differ from the virtual-wall search's: far above the critical
     stiffness the device bounces off the unilateral wall and the bounce's amplitude wanders by
     10-15 % over a second or two, which the search's 0.2 % tolerance over ``[0.5, 2.5] s``
-    calls a decaying transient; the map judges ``[2, 4] s`` with 20 %. The PHANToM's spring
-    keeps the onset's 1 % over ``[1, 3] s``: its loop is the theory's, and growth resolves the
-    spectral radius to about ``ln(1.01) / 2000`` = 5e-6 per servo period once the start's
+    calls a decaying transient; the map judges ``[2, 4] s`` with 0.1 1/s (20 % over the 2 s).
+    The PHANToM's spring uses 0.025 1/s over ``[1, 3] s``; the onset experiment, whose loop is
+    the theory's, uses 0.001 1/s, which resolves the spectral radius to about 1e-6 per servo
+    period once the start's
     faster modes have decayed (measured: at co-contraction 0.9 and K = 32 N m/rad, radius
     1 + 1e-4, ``[0.8, 2] s`` still saw the decay of the start and called it stable).
     """
+
+    #: keys of the virtual-wall experiment's search, its below/above runs and its sweep, which a
+    #: map does not run
+    UNUSED_KEYS: typing.ClassVar[tuple[str, ...]] = (
+        "search_tolerance", "search_bracket", "below_factor", "above_factor",
+        "limit_cycle_duration_s", "limb_stiffness_sweep_n_m")
 
     scene: str = param("phantom", "the device: the PHANToM holding a limb (onset experiment) "
                        "or the 1-DOF virtual-wall model", choices=SCENES)
@@ -227,8 +247,9 @@ class StabilityMapConfig(VirtualWallConfig):
                                      unit="s", gt=0)
     settle_s: float | None = _auto("settle_s", "start of each run left out of the verdict",
                                    unit="s", ge=0)
-    growth_tolerance: float | None = _auto("growth_tolerance", "relative amplitude change over "
-                                           "the window still counted as sustained", gt=0, lt=1)
+    growth_rate_tolerance_per_s: float | None = _auto(
+        "growth_rate_tolerance_per_s", "largest |growth rate| of an oscillation still counted "
+        "as sustained", unit="1/s", gt=0)
 
     limb: str = _from_onset("limb")
     controller: str = _from_onset("controller", "controller on q1: the virtual spring (default, "
@@ -289,6 +310,14 @@ class StabilityMapConfig(VirtualWallConfig):
             cfg.onset_config()
         for axis in ("x", "y"):
             axis_values(cfg, axis)
+
+    def sizes(self) -> list[Size]:
+        """Points of the map, steps and memory of each of its runs (:func:`check_sizes`)."""
+        cfg = self.resolved()
+        n = [len(getattr(cfg, f"{a}_values")) or getattr(cfg, f"{a}_points") for a in "xy"]
+        steps = cfg.duration_s / cfg.timestep_s
+        return run_sizes(steps, steps, n[0] * n[1], ("duration_s", "timestep_s"),
+                         workers=cfg.workers, point_keys=("x_points", "y_points"))
 
     def _check_scene_keys(self) -> None:
         """A parameter of the other scene set away from its default is an error."""
@@ -373,11 +402,12 @@ def axis_values(config: StabilityMapConfig, axis: str) -> list[float]:
         n = getattr(config, f"{axis}_points")
         space = np.geomspace if scale == "log" else np.linspace
         values = [float(v) for v in space(rng[0], rng[1], n)]
-    if scale == "log" and min(values) <= 0:
-        raise ValueError(f"{axis}_values: a log axis needs values > 0")
     field = _axis_field(config, name)
     if field_kind(field.type)[0] is int:
         values = [float(round(v)) for v in values]
+    if scale == "log" and not min(values) > 0:  # after rounding: 0.3 of an integer is 0
+        raise ValueError(f"{axis}_values: a log axis needs values > 0, got "
+                         f"{', '.join(f'{v:g}' for v in values)} ({name})")
     checked = [float(validate_value(field, v, repr(v))) for v in values]
     if len(set(checked)) != len(checked):
         raise ValueError(f"{axis} values {checked}: must be distinct")
@@ -416,7 +446,9 @@ def _map_point(job) -> tuple[dict, None]:
     margin = k / crit.stiffness_n_m if crit.stiffness_n_m > 0 else math.inf
     return {"i": i, "j": j, "x": x, "y": y, "wall_stiffness_n_m": k, "status": v.status,
             "amplitude_m": v.amplitude if v.status == "limit_cycle" else math.nan,
-            "frequency_hz": v.frequency_hz, "growth_ratio": v.growth_ratio, "cause": v.cause,
+            "frequency_hz": v.frequency_hz, "growth_ratio": v.growth_ratio,
+            "growth_rate_per_s": v.growth_rate_per_s,
+            "growth_rate_se_per_s": v.growth_rate_se_per_s, "cause": v.cause,
             "k_crit_theory": crit.stiffness_n_m, "frequency_theory_hz": crit.frequency_hz,
             "spectral_radius": rho, "predicted_unstable": predicted, "sim_unstable": sim,
             "agrees": predicted == sim, "stiffness_over_critical": margin,
@@ -488,7 +520,7 @@ def settle_scenes(config: StabilityMapConfig, settings: list[tuple[OnsetConfig, 
         keys = list(todo)
         results = run_jobs(phantom_map.operating_point_job, [todo[k] for k in keys],
                            [f"scene_{n:04d}" for n in range(len(keys))],
-                           workers=config.workers, desc="operating points", progress=False)
+                           workers=config.workers, desc="operating points")
         scenes.update({k: record for k, (record, _) in zip(keys, results, strict=True)})
     return scenes
 
@@ -713,6 +745,22 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
     return summary
 
 
+def headline(summary: dict) -> list[Row]:
+    """The grid, the verdict counts and the agreement with the theory."""
+    a, c = summary["agreement"], summary["counts"]
+    return [
+        ("scene", summary["scene"], ""),
+        ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
+         f"{len(summary['x_values'])} x {len(summary['y_values'])}", ""),
+        ("stable / limit cycle / diverged",
+         f"{c['stable']} / {c['limit_cycle']} / {c['diverged']}", "points"),
+        ("agree with the theory", a["agree_fraction"], "fraction"),
+        ("disagree", a["disagree"], "points"),
+        (f"disagree beyond {a['boundary_margin']:g} of the boundary",
+         a["disagree_away_from_boundary"], "points"),
+    ]
+
+
 # --- figure and recording ------------------------------------------------------------------
 
 _LABELS = {
@@ -804,7 +852,7 @@ def map_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Path:
     status = np.array([[STATUS_CODES[s] for s in row] for row in summary["verdict"]])
     amp_mm = np.asarray(summary["amplitude_m"], dtype=float) * 1e3
     fig, ax = plt.subplots(figsize=(9.0, 7.2))
-    stable_c, diverged_c = "#d9ead3", "#3b1f4f"
+    stable_c, diverged_c = "#d9ead3", _DIVERGED_COLOUR
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 0, status),
                   cmap=ListedColormap([stable_c]), shading="flat")
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 2, status),
@@ -901,7 +949,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
     status = np.array([[STATUS_CODES[v] for v in row] for row in summary["verdict"]])
     amp = np.asarray(summary["amplitude_end_rad"], dtype=float) * 1e3
     fig, ax = plt.subplots(figsize=(9.0, 7.4))
-    stable_c, blown_c = "#d9ead3", "#3b1f4f"
+    stable_c, blown_c = "#d9ead3", _DIVERGED_COLOUR
     ax.pcolormesh(ex, ey, np.ma.masked_where(status != 0, status),
                   cmap=ListedColormap([stable_c]), shading="flat")
     oscillating = (status != 0) & np.isfinite(amp) & (amp > 0)

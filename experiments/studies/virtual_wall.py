@@ -17,7 +17,7 @@ compliant pad). It reports:
     brackets), on the verdict of :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on the
     device position over ``[settle_s, duration_s]``. Each run starts at the static equilibrium
     with the device deeper by ``initial_offset_fraction`` of it; a run is *unstable* when the
-    oscillation does not decay by more than ``growth_tolerance`` over the window (verdict
+    oscillation does not decay faster than ``growth_rate_tolerance_per_s`` over the window (verdict
     ``limit_cycle`` or ``diverged``). The search stops when the bracket is narrower than
     ``search_tolerance`` (relative) and reports its geometric centre. With ``friction_n = 0``
     and ``encoder_resolution_m = 0`` the model is the theory's (linear while the wall stays
@@ -37,7 +37,7 @@ compliant pad). It reports:
     with a limb, ``k_crit`` against the limb's stiffness (``limb_stiffness_sweep_n_m``) in
     theory and simulation, each point a job of :func:`experiments.framework.sweep.run_jobs`
     (parallel over ``workers``, checkpointed and resumable under ``testbed run``): behind a
-    compliant pad the dependence is not monotonic (DESIGN.md section 5): once the limb is much
+    compliant pad the dependence is not monotonic (docs/design.md section 5): once the limb is much
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
 Files: ``summary.json``, ``virtual_wall.png`` (position below/above ``k_crit``, the spectral
@@ -73,8 +73,10 @@ from experiments.analysis.sampled_theory import (
     spectral_radius,
     static_equilibrium,
 )
-from experiments.framework.config import config_to_dict, param
-from experiments.framework.plots import save_figure
+from experiments.framework.config import Size, config_to_dict, param, run_sizes
+from experiments.framework.headline import Row
+from experiments.framework.plots import loop_figures, save_figure
+from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
 from humanarm.paths import model_path
@@ -83,7 +85,7 @@ from phantom.servo import ServoLoop, ServoRecord, substeps_per_period
 
 __all__ = ["ISSUE_NAMES", "INTEGRATORS", "VirtualWallConfig", "WallRun", "device_1dof_spec",
            "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
-           "limb_sweep", "run_virtual_wall"]
+           "limb_sweep", "open_loop", "run_virtual_wall", "headline"]
 
 MODEL_NAME = "device_1dof"
 
@@ -112,11 +114,11 @@ implicitfast update the velocity first and the position from the new velocity, w
 position half a physics step ahead of the exact motion under a held force: the hold's lag
 ``T/2`` becomes ``(T - h)/2`` and the simulated wall is stable up to about
 ``k_crit / (1 - h/T)`` (measured: +25 % at ``h = T/5``, +11 % at ``T/10``, +5 % at ``T/20``,
-``tests/test_virtual_wall.py``), an integrator artefact."""
+``tests/experiments/studies/test_virtual_wall.py``), an integrator artefact."""
 
 
 def _alias(name: str, **bounds):
-    return param(None, f"the issue's name for {name}", **bounds)
+    return param(None, f"another name for {name}", alias_of=name, **bounds)
 
 
 @dataclass(frozen=True)
@@ -166,8 +168,10 @@ class VirtualWallConfig:
                                     gt=0, lt=0.5)
     search_bracket: float = param(1.25, "initial bracket: k_crit_theory divided and multiplied "
                                   "by this", gt=1, le=10)
-    growth_tolerance: float = param(0.002, "relative amplitude change over the window still "
-                                    "counted as sustained", gt=0, lt=1)
+    growth_rate_tolerance_per_s: float = param(0.001, "largest |growth rate| of an oscillation "
+                                               "still counted as sustained (0.001 1/s: 0.2 % "
+                                               "over the default 2 s window)", unit="1/s",
+                                               gt=0)
     min_amplitude_m: float = param(1e-7, "smallest oscillation counted as motion", unit="m",
                                    gt=0)
     below_factor: float = param(0.8, "stiffness of the 'below' run, relative to k_crit_sim",
@@ -208,6 +212,22 @@ class VirtualWallConfig:
             raise ValueError(f"settle_s={cfg.settle_s}: must be < duration_s={cfg.duration_s}")
         if cfg.wall_stiffness_n_m is not None and not cfg.wall_stiffness_n_m > 0:
             raise ValueError(f"wall_stiffness_n_m={cfg.wall_stiffness_n_m}: must be > 0")
+
+    def sizes(self) -> list[Size]:
+        """Steps, runs (each sweep point's search and its two limit-cycle runs) and memory
+        (:func:`check_sizes`)."""
+        cfg = self.resolved()
+        longest = max(cfg.duration_s, cfg.limit_cycle_duration_s)
+        steps = longest / cfg.timestep_s
+        search = math.ceil(math.log2(max(2.0, 2 * math.log(cfg.search_bracket)
+                                         / cfg.search_tolerance)))
+        runs = (len(cfg.limb_stiffness_sweep_n_m) + 1) * (search + 2)
+        return [*run_sizes(steps, steps, runs,
+                           ("duration_s", "limit_cycle_duration_s", "timestep_s"),
+                           workers=cfg.workers,
+                           point_keys=("limb_stiffness_sweep_n_m", "search_tolerance")),
+                Size("samples", longest * cfg.scene_rate_hz,
+                     ("limit_cycle_duration_s", "scene_rate_hz"), "3D scene frames")]
 
     def resolved(self) -> VirtualWallConfig:
         """This config with the issue's names folded into the unit-carrying ones and the
@@ -382,11 +402,13 @@ def _initial_state(config: VirtualWallConfig, model, data, stiffness: float) -> 
 
 
 def simulate_wall(config: VirtualWallConfig, stiffness_n_m: float, duration_s: float, *,
-                  window: tuple[float, float] | None = None, growth_tolerance: float | None = None,
+                  window: tuple[float, float] | None = None,
+                  rate_tolerance_per_s: float | None = None,
                   model: mujoco.MjModel | None = None) -> WallRun:
     """Run the servo-rendered wall at ``stiffness_n_m`` for ``duration_s``; the run and the
     verdict of :func:`detect_limit_cycle` on the device position over ``window`` (default
-    ``[settle_s, end]``) with ``growth_tolerance`` (default the config's)."""
+    ``[settle_s, end]``) with ``rate_tolerance_per_s`` (1/s; default the config's
+    ``growth_rate_tolerance_per_s``)."""
     config = config.resolved()
     model = model if model is not None else config.model()
     data = mujoco.MjData(model)
@@ -404,14 +426,16 @@ def simulate_wall(config: VirtualWallConfig, stiffness_n_m: float, duration_s: f
     t = record.time_s
     if window is None:
         window = (config.settle_s, float(t[-1]) if t.size else duration_s)
-    tol = config.growth_tolerance if growth_tolerance is None else growth_tolerance
+    tol = config.growth_rate_tolerance_per_s if rate_tolerance_per_s is None \
+        else rate_tolerance_per_s
     if record.status != "ok" or t.size < 32 or window[0] >= t[-1]:
         verdict = LimitCycleVerdict("diverged", math.nan, math.nan, math.nan,
                                     record.cause or "run too short to analyse")
     else:
         verdict = detect_limit_cycle(t, record.position[:, 0], window=window,
                                      min_amplitude=config.min_amplitude_m,
-                                     divergence_amplitude=0.05, growth_tolerance=tol, unit="m")
+                                     divergence_amplitude=0.05, rate_tolerance_per_s=tol,
+                                     unit="m")
     return WallRun(float(stiffness_n_m), record, verdict, wall)
 
 
@@ -443,39 +467,43 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
         run = simulate_wall(config, k, config.duration_s, model=model)
         runs.append({"stiffness_n_m": k, "status": run.verdict.status,
                      "growth_ratio": run.verdict.growth_ratio,
+                     "growth_rate_per_s": run.verdict.growth_rate_per_s,
+                     "growth_rate_se_per_s": run.verdict.growth_rate_se_per_s,
                      "frequency_hz": run.verdict.frequency_hz, "wall_time_s": run.wall_time_s})
         if run.unstable:
             unstable_at[k] = run.verdict
+        bar.update()
         return run.unstable
 
-    start = time.perf_counter()
-    lo, hi = k_start / f, k_start * f
-    note = ""
-    for _ in range(max_widenings):
-        if not unstable(lo):
-            break
-        hi, lo = lo, lo / f
-    else:
-        note = f"unstable down to {lo:.4g} N/m"
-    if not note:
+    with _progress("virtual-wall search", unit="run") as bar:
+        start = time.perf_counter()
+        lo, hi = k_start / f, k_start * f
+        note = ""
         for _ in range(max_widenings):
-            if unstable(hi):
+            if not unstable(lo):
                 break
-            lo, hi = hi, hi * f
+            hi, lo = lo, lo / f
         else:
-            note = f"stable up to {hi:.4g} N/m"
-    if note:
-        return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
-                "note": note, "wall_time_s": time.perf_counter() - start}
-    while hi / lo - 1.0 > config.search_tolerance:
-        mid = math.sqrt(lo * hi)
-        if unstable(mid):
-            hi = mid
-        else:
-            lo = mid
-    return {"k_crit_sim": math.sqrt(lo * hi), "bracket": [lo, hi], "runs": runs,
-            "frequency_hz": unstable_at[hi].frequency_hz, "note": "",
-            "wall_time_s": time.perf_counter() - start}
+            note = f"unstable down to {lo:.4g} N/m"
+        if not note:
+            for _ in range(max_widenings):
+                if unstable(hi):
+                    break
+                lo, hi = hi, hi * f
+            else:
+                note = f"stable up to {hi:.4g} N/m"
+        if note:
+            return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
+                    "note": note, "wall_time_s": time.perf_counter() - start}
+        while hi / lo - 1.0 > config.search_tolerance:
+            mid = math.sqrt(lo * hi)
+            if unstable(mid):
+                hi = mid
+            else:
+                lo = mid
+        return {"k_crit_sim": math.sqrt(lo * hi), "bracket": [lo, hi], "runs": runs,
+                "frequency_hz": unstable_at[hi].frequency_hz, "note": "",
+                "wall_time_s": time.perf_counter() - start}
 
 
 def _theory(config: VirtualWallConfig) -> dict:
@@ -569,18 +597,32 @@ def _bounds(config: VirtualWallConfig, k_theory: float, k_sim: float | None) -> 
     return out
 
 
+def open_loop(config: VirtualWallConfig, stiffness_n_m: float):
+    """The sampled open loop ``L(z) = C(z) P(z)`` of the engaged wall at ``stiffness_n_m``:
+    :func:`experiments.analysis.sampled_theory.wall_controller` (delay, stiffness, damping on the
+    backward difference) times the zero-order-hold plant
+    (:func:`experiments.analysis.sampled_theory.discrete_plant`), a discrete
+    ``control.TransferFunction`` whose closed loop ``1 / (1 + L)`` has the spectral radius of
+    :func:`experiments.analysis.sampled_theory.spectral_radius`."""
+    from experiments.analysis.sampled_theory import discrete_plant, wall_controller
+
+    loop = config.loop()
+    return wall_controller(loop, stiffness_n_m) * discrete_plant(loop)
+
+
 def _limit_cycle_summary(run: WallRun) -> dict:
     v = run.verdict.as_dict()
     return {"wall_stiffness_n_m": run.stiffness_n_m, "status": v["status"],
             "amplitude_m": v["amplitude"], "frequency_hz": v["frequency_hz"],
-            "growth_ratio": v["growth_ratio"], "cause": v["cause"],
+            "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
+            "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
             "wall_time_s": run.wall_time_s}
 
 
 def _long_run(config: VirtualWallConfig, k: float, model) -> WallRun:
     d = config.limit_cycle_duration_s
     return simulate_wall(config, k, d, window=(0.6 * d, d - config.period_s),
-                         growth_tolerance=0.1, model=model)
+                         rate_tolerance_per_s=0.05, model=model)
 
 
 def _pair_trace(below: WallRun, above: WallRun) -> Trace:
@@ -647,9 +689,37 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
         summary["sweep"] = sweep
     _pair_trace(below, above).save(folder / "trace.npz")
     wall_figure(config, summary, below, above, folder / "virtual_wall.png")
+    loop_figures({f"K = {f:g} k_crit = {f * k_theory:.4g} N/m": open_loop(config, f * k_theory)
+                  for f in (config.below_factor, 1.0, config.above_factor)}, folder,
+                 "virtual wall: sampled open loop L = C P (wall engaged)")
     log_wall_recording(config, model, below, above, folder / "recording.rrd", spawn=spawn)
     summary["wall_time_s"] = time.perf_counter() - start
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Both critical stiffnesses, their ratio, the limit cycle above and the sweep's range."""
+    lc = summary["limit_cycle"]
+    rows: list[Row] = [
+        ("k_crit, simulated", summary["k_crit_sim"], "N/m"),
+        ("k_crit, exact sampled-data theory", summary["k_crit_theory"], "N/m"),
+        ("ratio simulated / theory", summary["ratio"], ""),
+        ("frequency at k_crit, theory", summary["frequency_theory_hz"], "Hz"),
+        ("frequency at k_crit, simulated", summary["frequency_sim_hz"], "Hz"),
+        (f"verdict at {lc['wall_stiffness_n_m']:.4g} N/m", lc["status"], ""),
+        ("limit cycle amplitude", lc.get("amplitude_m"), "m"),
+        ("limit cycle frequency", lc.get("frequency_hz"), "Hz"),
+    ]
+    if summary["linear_limit_agrees"] is not None:
+        rows.append(("linear limit agrees within 2 %", summary["linear_limit_agrees"], ""))
+    for p in (summary.get("sweep") or {}).get("points", []):
+        rows.append((f"sweep: limb {p['limb_stiffness_n_m']:.4g} N/m, k_crit sim / theory",
+                     f"{_g(p.get('k_crit_sim'))} / {_g(p.get('k_crit_theory'))}", "N/m"))
+    return rows
+
+
+def _g(value) -> str:
+    return "-" if value is None else f"{value:.4g}"
 
 
 # --- figure and recording ------------------------------------------------------------------

@@ -8,20 +8,21 @@ from pathlib import Path
 
 import mujoco
 
+from experiments.framework.headline import Row
+from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
 from experiments.studies.sysid.greybox import fit_condition
 from experiments.studies.sysid.summary import summarise
 from experiments.studies.sysid.trials import (
     SysidConfig,
     SysidResult,
-    condition_label,
     device_q1_model,
     operating_point,
     run_condition,
 )
 from phantom import coupling
 
-__all__ = ["simulate_sysid", "sysid_trace", "log_sysid_recording", "run_sysid"]
+__all__ = ["simulate_sysid", "sysid_trace", "log_sysid_recording", "run_sysid", "headline"]
 
 
 def simulate_sysid(config: SysidConfig, *, progress: bool = False) -> SysidResult:
@@ -36,15 +37,14 @@ def simulate_sysid(config: SysidConfig, *, progress: bool = False) -> SysidResul
     start = time.perf_counter()
     model = config.coupled_model()
     device_jb = device_q1_model(config)
-    several = len(config.magnitudes) > 1
     conditions = []
-    for level in config.cocontraction:
-        point = operating_point(config, model, level)
-        for magnitude in config.magnitudes:
-            label = condition_label(level, magnitude) if several else f"u={level:g}"
-            conditions.append(run_condition(config, model, level, device_jb=device_jb,
-                                            progress=label if progress else None,
-                                            magnitude=magnitude, point=point))
+    total = len(config.cocontraction) * len(config.magnitudes) * config.trials
+    with _progress("sysid trials", total, unit="trial", enabled=progress) as bar:
+        for level in config.cocontraction:
+            point = operating_point(config, model, level)
+            for magnitude in config.magnitudes:
+                conditions.append(run_condition(config, model, level, device_jb=device_jb,
+                                                progress=bar, magnitude=magnitude, point=point))
     greybox_s = None
     if config.greybox:
         t0 = time.perf_counter()
@@ -131,3 +131,26 @@ def run_sysid(config: SysidConfig, folder: Path, *, spawn: bool = False) -> dict
     pole_map_figure(summary, folder / "pole_map.png")
     log_sysid_recording(result, trace, folder / "recording.rrd", spawn=spawn)
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Per condition and ARX window: the median identified poles, the truth's, the error."""
+    rows: list[Row] = [("limb, coupling", f"{summary['limb']}, {summary['coupling']}", "")]
+    for c in summary["conditions"]:
+        truth = ", ".join(f"{re:.3g}{im:+.3g}j" for re, im in c["truth_poles"])
+        rows.append((f"{c['label']}: truth poles", truth, "1/s"))
+        for w in c["windows"]:
+            poles = [(w[p]["real"]["median"], w[p]["imag"]["median"])
+                     for p in ("pole_1", "pole_2")]
+            text = "-" if None in sum(poles, ()) else ", ".join(
+                f"{re:.3g}{im:+.3g}j" for re, im in poles)
+            name = f"{c['label']}: ARX {w['window_s']:g} s"
+            rows.append((f"{name}, median poles ({w['trials_fitted']} fits)", text, "1/s"))
+            rows.append((f"{name}, median pole error",
+                         w["agreement"]["relative_error"]["median"], "relative"))
+        values = (c.get("greybox") or {}).get("values") or {}
+        for key, unit in (("stiffness", "N m/rad"), ("damping", "N m s/rad"),
+                          ("inertia", "kg m^2")):
+            if values.get(key) is not None:
+                rows.append((f"{c['label']}: grey-box {key}", values[key], unit))
+    return rows

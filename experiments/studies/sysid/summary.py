@@ -9,6 +9,8 @@ import math
 import numpy as np
 
 from experiments.analysis.modes import complex_poles, pole_pairs
+from experiments.framework.headline import status_with
+from experiments.studies.pole_direction import describe_direction
 from experiments.studies.sysid.trials import SysidConfig, SysidResult, Truth
 from phantom import device
 from phantom.encoder import counts_per_rad
@@ -68,6 +70,8 @@ def _second_pole_shift(conditions: list[dict], windows) -> dict | None:
            "truth": {"from": pole_pairs(truth_lo)[0], "to": pole_pairs(truth_hi)[0],
                      "modulus_change_1_s": float(abs(truth_hi) - abs(truth_lo)),
                      "real_part_change_1_s": float(truth_hi.real - truth_lo.real)},
+           "direction": describe_direction(complex_poles(lo["truth_poles"]),
+                                           complex_poles(hi["truth_poles"])),
            "windows": []}
     for k, w in enumerate(windows):
         m_lo = lo["windows"][k]["pole_2"]["modulus"]["median"]
@@ -92,15 +96,12 @@ def _share(truth: Truth, compensation: str) -> float:
 def summarise(result: SysidResult) -> dict:
     """The headline numbers of a run as a JSON-friendly dict (``summary.json``)."""
     cfg = result.config
-    status = "ok"
     conditions = []
     worst: dict[str, float] = {}
     for cond in result.conditions:
         reference = cond.truth.reference(cfg.device_compensation)
         trials = []
         for trial in cond.trials:
-            if trial.status != "ok":
-                status = "diverged"
             for key, value in trial.residuals.items():
                 worst[key] = max(worst.get(key, 0.0), value)
             trials.append({"seed": trial.seed, "status": trial.status, "cause": trial.cause,
@@ -130,7 +131,8 @@ def summarise(result: SysidResult) -> dict:
         conditions.append(entry)
     first = [c for c in conditions if c["perturbation_std_nm"] == cfg.magnitudes[0]]
     out = {
-        "status": status,
+        "status": status_with("ok", (t["status"] for c in conditions for t in c["trials"]),
+                              "trials"),
         "limb": cfg.limb,
         "device_compensation": cfg.device_compensation,
         "coupling": "rigid weld" if cfg.pad_stiffness_n_m is None else

@@ -50,14 +50,16 @@ of the device:
     a rigid coupling; with a pad it neglects the pad's own dynamics.
 
 Identification (per trial, level and window)
-    :func:`experiments.analysis.arx.identify`: ARX(2, 2) by least squares (``nk = 1``: the
-    zero-order-hold structure) over ``window_s`` from the first torque step, with the model sampled
-    at ``arx_sample_time_s`` (auto: the largest whole number of servo periods not above
-    ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for 1 s; at the servo rate the
-    quantisation biases the poles badly, see ``tests/test_arx.py``), continuous poles
-    ``s = ln(z) / T``, and the seed's equation (1) ``theta / T = K / (s (s tau + 1))`` read from
-    them (``K``, ``tau``; defined when both poles are real), with the mass-spring-damper reading
-    (``J``, ``B``, ``k``, natural frequency, damping ratio) beside it.
+    :func:`experiments.analysis.arx.identify`: ARX(2, 2) by ``estimator`` (least squares by
+    default; ``iv`` and ``oe``, :mod:`experiments.analysis.estimators`, are not biased by the
+    angle's noise; ``nk = 1``: the zero-order-hold structure) over ``window_s`` from the first
+    torque step, with the model sampled at ``arx_sample_time_s`` (auto: the largest whole
+    number of servo periods not above ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for
+    1 s; at the servo rate the quantisation biases the poles badly, see
+    ``tests/experiments/analysis/test_arx.py``), continuous poles ``s = ln(z) / T``, and the seed's
+    equation (1) ``theta / T = K / (s (s tau + 1))`` read from them (``K``, ``tau``; defined
+    when both poles are real), with the mass-spring-damper reading (``J``, ``B``, ``k``, natural
+    frequency, damping ratio) beside it.
 
 Truth (per level)
     ``mujoco.mjd_transitionFD`` of the same coupled scene at the settled state (centred
@@ -145,6 +147,7 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.arx import first_step_time, identify, second_order_parameters
+from experiments.analysis.estimators import ESTIMATORS
 from experiments.analysis.modes import (
     complex_poles,
     dominant_modes,
@@ -152,11 +155,11 @@ from experiments.analysis.modes import (
     pole_relative_error,
 )
 from experiments.analysis.perturbation import random_torque_steps
-from experiments.framework.config import param
+from experiments.framework.config import Size, param, run_sizes
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.runner import simulate
 from humanarm.elbow import INTEGRATORS
-from humanarm.limbs import limb_ids, limb_model
+from humanarm.limbs import default_preset, limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
 from phantom import coupling, device
 from phantom.encoder import counts_per_rad, quantise
@@ -190,6 +193,10 @@ class SysidConfig:
         (0.0075,), "standard deviation of the torque steps at the base motor shaft (x13.3 at "
         "q1), each in (0, 0.129]; several: one condition per (co-contraction, magnitude)",
         unit="N m")
+    limb_damping_nms_rad: float | None = param(
+        None, "passive damping BP of the splinted joint (auto: the limb preset's; the wrist's "
+        "0.03 is underdamped, about 0.12 and above overdamped: the seed's side, see "
+        "experiments.studies.pole_direction)", unit="N m s/rad", ge=0)
     step_period_s: float = param(0.1, "period of the random torque steps", unit="s", gt=0)
     trials: int = param(10, "trials per condition (co-contraction level and magnitude)", ge=1,
                         le=1000)
@@ -217,6 +224,9 @@ class SysidConfig:
     device_compensation: str = param("none", "what the torque estimate subtracts: none, "
                                      "friction, full (friction, then the device's inertia and "
                                      "damping)", choices=COMPENSATIONS)
+    estimator: str = param("ls", "how the ARX model is fitted: ls (least squares, biased by "
+                           "angle noise), iv (instrumental variables), oe (output error)",
+                           choices=ESTIMATORS)
     arx_sample_time_s: tuple[float, ...] | None = param(
         None, "ARX model period per window (auto: min(10 ms, window/50) in servo periods)",
         unit="s", gt=0)
@@ -237,6 +247,17 @@ class SysidConfig:
         "the bounds are x0.01 and x100)", gt=0.01, lt=100)
     greybox_max_iters: int = param(50, "iterations per grey-box fit", ge=1, le=1000)
 
+    def sizes(self) -> list[Size]:
+        """Steps, trials and memory of the identification (:func:`check_sizes`)."""
+        steps = (self.settle_s + self.duration_s) / self.timestep_s
+        runs = len(self.cocontraction) * len(self.perturbation_std_nm) * self.trials
+        return [*run_sizes(steps, steps, runs, ("settle_s", "duration_s", "timestep_s"),
+                           point_keys=("cocontraction", "perturbation_std_nm", "trials")),
+                Size("samples", self.duration_s / self.servo_period_s,
+                     ("duration_s", "servo_period_s"), "servo samples per trial"),
+                Size("samples", self.duration_s * self.scene_rate_hz,
+                     ("duration_s", "scene_rate_hz"), "3D scene frames")]
+
     def __post_init__(self):
         magnitudes = self.perturbation_std_nm
         if isinstance(magnitudes, int | float) and not isinstance(magnitudes, bool):
@@ -251,6 +272,9 @@ class SysidConfig:
             raise ValueError(f"perturbation_std_nm={shown}: {what} must be in (0, {_STALL_NM}]")
         if len(set(magnitudes)) != len(magnitudes):
             raise ValueError(f"perturbation_std_nm={shown}: values must be distinct")
+        if self.greybox and self.limb_damping_nms_rad is not None:
+            raise ValueError(f"limb_damping_nms_rad={self.limb_damping_nms_rad}: not with "
+                             "greybox=true (the grey-box truth is the limb preset's)")
         if self.limb not in coupling.available_limbs():
             raise ValueError(f"limb={self.limb}: must be one of "
                              f"{', '.join(coupling.available_limbs())}")
@@ -301,9 +325,16 @@ class SysidConfig:
         """This config with the automatic ARX model periods written in."""
         return replace(self, arx_sample_time_s=self.sample_times())
 
+    def limb_preset(self):
+        """The limb's preset, with ``limb_damping_nms_rad`` written in when given."""
+        preset = default_preset(self.limb)
+        if self.limb_damping_nms_rad is None:
+            return preset
+        return replace(preset, damping_nms_rad=self.limb_damping_nms_rad)
+
     def coupled_model(self) -> mujoco.MjModel:
         return coupling.coupled_model(
-            self.limb, pad_stiffness_n_m=self.pad_stiffness_n_m,
+            self.limb, limb_preset=self.limb_preset(), pad_stiffness_n_m=self.pad_stiffness_n_m,
             pad_damping_ns_m=self.pad_damping_ns_m, pad_mass_kg=self.pad_mass_kg,
             integrator=self.integrator, timestep_s=self.timestep_s,
             device_friction_nm=self.device_friction_nm)
@@ -352,7 +383,8 @@ def limb_alone_linearised(config: SysidConfig, level: float):
     Returns ``(model, ids, a, b)``: the compiled limb, its :func:`humanarm.limbs.limb_ids` and
     the discrete-time ``mjd_transitionFD`` matrices.
     """
-    model = limb_model(config.limb, integrator=config.integrator, timestep_s=config.timestep_s)
+    model = limb_model(config.limb, config.limb_preset(), integrator=config.integrator,
+                       timestep_s=config.timestep_s)
     ids = limb_ids(model, config.limb)
     excitation = excitations(model, level)
     ctrl = np.zeros(model.nu)
@@ -475,11 +507,12 @@ def _torque_estimate(command_nm: np.ndarray, encoder_rad: np.ndarray, servo_s: f
     return command_nm - friction_nm * sign
 
 
-def _fit(t, torque, angle, window, sample_time, compensation, device_jb):
+def _fit(t, torque, angle, window, sample_time, compensation, device_jb, estimator="ls"):
     """One window's ARX fit as a JSON-friendly dict (poles nearer the origin first)."""
     try:
         with np.errstate(divide="ignore", invalid="ignore"):   # z = 0 or a Nyquist pole
-            idn = identify(t, torque, angle, window_s=window, sample_time_s=sample_time)
+            idn = identify(t, torque, angle, window_s=window, sample_time_s=sample_time,
+                           estimator=estimator)
     except ValueError as exc:
         return {"status": "failed", "cause": str(exc)}
     poles = np.asarray(idn.continuous_poles)
@@ -549,14 +582,14 @@ def operating_point(config: SysidConfig, model: mujoco.MjModel, level: float
 
 
 def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
-                  device_jb: tuple[float, float], progress: str | None = None,
+                  device_jb: tuple[float, float], progress=None,
                   magnitude: float | None = None, point: OperatingPoint | None = None
                   ) -> ConditionResult:
     """Run and fit every trial at co-contraction ``level`` and perturbation ``magnitude``.
 
     ``magnitude`` (N m at the motor shaft) defaults to the config's first; ``point`` (from
     :func:`operating_point`, shared by every magnitude of the level) is computed when not
-    given.
+    given. ``progress``: a :class:`experiments.framework.progress.Progress` counting trials.
     """
     magnitude = config.magnitudes[0] if magnitude is None else float(magnitude)
     point = point if point is not None else operating_point(config, model, level)
@@ -586,8 +619,7 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
         data = mujoco.MjData(model)
         mujoco.mj_setState(model, data, state, STATE)
         mujoco.mj_forward(model, data)
-        rec = simulate(model, controls, data=data, record_every=every,
-                       progress=f"{progress} trial {j + 1}/{config.trials}" if progress else None)
+        rec = simulate(model, controls, data=data, record_every=every)
         t = rec.time_s
         q1 = rec.qpos[:, layout.yaw_qpos]
         encoder = quantise(q1, cpr)
@@ -609,10 +641,10 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
             for window, sample_time in zip(config.window_s, config.sample_times(), strict=True):
                 span = (t1, t1 + window)
                 fit = _fit(t, tau_est, encoder, span, sample_time, config.device_compensation,
-                           device_jb)
+                           device_jb, config.estimator)
                 lin = _fit(t, tau_cmd, linear, span, sample_time,
                            "full" if config.device_compensation == "full" else "none",
-                           device_jb)
+                           device_jb, config.estimator)
                 fit["window"] = window
                 fit["linearised_arx_poles"] = lin.get("poles")
                 fit["relative_error"] = pole_relative_error(
@@ -621,6 +653,8 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
                     complex_poles(lin["poles"]), reference) if lin["status"] == "ok" else None
                 trial.fits.append(fit)
         trials.append(trial)
+        if progress is not None:
+            progress.update()
     return ConditionResult(level=level, excitation=[excitation[i] for i in sorted(excitation)],
                            operating_point=op, truth=truth, trials=trials,
                            perturbation_std_nm=magnitude, state=state.copy(),
