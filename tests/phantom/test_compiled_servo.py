@@ -15,7 +15,7 @@ import threading
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from experiments.scenes.operating_point import excitations
@@ -284,7 +284,10 @@ def test_laws_bit_identical_over_random_parameters(case):
     _assert_same(python, fast)
     on_surface = (python.measured[:, 0] == point) & (python.velocity[:, 0] != 0.0)
     if servo["encoder_resolution"] > 0:
-        assert np.any(on_surface), "the encoder never read the surface while moving"
+        # a fast fall can step over the surface's count between two samples: such a case has
+        # still been checked bit for bit above, but does not count as exercising p == 0
+        # (Hypothesis fails the test as unsatisfiable if too few cases read the surface)
+        assume(np.any(on_surface))
         event("surface read exactly while moving")
     if servo["delay_samples"]:
         event("delayed")
