@@ -115,10 +115,12 @@ def muscle_cases(draw):
     """A muscle layout, the force-length relation on or off, its reflex gains, ctrlranges
     (limited or not) and excitations."""
     limb = draw(st.sampled_from(["wrist", "finger"]))
-    exact = draw(st.booleans()) and draw(st.booleans())
-    mechanisms = () if exact else tuple(m for m in ALL_MECHANISMS if draw(st.booleans()))
     # force-length is implemented neither with SRS nor in the exact act update
-    force_length = not exact and "srs" not in mechanisms and draw(st.booleans())
+    force_length = draw(st.booleans())
+    exact = not force_length and draw(st.booleans()) and draw(st.booleans())
+    mechanisms = () if exact else tuple(m for m in ALL_MECHANISMS
+                                        if not (force_length and m == "srs")
+                                        and draw(st.booleans()))
     tendon = "linear" if exact else draw(st.sampled_from(["linear", "quartic"]))
     integrator = draw(st.sampled_from(["euler", "implicitfast"] if exact
                                       else ["rk4", "euler", "implicitfast"]))
