@@ -35,7 +35,7 @@ import os
 import sys
 from pathlib import Path
 
-from experiments.framework.errors import check_environment, guarded
+from experiments.framework.errors import EnvironmentProblem, guarded
 from experiments.framework.outpath import check_out
 from experiments.registry import EXPERIMENTS, get_experiment
 
@@ -63,6 +63,17 @@ class _Version(argparse.Action):
 
         print(f"testbed {testbed_version()}")
         parser.exit()
+
+
+def _check_environment(*, spawn: bool = False) -> None:
+    """Before any work: what ``--spawn`` needs is here, or :class:`EnvironmentProblem` (exit 1)
+    saying what is missing (``--executor dask`` is checked with the other options)."""
+    if spawn:
+        from experiments.framework.rerun_log import viewer_problem
+        problem = viewer_problem()
+        if problem is not None:
+            raise EnvironmentProblem(f"--spawn: cannot open a Rerun viewer: {problem}; run "
+                                     "without --spawn and open the run's recording.rrd later")
 
 
 def _default_out(name: str) -> Path:
@@ -182,7 +193,7 @@ def _cmd_run(args) -> int:
         return _error(str(exc))
     out = Path(args.out) if args.out is not None else _default_out(args.name)
     check_out(out)
-    check_environment(spawn=args.spawn, executor=args.executor or "local")
+    _check_environment(spawn=args.spawn)
     if (out / "summary.json").is_file():
         print(f"testbed: replacing the previous run in {os.path.abspath(out)}", file=sys.stderr)
     progress.set_quiet(args.quiet)

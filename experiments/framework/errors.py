@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["BadInput", "Busy", "EnvironmentProblem", "EXIT_USAGE", "EXIT_ENVIRONMENT",
            "NUMERICAL_FAILURES", "numerical_failure_summary",
-           "check_environment", "guarded", "describe", "one_line"]
+           "guarded", "describe", "one_line"]
 
 EXIT_USAGE = 2
 EXIT_ENVIRONMENT = 1
@@ -93,22 +93,6 @@ def describe(exc: BaseException) -> tuple[int, str]:
                                       "the traceback)")
 
 
-def check_environment(*, spawn: bool = False, executor: str = "local") -> None:
-    """Before any work: what ``--spawn`` and ``--executor dask`` need is here, or
-    :class:`EnvironmentProblem` (exit 1) saying what is missing."""
-    if spawn:
-        from experiments.framework.rerun_log import viewer_problem
-        problem = viewer_problem()
-        if problem is not None:
-            raise EnvironmentProblem(f"--spawn: cannot open a Rerun viewer: {problem}; run "
-                                     "without --spawn and open the run's recording.rrd later")
-    if executor == "dask":
-        import importlib.util
-        if importlib.util.find_spec("distributed") is None:
-            raise EnvironmentProblem("--executor dask: the optional dependency 'distributed' "
-                                     "is missing; pip install 'haptic-testbed[dask]'")
-
-
 class EnvironmentProblem(RuntimeError):
     """Something the run needs is missing here (exit 1)."""
 
@@ -145,15 +129,3 @@ def guarded(fn: Callable[[], int], debug: bool = False) -> int:
         except (OSError, AttributeError, ValueError):
             pass
         return code
-
-
-def entry() -> int:
-    """The ``testbed`` console script: :func:`experiments.cli.main` with its imports guarded
-    (``MUJOCO_GL=bogus`` or an unusable numba cache fail while importing)."""
-    argv = sys.argv[1:]
-
-    def run() -> int:
-        from experiments.cli import main
-        return main(argv)
-
-    sys.exit(guarded(run, debug="--debug" in argv))

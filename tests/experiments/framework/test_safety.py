@@ -266,8 +266,9 @@ def test_a_broken_pipe_and_a_closed_stdin_are_handled():
 
 
 def test_bad_mujoco_gl_is_one_line():
-    proc = subprocess.run([sys.executable, "-c", "import sys; from experiments.framework."
-                           "errors import entry; sys.argv[1:] = ['list']; entry()"],
+    # `list` imports no MuJoCo (it answers with any MUJOCO_GL); an experiment's help does
+    proc = subprocess.run([sys.executable, "-c", "import sys; from experiments.console import "
+                           "entry; sys.argv[1:] = ['run', 'virtual-wall', '--help']; entry()"],
                           capture_output=True, text=True, timeout=300,
                           env={**os.environ, "MUJOCO_GL": "bogus"})
     assert "MUJOCO_GL" in _one_line(proc, 1)
