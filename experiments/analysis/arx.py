@@ -59,6 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from experiments.analysis.estimators import ESTIMATORS, fit_iv, fit_oe, regressor
 from experiments.framework.checks import is_real, positive
 
 __all__ = [
@@ -70,6 +71,7 @@ __all__ = [
     "discrete_poles",
     "first_step_time",
     "fit_arx",
+    "fit_model",
     "identify",
     "second_order_parameters",
 ]
@@ -359,10 +361,8 @@ def fit_arx(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
                          f"{_ROWS_PER_PARAMETER * n_par} are needed")
     if not np.any(u):
         raise ValueError("u is identically 0: there is no input to identify a model from")
-    k = np.arange(lag, y.size)
-    columns = [-y[k - i] for i in range(1, na + 1)] + [u[k - nk - j] for j in range(nb)]
-    phi = np.column_stack(columns)
-    target = y[k]
+    phi = regressor(u, y, na, nb, nk)
+    target = y[lag:]
     norms = np.linalg.norm(phi, axis=0)
     scale = np.where(norms > 0.0, norms, 1.0)
     theta, _, rank, sv = np.linalg.lstsq(phi / scale, target, rcond=None)
@@ -372,6 +372,37 @@ def fit_arx(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
     return ArxFit(a=np.concatenate([[1.0], theta[:na]]), b=theta[na:].copy(), nk=nk,
                   residual_rms=float(np.sqrt(np.mean(residual**2))),
                   condition_number=condition, rank=int(rank), n_rows=int(rows))
+
+
+def fit_model(estimator: str, u, y, *, na=2, nb=2, nk=1) -> ArxFit:
+    """Fit ``A(q) y = B(q) u`` with ``estimator`` (``"ls"``, ``"iv"`` or ``"oe"``).
+
+    Parameters
+    ----------
+    estimator : {"ls", "iv", "oe"}
+        Least squares (:func:`fit_arx`), instrumental variables
+        (:func:`experiments.analysis.estimators.fit_iv`) or output error
+        (:func:`experiments.analysis.estimators.fit_oe`), the last two started from the
+        least-squares fit.
+    u, y, na, nb, nk
+        As :func:`fit_arx`.
+
+    Returns
+    -------
+    ArxFit
+
+    Raises
+    ------
+    ValueError
+        If ``estimator`` is not one of :data:`experiments.analysis.estimators.ESTIMATORS`, or
+        as :func:`fit_arx`.
+    """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
+    start = fit_arx(u, y, na=na, nb=nb, nk=nk)
+    if estimator == "ls":
+        return start
+    return (fit_iv if estimator == "iv" else fit_oe)(u, y, start)
 
 
 def discrete_poles(a) -> np.ndarray:
@@ -652,8 +683,6 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     >>> round(so.inertia, 9), round(so.damping, 9), round(so.stiffness, 9)
     (0.003, 0.05, 1.0)
     """
-    from experiments.analysis.estimators import ESTIMATORS, fit_model
-
     if not (is_real(origin_ratio) and 0.0 <= origin_ratio < 1.0):
         raise ValueError(f"origin_ratio must be a number in [0, 1), got {origin_ratio!r}")
     if estimator not in ESTIMATORS:

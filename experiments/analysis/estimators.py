@@ -25,60 +25,44 @@ more so the closer the poles crowd to ``z = 1`` (Söderström and Stoica, *Syste
     started from whichever of the least-squares and instrumental-variable estimates has the
     smaller output error. With white ``v`` it is the maximum-likelihood estimate.
 
-Each returns an :class:`experiments.analysis.arx.ArxFit`, so that
-:func:`experiments.analysis.arx.identify` reads its poles in the same way whatever the
-estimator; ``residual_rms`` is that estimator's own residual (the equation error for ``"ls"``
-and ``"iv"``, the output error for ``"oe"``).
+Each starts from the least-squares fit (an :class:`experiments.analysis.arx.ArxFit`, passed
+in, so that this module does not depend on :mod:`experiments.analysis.arx`) and returns a copy
+of it with new coefficients, so that :func:`experiments.analysis.arx.identify` reads its poles in
+the same way whatever the estimator (:func:`experiments.analysis.arx.fit_model` chooses);
+``residual_rms`` is that estimator's own residual (the equation error for ``"ls"`` and
+``"iv"``, the output error for ``"oe"``). :func:`regressor` builds the regressor matrix for
+both this module and :func:`experiments.analysis.arx.fit_arx`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from scipy import optimize, signal
 
-from experiments.analysis.arx import ArxFit, fit_arx
-
-__all__ = ["ESTIMATORS", "fit_model", "fit_iv", "fit_oe"]
+__all__ = ["ESTIMATORS", "fit_iv", "fit_oe", "regressor"]
 
 ESTIMATORS = ("ls", "iv", "oe")
-"""Names :func:`fit_model` (and ``identify(..., estimator=)``) accept."""
+"""Names :func:`experiments.analysis.arx.fit_model` (and ``identify(..., estimator=)``) accept."""
 
 _IV_ITERATIONS = 4             # bootstrap IV refinements after the least-squares start
 _OE_MAX_NFEV = 200             # most evaluations of the output-error cost per parameter
 
 
-def fit_model(estimator: str, u, y, *, na=2, nb=2, nk=1) -> ArxFit:
-    """Fit ``A(q) y = B(q) u`` with ``estimator`` (``"ls"``, ``"iv"`` or ``"oe"``).
+def regressor(u: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int) -> np.ndarray:
+    """The ARX regressor: row ``k`` is ``[-y[k-1] .. -y[k-na], u[k-nk] .. u[k-nk-nb+1]]``.
 
-    Parameters
-    ----------
-    estimator : {"ls", "iv", "oe"}
-        Least squares (:func:`experiments.analysis.arx.fit_arx`), instrumental variables
-        (:func:`fit_iv`) or output error (:func:`fit_oe`).
-    u, y, na, nb, nk
-        As :func:`experiments.analysis.arx.fit_arx`.
+    One row per ``k`` from ``max(na, nk + nb - 1)`` to the end (the earlier samples serve only
+    as lags). ``u`` and ``y`` are 1-D float arrays of one length; the caller checks them.
 
-    Returns
-    -------
-    ArxFit
-
-    Raises
-    ------
-    ValueError
-        If ``estimator`` is not one of :data:`ESTIMATORS`, or as :func:`fit_arx`.
+    Examples
+    --------
+    >>> regressor(np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0]), 1, 1, 1)
+    array([[-4.,  1.],
+           [-5.,  2.]])
     """
-    if estimator not in ESTIMATORS:
-        raise ValueError(f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}")
-    if estimator == "ls":
-        return fit_arx(u, y, na=na, nb=nb, nk=nk)
-    if estimator == "iv":
-        return fit_iv(u, y, na=na, nb=nb, nk=nk)
-    return fit_oe(u, y, na=na, nb=nb, nk=nk)
-
-
-def _regressor(u: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int) -> np.ndarray:
     lag = max(na, nk + nb - 1)
     k = np.arange(lag, y.size)
     return np.column_stack([-y[k - i] for i in range(1, na + 1)]
@@ -112,38 +96,51 @@ def _simulate(a: np.ndarray, b: np.ndarray, nk: int, u: np.ndarray, y: np.ndarra
     return x
 
 
-def _fit_from(theta: np.ndarray, na: int, nk: int, residual: np.ndarray, base: ArxFit) -> ArxFit:
-    return ArxFit(a=np.concatenate([[1.0], theta[:na]]), b=theta[na:].copy(), nk=nk,
-                  residual_rms=float(np.sqrt(np.mean(residual**2))),
-                  condition_number=base.condition_number, rank=base.rank,
-                  n_rows=base.n_rows)
+def _fit_from(theta: np.ndarray, residual: np.ndarray, start):
+    """``start`` (an ``ArxFit``) with coefficients ``theta`` and residual RMS of ``residual``."""
+    return dataclasses.replace(start, a=np.concatenate([[1.0], theta[:start.na]]),
+                               b=theta[start.na:].copy(),
+                               residual_rms=float(np.sqrt(np.mean(residual**2))))
 
 
-def fit_iv(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
+def fit_iv(u, y, start):
     """Instrumental-variable ARX fit with simulated-output instruments (module docstring).
 
-    Parameters and errors as :func:`experiments.analysis.arx.fit_arx`.
+    Parameters
+    ----------
+    u, y : array_like, shape (n,)
+        Input and output, as checked by :func:`experiments.analysis.arx.fit_arx`.
+    start : experiments.analysis.arx.ArxFit
+        The least-squares fit of ``u, y``; its orders ``na, nb, nk`` are kept and its
+        coefficients are the starting point.
+
+    Returns
+    -------
+    experiments.analysis.arx.ArxFit
+        ``start`` with this estimator's coefficients and residual RMS.
 
     Examples
     --------
     >>> rng = np.random.default_rng(0)
     >>> u = rng.standard_normal(400)
     >>> x = signal.lfilter([0.0, 0.5, 0.25], [1.0, -1.5, 0.7], u)
-    >>> fit = fit_iv(u, x + 0.05 * rng.standard_normal(400))
+    >>> from experiments.analysis.arx import fit_arx
+    >>> y = x + 0.05 * rng.standard_normal(400)
+    >>> fit = fit_iv(u, y, fit_arx(u, y))
     >>> bool(np.allclose(fit.a, [1.0, -1.5, 0.7], atol=0.02))
     True
     """
-    base = fit_arx(u, y, na=na, nb=nb, nk=nk)
+    na, nb, nk = start.na, start.nb, start.nk
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
     lag = max(na, nk + nb - 1)
-    phi = _regressor(u, y, na, nb, nk)
+    phi = regressor(u, y, na, nb, nk)
     target = y[lag:]
-    theta = np.concatenate([base.a[1:], base.b])
+    theta = np.concatenate([start.a[1:], start.b])
     for _ in range(_IV_ITERATIONS):
         a = _stabilised(np.concatenate([[1.0], theta[:na]]))
         x = _simulate(a, theta[na:], nk, u, y, lag)
-        zeta = _regressor(u, x, na, nb, nk)
+        zeta = regressor(u, x, na, nb, nk)
         scale = np.linalg.norm(phi, axis=0)
         scale = np.where(scale > 0.0, scale, 1.0)
         m = (zeta / scale).T @ (phi / scale)
@@ -154,24 +151,37 @@ def fit_iv(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
         if not np.all(np.isfinite(step)):
             break
         theta = step
-    return _fit_from(theta, na, nk, target - phi @ theta, base)
+    return _fit_from(theta, target - phi @ theta, start)
 
 
-def fit_oe(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
+def fit_oe(u, y, start):
     """Output-error fit: least squares on the simulated output (module docstring).
 
-    Parameters and errors as :func:`experiments.analysis.arx.fit_arx`.
+    Parameters
+    ----------
+    u, y : array_like, shape (n,)
+        Input and output, as checked by :func:`experiments.analysis.arx.fit_arx`.
+    start : experiments.analysis.arx.ArxFit
+        The least-squares fit of ``u, y``; its orders ``na, nb, nk`` are kept and its
+        coefficients are the starting point.
+
+    Returns
+    -------
+    experiments.analysis.arx.ArxFit
+        ``start`` with this estimator's coefficients and residual RMS.
 
     Examples
     --------
     >>> rng = np.random.default_rng(0)
     >>> u = rng.standard_normal(400)
     >>> x = signal.lfilter([0.0, 0.5, 0.25], [1.0, -1.5, 0.7], u)
-    >>> fit = fit_oe(u, x + 0.05 * rng.standard_normal(400))
+    >>> from experiments.analysis.arx import fit_arx
+    >>> y = x + 0.05 * rng.standard_normal(400)
+    >>> fit = fit_oe(u, y, fit_arx(u, y))
     >>> bool(np.allclose(fit.a, [1.0, -1.5, 0.7], atol=0.02))
     True
     """
-    base = fit_arx(u, y, na=na, nb=nb, nk=nk)
+    na, nb, nk = start.na, start.nb, start.nk
     u = np.asarray(u, dtype=float)
     y = np.asarray(y, dtype=float)
     lag = max(na, nk + nb - 1)
@@ -183,18 +193,18 @@ def fit_oe(u, y, *, na=2, nb=2, nk=1) -> ArxFit:
         x = _simulate(a, theta[na:], nk, u, y, lag)
         return (y - x)[lag:]
 
-    starts = [np.concatenate([base.a[1:], base.b])]
-    iv = fit_iv(u, y, na=na, nb=nb, nk=nk)
+    starts = [np.concatenate([start.a[1:], start.b])]
+    iv = fit_iv(u, y, start)
     starts.append(np.concatenate([iv.a[1:], iv.b]))
     costs = [float(np.sum(error(s) ** 2)) for s in starts]
-    start = starts[int(np.nanargmin(costs))] if np.any(np.isfinite(costs)) else starts[0]
-    fit = optimize.least_squares(error, start, method="trf", x_scale="jac",
-                                 max_nfev=_OE_MAX_NFEV * start.size)
+    theta0 = starts[int(np.nanargmin(costs))] if np.any(np.isfinite(costs)) else starts[0]
+    fit = optimize.least_squares(error, theta0, method="trf", x_scale="jac",
+                                 max_nfev=_OE_MAX_NFEV * theta0.size)
     theta = fit.x
     if na:
         a = _stabilised(np.concatenate([[1.0], theta[:na]]))
         theta = np.concatenate([a[1:], theta[na:]])
     residual = error(theta)
     if not math.isfinite(float(np.sum(residual**2))):
-        theta, residual = start, error(start)
-    return _fit_from(theta, na, nk, residual, base)
+        theta, residual = theta0, error(theta0)
+    return _fit_from(theta, residual, start)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from experiments.analysis.arx import identify
-from experiments.analysis.estimators import ESTIMATORS, fit_model
+from experiments.analysis.arx import fit_model, identify
+from experiments.analysis.estimators import ESTIMATORS
 from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, study
 
 
