@@ -186,7 +186,8 @@ def test_cli_writes_its_folder(tmp_path, capsys):
     assert main(args) == 0
     assert str(out) in capsys.readouterr().out
     assert sorted(p.name for p in out.iterdir()) == [
-        "config.toml", "pole_map.png", "recording.rrd", "summary.json", "trace.npz"]
+        ".testbed-run", "config.toml", "pole_map.png", "recording.rrd", "summary.json",
+        "trace.npz"]
     config = tomllib.loads((out / "config.toml").read_text())
     assert config["experiment"] == "sysid" and config["arx_sample_time_s"] == [0.002, 0.01]
     summary = json.loads((out / "summary.json").read_text())
@@ -226,7 +227,8 @@ def test_cli_writes_its_folder(tmp_path, capsys):
     (["timestep_s=0.0003"], "must divide servo_period_s"),
     (["perturbation_std_nm=0.01,0.5"],
      "perturbation_std_nm=0.01,0.5: each value must be in (0, 0.129]"),
-    (["perturbation_std_nm=0.01,0.01"], "perturbation_std_nm=0.01,0.01: values must be distinct"),
+    (["perturbation_std_nm=0.01,0.01"],
+     "perturbation_std_nm=0.01,0.01: 0.01 and 0.01 are the same value"),
     (["perturbation_std_nm=0,0.01"], "perturbation_std_nm=0,0.01: each value must be in"),
 ])
 def test_bad_config_is_one_line_and_no_folder(cli_rejects, sets, fragment):
