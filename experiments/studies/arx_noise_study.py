@@ -17,7 +17,7 @@ and the pole error is the largest relative distance of the two identified poles 
 ``j`` draws both the steps and the noise from ``SeedSequence([seed, j])``.
 
 Writes ``summary.json`` (per estimator, window and noise: median, 10th and 90th percentiles
-and the share of failed fits, over the seeds; and the medians at the issue's target condition,
+and the share of failed fits, over the seeds; and the medians at the reference condition,
 1e-4 rad in a 1 s window) and ``noise_study.png`` (median pole error against the
 noise, one panel per window, the 10-90 % band shaded).
 """
@@ -36,8 +36,9 @@ from experiments.analysis.estimators import ESTIMATORS
 from experiments.analysis.modes import pole_relative_error
 from experiments.analysis.perturbation import random_torque_steps
 from experiments.framework.config import param
+from experiments.framework.headline import Row
 
-__all__ = ["ArxNoiseStudyConfig", "run_arx_noise_study", "study", "summarise"]
+__all__ = ["ArxNoiseStudyConfig", "headline", "run_arx_noise_study", "study", "summarise"]
 
 
 @dataclass(frozen=True)
@@ -162,3 +163,27 @@ def run_arx_noise_study(config: ArxNoiseStudyConfig, folder: Path, *, spawn: boo
     summary = summarise(config, study(config))
     noise_figure(summary, folder / "noise_study.png")
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """The true poles, then per estimator its median pole error (10-90 % in the label) at
+    1e-4 rad of angle noise in a 1 s window, or at the run's condition nearest to that (noise
+    and window nearest in log, the smaller on a tie) when the run left that one out."""
+    rows = summary["rows"]
+    truth = [complex(*p) for p in summary["truth_poles"]]
+    out: list[Row] = [("true poles", ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in truth),
+                       "1/s")]
+    if not rows:
+        return out
+    window = min({r["window_s"] for r in rows}, key=lambda w: (abs(math.log(w)), w))
+    noise = min({r["noise_rad"] for r in rows}, key=lambda n: (abs(math.log(n / 1e-4)), n))
+    for r in rows:
+        if r["window_s"] != window or r["noise_rad"] != noise:
+            continue
+        spread = ("-" if r["p10_pole_error"] is None
+                  else f"{100 * r['p10_pole_error']:.3g}-{100 * r['p90_pole_error']:.3g} %")
+        median = r["median_pole_error"]
+        out.append((f"{r['estimator']}: median pole error at {noise:g} rad, {window:g} s window "
+                    f"(10-90 %: {spread}; {r['failed_share']:.0%} of {r['trials']} fits failed)",
+                    None if median is None else 100 * median, "%"))
+    return out

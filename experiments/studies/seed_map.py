@@ -65,12 +65,13 @@ import numpy as np
 
 from experiments.analysis.protocols import triangle_wave
 from experiments.framework.config import param
+from experiments.framework.headline import Row
 from experiments.references.elbow_linear import elbow_jacobian
 from humanarm.elbow import ElbowPreset
 
 __all__ = ["SeedMapConfig", "STATEMENTS", "euler_map", "rk4_map", "spectral_radius",
            "effective_stiffness", "point_theory", "seed_map", "choose_default",
-           "mujoco_transition", "run_seed_map"]
+           "mujoco_transition", "run_seed_map", "headline"]
 
 #: The seed's statements the map checks, in order.
 STATEMENTS = ("fig3_cycle", "fig4_suppressed", "small_stiffening", "rk4_clean")
@@ -466,6 +467,26 @@ def run_seed_map(config: SeedMapConfig, folder: Path, *, spawn: bool = False) ->
                "samples": samples, "theory_simulation_mismatches": mismatch}
     write_report(config, grid, chosen, samples, folder / "report.md")
     return summary
+
+
+def headline(summary: dict) -> list[Row]:
+    """Whether a grid point satisfies all the seed's statements and, if so, the default set
+    chosen among them; how many points satisfy each statement; the sampled simulations that
+    disagree with the theory."""
+    n = summary["grid_points"]
+    counts = summary["holds_at_points"]
+    chosen = summary["chosen_default"]
+    rows: list[Row] = [("a set satisfies all four statements", chosen is not None, "")]
+    if chosen is not None:
+        rows += [("default set: muscle strength F_max", chosen["muscle_strength_n"], "N"),
+                 ("default set: quartic tendon k", chosen["quartic_tendon_k"], "N/m^4"),
+                 ("default set: velocity-filter cut-off", chosen["filter_cutoff_rad_s"],
+                  "rad/s")]
+    rows += [(f"grid points where {s} holds", f"{counts[s]} of {n}", "") for s in STATEMENTS]
+    rows.append(("grid points where all four hold", f"{counts['all']} of {n}", ""))
+    rows.append(("sampled simulations disagreeing with the theory",
+                 len(summary["theory_simulation_mismatches"]), ""))
+    return rows
 
 
 def _mismatches(samples: list[dict]) -> list[str]:

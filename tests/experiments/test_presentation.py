@@ -3,6 +3,7 @@
 import inspect
 import io
 import json
+import re
 import subprocess
 import sys
 
@@ -81,7 +82,7 @@ def test_help_shows_only_used_keys_and_refuses_the_others(capsys):
         build_config(cls, sets=["search_tolerance=0.1"])
     assert main(["run", "stability-map", "--help"]) == 0
     out = capsys.readouterr().out
-    assert "the issue's" not in out and "search_bracket" not in out
+    assert not re.search(r"\bissue", out, re.I) and "search_bracket" not in out
 
 
 def test_executor_refused_by_experiments_that_do_not_sweep(tmp_path, capsys):
@@ -200,3 +201,57 @@ def test_run_prints_its_table_show_repeats_it_export_writes_csv(tmp_path, capsys
     assert main(["run", "elbow-cocontraction", *SHORT, "--quiet", "--out", str(out)]) == 0
     assert "replacing the previous run" in capsys.readouterr().err
     assert main(["show", str(tmp_path)]) == 1
+
+
+def test_every_experiment_has_its_own_headline():
+    from experiments.framework.headline import scalar_rows
+
+    assert [n for n, e in EXPERIMENTS.items() if e.headline is scalar_rows] == []
+
+
+def test_noise_study_headline_is_the_pole_error_per_estimator_at_its_condition():
+    """The rows hold each estimator's median at 1e-4 rad and 1 s, in percent; with neither in
+    the run, the condition nearest in log (1e-3 rad of 1e-6 and 1e-3; 0.5 s of 0.1 and 0.5)."""
+    from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, headline, summarise
+
+    config = ArxNoiseStudyConfig()
+    errors = {(e, w, n): [0.01 * i, 0.01 * i + 0.02, 0.01 * i + 0.04]
+              for i, e in enumerate(("ls", "iv", "oe"), start=1)
+              for w in (0.1, 1.0) for n in (1e-5, 1e-4)}
+    errors[("oe", 1.0, 1e-4)][1] = float("nan")          # a failed fit
+    rows = headline(summarise(config, errors))
+    assert rows[0][0] == "true poles" and rows[0][2] == "1/s"
+    assert [r[0].split(":")[0] for r in rows[1:]] == ["ls", "iv", "oe"]
+    assert all("0.0001 rad, 1 s window" in r[0] and r[2] == "%" for r in rows[1:])
+    np.testing.assert_allclose([r[1] for r in rows[1:]], [3.0, 4.0, 5.0])
+    assert "33% of 3 fits failed" in rows[3][0]
+    errors = {("ls", w, n): [0.1] for w in (0.1, 0.5) for n in (1e-6, 1e-3)}
+    rows = headline(summarise(config, errors))
+    assert len(rows) == 2 and "0.001 rad, 0.5 s window" in rows[1][0]
+
+
+@pytest.mark.parametrize("strengths, found", [((200.0, 5000.0), True), ((5000.0,), False)])
+def test_seed_map_headline_says_whether_a_set_satisfies_every_statement(strengths, found):
+    """At F_max 200 N, k 1e6, 20 rad/s every statement holds (test_seed_map); 5000 N alone
+    gives none."""
+    from experiments.studies.seed_map import (
+        STATEMENTS,
+        SeedMapConfig,
+        choose_default,
+        headline,
+        seed_map,
+    )
+
+    config = SeedMapConfig(strengths_n=strengths, quartic_k=(1e6,), filter_cutoffs_rad_s=(20.0,))
+    grid = seed_map(config)
+    summary = {"grid_points": int(grid["all"].size), "chosen_default": choose_default(config, grid),
+               "holds_at_points": {s: int(grid[s].sum()) for s in (*STATEMENTS, "all")},
+               "theory_simulation_mismatches": []}
+    rows = {q: (v, u) for q, v, u in headline(summary)}
+    assert rows["a set satisfies all four statements"] == (found, "")
+    assert rows["grid points where all four hold"][0] == f"{int(found)} of {len(strengths)}"
+    if found:
+        assert rows["default set: muscle strength F_max"] == (200.0, "N")
+        assert rows["default set: velocity-filter cut-off"] == (20.0, "rad/s")
+    else:
+        assert "default set: muscle strength F_max" not in rows
