@@ -21,7 +21,7 @@ moves the simulated onset below the theory's by ``r T / (d rho / d level)`` (``T
 period, ``d rho / d level`` the slope of the spectral radius at the onset): at most 0.001 in
 the scenarios here (the finger behind the pad, where the radius is flattest, 1.2e-3 per unit
 level), plus one bracket each side, so 0.015; the 1-DOF
-wall's ``k_crit_sim`` agrees with ``k_crit_theory`` within 2 % (issue 4's criterion).
+wall's ``k_crit_sim`` agrees with ``k_crit_theory`` within 2 %.
 
 The onset scenarios (``experiments.studies.onset``, spring on ``q1``, 1 kHz, one sample of delay,
 RK4 at 1 ms: converged, see ``experiments.studies.onset``) and why co-contraction destabilises each

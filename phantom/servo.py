@@ -4,8 +4,8 @@ A haptic device's controller does not see the continuous motion: every ``period_
 default) it reads the encoder, estimates the velocity, computes a force, and the amplifier holds
 that force until the next tick (zero-order hold), possibly after a computation delay of whole
 samples. That sampling is what makes a stiff virtual wall active and, past a critical stiffness,
-unstable (DESIGN.md section 5; :mod:`experiments.sampled_theory` is the exact linear theory of
-this loop). One tick ``k`` at ``t_k = t_0 + k T``::
+unstable (docs/design.md section 5; :mod:`experiments.analysis.sampled_theory` is the exact
+linear theory of this loop). One tick ``k`` at ``t_k = t_0 + k T``::
 
     x_k   = quantise(q(t_k), D)                       encoder, resolution D (0: off)
     r_k   = (x_k - x_{k-1}) / T                       backward difference (r_0 = 0)

@@ -85,7 +85,7 @@ from experiments.studies import phantom_map, virtual_wall
 from experiments.studies.onset import OnsetConfig
 from experiments.studies.onset import spectral_radius as loop_spectral_radius
 from experiments.studies.virtual_wall import (
-    ISSUE_NAMES,
+    SHORT_NAMES,
     VirtualWallConfig,
     is_unstable,
     simulate_wall,
@@ -107,16 +107,16 @@ def _numeric_fields() -> dict:
     out = {}
     for f in fields(VirtualWallConfig):
         kind, _ = field_kind(hints[f.name])
-        if kind in (float, int) and f.name not in _NOT_MAPPED and f.name not in ISSUE_NAMES:
+        if kind in (float, int) and f.name not in _NOT_MAPPED and f.name not in SHORT_NAMES:
             f.type = hints[f.name]
             out[f.name] = f
     return out
 
 
 _FIELDS = _numeric_fields()
-MAP_PARAMS = tuple(_FIELDS) + tuple(a for a, n in ISSUE_NAMES.items() if n in _FIELDS)
+MAP_PARAMS = tuple(_FIELDS) + tuple(a for a, n in SHORT_NAMES.items() if n in _FIELDS)
 """Parameters a ``scene=1dof`` map axis may be: the numeric fields of the virtual-wall model
-(and the issue's aliases of them)."""
+(and their short aliases, :data:`experiments.studies.virtual_wall.SHORT_NAMES`)."""
 
 
 def _onset_fields() -> dict:
@@ -338,8 +338,8 @@ class StabilityMapConfig(VirtualWallConfig):
         scene = self.scene if self.scene in SCENES else "phantom"
         changes = {k: v for k, v in _SCENE_DEFAULTS[scene].items() if getattr(self, k) is None}
         filled = virtual_wall._replace_unchecked(self, changes)
-        axes = {"x": ISSUE_NAMES.get(filled.x_param, filled.x_param),
-                "y": ISSUE_NAMES.get(filled.y_param, filled.y_param)}
+        axes = {"x": SHORT_NAMES.get(filled.x_param, filled.x_param),
+                "y": SHORT_NAMES.get(filled.y_param, filled.y_param)}
         for axis, name in axes.items():
             auto = (_1DOF_AXIS_AUTO[axis] if scene == "1dof"
                     else _PHANTOM_AXES.get(name, ((0.0, 1.0), "linear")))
@@ -355,7 +355,7 @@ class StabilityMapConfig(VirtualWallConfig):
         cfg = self.resolved()
         if cfg.scene == "phantom":
             return cfg.x_param, cfg.y_param
-        return ISSUE_NAMES.get(cfg.x_param, cfg.x_param), ISSUE_NAMES.get(cfg.y_param,
+        return SHORT_NAMES.get(cfg.x_param, cfg.x_param), SHORT_NAMES.get(cfg.y_param,
                                                                           cfg.y_param)
 
     def wall_config(self) -> VirtualWallConfig:

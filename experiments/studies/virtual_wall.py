@@ -44,9 +44,9 @@ Files: ``summary.json``, ``virtual_wall.png`` (position below/above ``k_crit``, 
 radius against ``K`` with both critical values and the bounds, the sweep), ``trace.npz`` (the
 below and above runs), ``recording.rrd`` (their traces and the 3D slider).
 
-Parameter names carry their units (``device_mass_kg``); the issue's names are accepted as
-aliases and folded into them (``--set device_mass=0.2`` is ``device_mass_kg=0.2``), see
-:data:`ISSUE_NAMES`.
+Parameter names carry their units (``device_mass_kg``); the same names without the unit are
+accepted as aliases and folded into them (``--set device_mass=0.2`` is ``device_mass_kg=0.2``), see
+:data:`SHORT_NAMES`.
 """
 
 from __future__ import annotations
@@ -83,13 +83,13 @@ from humanarm.paths import model_path
 from phantom.controllers import PassivityController, VirtualWall
 from phantom.servo import ServoLoop, ServoRecord, substeps_per_period
 
-__all__ = ["ISSUE_NAMES", "INTEGRATORS", "VirtualWallConfig", "WallRun", "device_1dof_spec",
+__all__ = ["SHORT_NAMES", "INTEGRATORS", "VirtualWallConfig", "WallRun", "device_1dof_spec",
            "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
            "limb_sweep", "open_loop", "run_virtual_wall", "headline"]
 
 MODEL_NAME = "device_1dof"
 
-ISSUE_NAMES = {
+SHORT_NAMES = {
     "device_mass": "device_mass_kg",
     "device_damping": "device_damping_ns_m",
     "wall_stiffness": "wall_stiffness_n_m",
@@ -103,7 +103,7 @@ ISSUE_NAMES = {
     "friction": "friction_n",
     "encoder_resolution": "encoder_resolution_m",
 }
-"""The issue's parameter names -> this experiment's (``delay_samples`` is the same in both)."""
+"""Short parameter names (without the unit) -> the unit-carrying ones they alias."""
 
 INTEGRATORS = {"rk4": mujoco.mjtIntegrator.mjINT_RK4, "euler": mujoco.mjtIntegrator.mjINT_EULER,
                "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
@@ -201,7 +201,7 @@ class VirtualWallConfig:
 
     def __post_init__(self):
         defaults = {f.name: f.default for f in fields(self)}
-        for alias, name in ISSUE_NAMES.items():
+        for alias, name in SHORT_NAMES.items():
             value = getattr(self, alias)
             if value is not None and getattr(self, name) not in (defaults[name], value):
                 raise ValueError(f"{alias}={value} and {name}={getattr(self, name)}: the same "
@@ -230,10 +230,10 @@ class VirtualWallConfig:
                      ("limit_cycle_duration_s", "scene_rate_hz"), "3D scene frames")]
 
     def resolved(self) -> VirtualWallConfig:
-        """This config with the issue's names folded into the unit-carrying ones and the
+        """This config with the short names folded into the unit-carrying ones and the
         passivity controller's damping cap written in."""
         changes = {}
-        for alias, name in ISSUE_NAMES.items():
+        for alias, name in SHORT_NAMES.items():
             value = getattr(self, alias)
             if value is not None:
                 changes[name] = value

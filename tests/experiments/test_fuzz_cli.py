@@ -1,4 +1,4 @@
-"""Fuzz test of the ``testbed run`` command line (issue 11, point 5).
+"""Fuzz test of the ``testbed run`` command line.
 
 Random keys, values, types, TOML documents and ``--out`` targets, over every experiment, run
 in a fresh temporary working folder that holds sentinel files (a thesis, a results file, links

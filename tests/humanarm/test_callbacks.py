@@ -58,7 +58,7 @@ def seed_hill(v, vmax, af, p, reading_code):
 
 
 def seed_muscle(preset: ElbowPreset, length_mt, u, w1, w2, a):
-    """``(force, (w1', w2', a'))`` of one muscle from the seed's equations (DESIGN.md 3.1)."""
+    """``(force, (w1', w2', a'))`` of one muscle from the seed's equations (docs/design.md 3.1)."""
     mu = preset.muscle
     pole = mu.filter_cutoff_rad_s / math.sqrt(math.sqrt(2.0) - 1.0)
     code = {"intercept": 0, "plateau": 1}[mu.eccentric]
@@ -303,7 +303,7 @@ def test_an_active_instance_cannot_be_entered_twice():
 # --- (c) the compile trap ------------------------------------------------------------------------
 
 def test_compile_trap_inside_the_block_and_compiling_after_it():
-    """MuJoCo 4 trap (DESIGN.md 6): with a Python act callback installed, compiling a model
+    """MuJoCo 4 trap (docs/design.md 3.3): with a Python act callback installed, compiling a model
     that has user actuators fails ("engine error: Python exception raised"); outside the block
     compiling works again. Observed with mujoco 4.0.1: the failure needs a user actuator in the
     model being compiled; a model with only built-in actuators compiles even inside the block.

@@ -133,7 +133,7 @@ def test_sampled_run_without_encoder_grows_at_the_spectral_radius():
 
 def test_friction_onset_is_where_the_threshold_meets_the_start_amplitude():
     """From 2 mrad the friction threshold (47 mrad or more) is never reached: no onset, as the
-    simulation finds (issue 12); from 60 mrad the onset is where the threshold is 60 mrad."""
+    simulation finds; from 60 mrad the onset is where the threshold is 60 mrad."""
     loop = LoopModel(stiffness_nm_rad=17.0)
     assert dfm.friction_onset(loop, "wrist", 0.01, 0.002) is None
     level = dfm.friction_onset(loop, "wrist", 0.01, 0.06)

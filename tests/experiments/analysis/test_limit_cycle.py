@@ -373,9 +373,9 @@ def test_min_amplitude_is_required_and_unknown_keywords_raise():
         detect_limit_cycle(T, X, 1e-4)
 
 
-# --- growth rates: the cases, and each threshold at its edge -----------------------
+# --- growth rates: the reference cases, and each threshold at its edge --------------------
 
-T4 = np.arange(0.0, 4.0, 1e-3)                 # the record: 4 s at 1 kHz
+T4 = np.arange(0.0, 4.0, 1e-3)                 # a 4 s record at 1 kHz
 
 
 @pytest.mark.parametrize(("sigma", "status", "word"), [

@@ -1,6 +1,6 @@
-"""Issue 11: a run never loses a user's files, and no input gives a traceback.
+"""A run never loses a user's files, and no input gives a traceback.
 
-Each class of hostile input of the issue has its cases here: output targets, sizes and
+Each class of hostile input has its cases here: output targets, sizes and
 cross-field rules checked before simulating, one-line failures of the environment, corrupt
 checkpoints and baselines, MuJoCo's warnings. The fuzz test is in ``test_fuzz_cli.py``.
 """

@@ -18,7 +18,7 @@ from experiments.cli import main
 from experiments.framework.rerun_log import read_recording
 from experiments.framework.trace import Trace
 from experiments.studies.virtual_wall import (
-    ISSUE_NAMES,
+    SHORT_NAMES,
     VirtualWallConfig,
     device_1dof_spec,
     limb_sweep,
@@ -119,7 +119,7 @@ def test_issue_names_are_aliases():
     resolved = config.resolved()
     assert resolved.device_mass_kg == 0.2 and resolved.pad_stiffness_n_m == 3000.0
     assert resolved.period_s == 5e-4
-    assert all(getattr(resolved, alias) is None for alias in ISSUE_NAMES)
+    assert all(getattr(resolved, alias) is None for alias in SHORT_NAMES)
     with pytest.raises(ValueError, match="given twice"):
         VirtualWallConfig(device_mass=0.2, device_mass_kg=0.3)
 
