@@ -81,6 +81,7 @@ __all__ = [
     "closed_loop",
     "spectral_radius",
     "critical_stiffness",
+    "reference_stiffness",
     "static_equilibrium",
     "effective_damping",
     "passivity_bound",
@@ -285,13 +286,25 @@ def _dominant(a: NDArray) -> complex:
     return complex(eig[np.argmax(np.abs(eig))])
 
 
+def reference_stiffness(loop: WallLoop) -> float:
+    """The stiffness scale :func:`critical_stiffness` searches around (N/m).
+
+    The Gil-Hulin estimate (:func:`gil_hulin_bound`) with :func:`effective_damping` plus the
+    wall damping where it is positive (a negative one would make the estimate meaningless), or
+    ``1e-3 m / T^2`` when that is not positive.
+    """
+    guess = gil_hulin_bound(effective_damping(loop) + max(loop.wall_damping_ns_m, 0.0),
+                            loop.period_s, loop.delay_samples)
+    return guess if guess > 0 else loop.device_mass_kg / loop.period_s ** 2 * 1e-3
+
+
 def critical_stiffness(loop: WallLoop, *, k_min: float | None = None,
                        k_max: float | None = None, rtol: float = 1e-9,
                        grid: int = 121) -> CriticalStiffness:
     """Smallest wall stiffness ``K`` at which the sampled loop loses stability (``rho = 1``).
 
     ``rho(K)`` is evaluated on a geometric grid of ``grid`` points over ``[k_min, k_max]``
-    (default ``1e-4`` to ``1e4`` times the Gil-Hulin estimate with :func:`effective_damping`),
+    (default ``1e-4`` to ``1e4`` times :func:`reference_stiffness`),
     so the *first* crossing is found even where ``rho`` crosses 1 more than once, and that
     crossing is bisected until the bracket is ``rtol`` wide (relative).
 
@@ -301,10 +314,7 @@ def critical_stiffness(loop: WallLoop, *, k_min: float | None = None,
     """
     T = loop.period_s
     plant = _plant_matrices(loop)
-    guess = gil_hulin_bound(effective_damping(loop) + max(loop.wall_damping_ns_m, 0.0), T,
-                            loop.delay_samples)
-    if not guess > 0:
-        guess = loop.device_mass_kg / T ** 2 * 1e-3
+    guess = reference_stiffness(loop)
     k_min = 1e-4 * guess if k_min is None else k_min
     k_max = 1e4 * guess if k_max is None else k_max
     ks = np.geomspace(k_min, k_max, grid)

@@ -40,6 +40,13 @@ compliant pad). It reports:
     compliant pad the dependence is not monotonic (docs/design.md section 5): once the limb is much
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
+Status: ``ok`` when the search brackets an onset; otherwise ``diverged`` (the simulation is
+unstable down to the smallest stiffness tried and diverges below it, e.g. with a negative wall
+damping, where the theory too is unstable at every stiffness: ``k_crit_theory`` 0) or
+``no_onset_found``, both with a ``cause`` naming what the theory and the search found. When the
+theory has no finite, positive ``k_crit`` the search starts from the centre of the range it
+tried.
+
 Files: ``summary.json``, ``virtual_wall.png`` (position below/above ``k_crit``, the spectral
 radius against ``K`` with both critical values and the bounds, the sweep), ``trace.npz`` (the
 below and above runs), ``recording.rrd`` (their traces and the 3D slider).
@@ -70,6 +77,7 @@ from experiments.analysis.sampled_theory import (
     mass_critical_stiffness,
     mass_damper_critical_stiffness,
     passivity_bound,
+    reference_stiffness,
     spectral_radius,
     static_equilibrium,
 )
@@ -509,7 +517,35 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
 def _theory(config: VirtualWallConfig) -> dict:
     crit = critical_stiffness(config.loop())
     return {"k_crit_theory": crit.stiffness_n_m, "frequency_theory_hz": crit.frequency_hz,
-            "critical_eigenvalue": [crit.eigenvalue.real, crit.eigenvalue.imag]}
+            "critical_eigenvalue": [crit.eigenvalue.real, crit.eigenvalue.imag],
+            "theory_bracket_n_m": [float(k) for k in crit.bracket]}
+
+
+def _search_start(config: VirtualWallConfig, theory: dict) -> float:
+    """Where the simulated search starts: ``k_crit_theory``; or, when the theory finds the loop
+    unstable (stable) at every stiffness it tried (``k_crit_theory`` 0 or inf, e.g. with a
+    negative wall damping), the centre of the range it tried
+    (:func:`experiments.analysis.sampled_theory.reference_stiffness`)."""
+    k = theory["k_crit_theory"]
+    return k if 0.0 < k < math.inf else reference_stiffness(config.loop())
+
+
+def _theory_text(theory: dict) -> str:
+    """The theory's answer in words (the cause of a run without an onset)."""
+    k = theory["k_crit_theory"]
+    lo, hi = theory["theory_bracket_n_m"]
+    if k == 0.0:
+        return (f"theory: the sampled loop is unstable at every wall stiffness, down to "
+                f"{hi:.4g} N/m (the smallest tried)")
+    if k == math.inf:
+        return (f"theory: the sampled loop is stable at every wall stiffness, up to {lo:.4g} N/m "
+                f"(the largest tried)")
+    return f"theory: k_crit {k:.4g} N/m"
+
+
+def _ratio(k_sim: float | None, k_theory: float) -> float | None:
+    """``k_sim / k_theory``; ``None`` without an onset or a finite, positive theory."""
+    return k_sim / k_theory if k_sim is not None and 0.0 < k_theory < math.inf else None
 
 
 def _sweep_point(job) -> tuple[dict, None]:
@@ -517,10 +553,10 @@ def _sweep_point(job) -> tuple[dict, None]:
     config, limb_stiffness = job
     cfg = replace(config, limb_stiffness_n_m=limb_stiffness)
     theory = _theory(cfg)
-    search = search_critical_stiffness(cfg, theory["k_crit_theory"])
+    search = search_critical_stiffness(cfg, _search_start(cfg, theory))
     sim = search["k_crit_sim"]
     return {"limb_stiffness_n_m": limb_stiffness, **theory, "k_crit_sim": sim,
-            "ratio": None if sim is None else sim / theory["k_crit_theory"],
+            "ratio": _ratio(sim, theory["k_crit_theory"]),
             "frequency_sim_hz": search["frequency_hz"], "simulations": len(search["runs"]),
             "note": search["note"], "wall_time_s": search["wall_time_s"]}, None
 
@@ -566,8 +602,8 @@ def limb_sweep(config: VirtualWallConfig, *, checkpoint_dir: Path | None = None,
         "stiff_limb_limit_n_m": limit,
         "nonmonotonic_theory": _direction_changes(theory) > 0,
         "nonmonotonic_sim": None if None in sim else _direction_changes(sim) > 0,
-        "max_relative_error": None if None in sim else float(
-            max(abs(s / t - 1.0) for s, t in zip(sim, theory, strict=True))),
+        "max_relative_error": None if None in sim or not all(0 < t < math.inf for t in theory)
+        else float(max(abs(s / t - 1.0) for s, t in zip(sim, theory, strict=True))),
     }
 
 
@@ -646,10 +682,11 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
     start = time.perf_counter()
     theory = _theory(config)
     k_theory = theory["k_crit_theory"]
-    search = search_critical_stiffness(config, k_theory)
+    k_start = _search_start(config, theory)
+    search = search_critical_stiffness(config, k_start)
     k_sim = search["k_crit_sim"]
     model = config.model()
-    k_ref = k_sim if k_sim is not None else k_theory
+    k_ref = k_sim if k_sim is not None else k_start
     below = _long_run(config, config.below_factor * k_ref, model)
     above = _long_run(config, config.above_factor * k_ref, model)
     extra = None
@@ -661,10 +698,19 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
         sweep = limb_sweep(config, checkpoint_dir=checkpoint_dir)
         sweep["wall_time_s"] = time.perf_counter() - t0
 
-    ratio = None if k_sim is None else k_sim / k_theory
+    ratio = _ratio(k_sim, k_theory)
     bounds = _bounds(config, k_theory, k_sim)
+    if k_sim is not None:
+        status = "ok"
+    elif search["note"].startswith("unstable") and below.verdict.status == "diverged":
+        status = "diverged"
+    else:
+        status = "no_onset_found"
     summary = {
-        "status": "ok" if k_sim is not None else "no_onset_found",
+        "status": status,
+        "cause": None if k_sim is not None else (
+            f"no onset of the oscillation: {_theory_text(theory)}; simulation: "
+            f"{search['note']}, and {below.verdict.status} at {below.stiffness_n_m:.4g} N/m"),
         "k_crit_sim": k_sim,
         "k_crit_theory": k_theory,
         "ratio": ratio,
@@ -689,7 +735,7 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
         summary["sweep"] = sweep
     _pair_trace(below, above).save(folder / "trace.npz")
     wall_figure(config, summary, below, above, folder / "virtual_wall.png")
-    loop_figures({f"K = {f:g} k_crit = {f * k_theory:.4g} N/m": open_loop(config, f * k_theory)
+    loop_figures({f"K = {f:g} k_crit = {f * k_start:.4g} N/m": open_loop(config, f * k_start)
                   for f in (config.below_factor, 1.0, config.above_factor)}, folder,
                  "virtual wall: sampled open loop L = C P (wall engaged)")
     log_wall_recording(config, model, below, above, folder / "recording.rrd", spawn=spawn)
@@ -712,6 +758,8 @@ def headline(summary: dict) -> list[Row]:
     ]
     if summary["linear_limit_agrees"] is not None:
         rows.append(("linear limit agrees within 2 %", summary["linear_limit_agrees"], ""))
+    if summary.get("cause"):
+        rows.append(("cause", summary["cause"], ""))
     for p in (summary.get("sweep") or {}).get("points", []):
         rows.append((f"sweep: limb {p['limb_stiffness_n_m']:.4g} N/m, k_crit sim / theory",
                      f"{_g(p.get('k_crit_sim'))} / {_g(p.get('k_crit_theory'))}", "N/m"))
@@ -743,49 +791,59 @@ def wall_figure(config: VirtualWallConfig, summary: dict, below: WallRun, above:
         axes.append(fig.add_subplot(grid[:, 2]))
     ax = axes[0]
     t_end = above.record.time_s[-1] if above.record.time_s.size else 1.0
-    cycles = above.verdict.frequency_hz if np.isfinite(above.verdict.frequency_hz) else 10.0
+    f_cycle = above.verdict.frequency_hz
+    cycles = f_cycle if np.isfinite(f_cycle) and f_cycle > 0 else 10.0
     span = min(8.0 / cycles, 0.5 * t_end)
     for run, label, colour in ((below, "below", "C0"), (above, "above", "C3")):
         r = run.record
+        x_mm = _finite_or_nan(r.position[:, 0] * 1e3)
         for target in (ax, zoom):
-            target.plot(r.time_s, r.position[:, 0] * 1e3, lw=0.7, color=colour,
+            target.plot(r.time_s, x_mm, lw=0.7, color=colour,
                         label=f"{label}: K = {run.stiffness_n_m:.4g} N/m ({run.verdict.status})")
     for target in (ax, zoom):
         target.axhline(0.0, color="k", lw=0.8)
         target.grid(alpha=0.3)
         target.set_ylabel("position [mm]")
-    zoom.set_xlim(t_end - span, t_end)
+    if span > 0:
+        zoom.set_xlim(t_end - span, t_end)
     zoom.set_xlabel("time [s] (last cycles; wall at 0, inside > 0)")
     ax.legend(fontsize=7, loc="upper right")
 
     ax = axes[1]
     k_t, k_s = summary["k_crit_theory"], summary["k_crit_sim"]
-    ks = np.geomspace(k_t / 20.0, k_t * 4.0, 240)
-    ax.semilogx(ks, spectral_radius(config.loop(), ks), color="k", lw=1.2)
+    centre = next(k for k in (k_t, k_s, below.stiffness_n_m, above.stiffness_n_m, 1.0)
+                  if _positive(k))
+    ks = np.geomspace(centre / 20.0, centre * 4.0, 240)
+    rho = _finite_or_nan(spectral_radius(config.loop(), ks))
+    ax.semilogx(ks, rho, color="k", lw=1.2)
     ax.axhline(1.0, color="0.5", lw=0.8, ls=":")
-    ax.axvline(k_t, color="C2", lw=1.2, label=f"k_crit theory {k_t:.4g} N/m")
-    if k_s is not None:
+    if _positive(k_t):
+        ax.axvline(k_t, color="C2", lw=1.2, label=f"k_crit theory {k_t:.4g} N/m")
+    if _positive(k_s):
         ax.axvline(k_s, color="C3", lw=1.2, ls="--", label=f"k_crit sim {k_s:.4g} N/m")
     bounds = summary["bounds"]
-    if bounds["passivity_n_m"] > 0:
+    if _positive(bounds["passivity_n_m"]):
         ax.axvline(bounds["passivity_n_m"], color="C0", lw=1, ls="-.",
                    label=f"passivity (Colgate-Schenkel) {bounds['passivity_n_m']:.4g}")
-    ax.axvline(bounds["gil_hulin_n_m"], color="C1", lw=1, ls=":",
-               label=f"Gil/Hulin estimate {bounds['gil_hulin_n_m']:.4g}")
+    if _positive(bounds["gil_hulin_n_m"]):
+        ax.axvline(bounds["gil_hulin_n_m"], color="C1", lw=1, ls=":",
+                   label=f"Gil/Hulin estimate {bounds['gil_hulin_n_m']:.4g}")
     ax.set_xlabel("wall stiffness K [N/m]")
     ax.set_ylabel("spectral radius of the sampled loop")
-    ax.set_ylim(top=min(1.05, ax.get_ylim()[1]))
-    ax.legend(fontsize=7, loc="lower left")
+    if np.nanmin(rho, initial=np.inf) < 1.0:       # else the whole curve lies above 1.05
+        ax.set_ylim(top=min(1.05, ax.get_ylim()[1]))
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3, which="both")
 
     if sweep:
         ax = axes[2]
         curve = sweep["theory_curve"]
-        ax.loglog(curve["limb_stiffness_n_m"], curve["k_crit_theory"], color="k", lw=1.2,
-                  label="theory (spectral radius = 1)")
+        ax.loglog(curve["limb_stiffness_n_m"], _positive_or_nan(curve["k_crit_theory"]),
+                  color="k", lw=1.2, label="theory (spectral radius = 1)")
         pts = sweep["points"]
         kl = [p["limb_stiffness_n_m"] for p in pts]
-        ax.plot(kl, [p["k_crit_sim"] if p["k_crit_sim"] else np.nan for p in pts], "o",
+        ax.plot(kl, _positive_or_nan([p["k_crit_sim"] for p in pts]), "o",
                 color="C3", label="MuJoCo onset")
         if sweep["stiff_limb_limit_n_m"]:
             ax.axhline(sweep["stiff_limb_limit_n_m"], color="C1", ls=":", lw=1,
@@ -799,6 +857,20 @@ def wall_figure(config: VirtualWallConfig, summary: dict, below: WallRun, above:
         f"b={config.device_damping_ns_m:g} N s/m, B={config.wall_damping_ns_m:g} N s/m, "
         f"T={config.period_s * 1e3:g} ms, d={config.delay_samples}", fontsize=10)
     return save_figure(fig, path)
+
+
+def _positive(value) -> bool:
+    """A finite number > 0 (a stiffness a log axis can show)."""
+    return value is not None and math.isfinite(value) and value > 0
+
+
+def _finite_or_nan(values) -> np.ndarray:
+    values = np.asarray(values, dtype=float)
+    return np.where(np.isfinite(values), values, np.nan)
+
+
+def _positive_or_nan(values) -> np.ndarray:
+    return np.array([v if _positive(v) else np.nan for v in values], dtype=float)
 
 
 WALL_GROUPS = {"position": ["position_below", "position_above"],

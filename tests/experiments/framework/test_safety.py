@@ -453,3 +453,26 @@ def test_a_bad_model_file_is_one_line_before_any_run(tmp_path, cli_rejects, old,
         (tmp_path / f.name).write_text(text)
     err = cli_rejects("elbow-cocontraction", [f"model_file={tmp_path / 'scene.xml'}"])
     assert "model_file=" in err and fragment in err, err
+
+
+def test_a_wall_unstable_at_every_stiffness_ends_without_an_onset_and_says_why(tmp_path,
+                                                                               capsys):
+    """A wall damping of -1e6 N s/m makes the linear sampled loop unstable at every stiffness
+    (theory ``k_crit`` 0; was a ValueError in the figure): the search starts from the theory's
+    reference stiffness, finds the simulation unstable down to the lowest it tries (saturation
+    and the unilateral wall bound the oscillation), and the run ends with that cause and its
+    figure, no traceback."""
+    out = tmp_path / "run"
+    sets = ["wall_damping_ns_m=-1e6", "duration_s=1.0", "settle_s=0.3",
+            "limit_cycle_duration_s=1.0", "limb_stiffness_sweep_n_m=", "workers=1"]
+    assert main(["run", "virtual-wall", *[a for s in sets for a in ("--set", s)],
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] in ("diverged", "no_onset_found"), summary["status"]
+    assert summary["k_crit_sim"] is None and summary["ratio"] is None
+    assert summary["k_crit_theory"] == 0.0
+    assert "unstable at every wall stiffness" in summary["cause"]
+    assert "simulation: unstable down to" in summary["cause"]
+    assert (out / "virtual_wall.png").stat().st_size > 0
+    printed = capsys.readouterr()
+    assert "Traceback" not in printed.err and "cause" in printed.out
