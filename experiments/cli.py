@@ -8,7 +8,7 @@
     testbed run NAME --help          # the experiment's parameters
     testbed show RUN_FOLDER [--json] # a run's status and headline table again
     testbed export RUN_FOLDER [--out DIR]          # its traces as CSV
-    testbed paper [--out DIR]        # every figure of the README
+    testbed paper [--out DIR] [--docs DIR]         # every figure, and results.md
     testbed regress [--update] [--scenario NAME]   # default onsets against their baselines
     testbed replay FILE.rrd
 
@@ -35,7 +35,7 @@ import os
 import sys
 from pathlib import Path
 
-from experiments.framework.errors import check_environment, guarded
+from experiments.framework.errors import BadInput, check_environment, guarded
 from experiments.framework.outpath import check_out
 from experiments.registry import EXPERIMENTS, get_experiment
 
@@ -120,6 +120,9 @@ def _parser() -> argparse.ArgumentParser:
     paper = sub.add_parser("paper", help="reproduce every figure of the README",
                            description="Reproduce the seed's figures and the integrator study.")
     paper.add_argument("--out", metavar="DIR", default="runs/paper")
+    paper.add_argument("--docs", metavar="DIR", type=Path,
+                       help="also write results.md and the figures it links into DIR (an "
+                       "existing folder, e.g. docs/); only those files are written")
     paper.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     show = sub.add_parser("show", help="print a run's headline table again",
                           description="Print the status and headline numbers of a run folder "
@@ -205,7 +208,10 @@ def _cmd_paper(args) -> int:
 
     progress.set_quiet(args.quiet)
     check_out(args.out)
-    folder = run_paper(args.out)
+    if args.docs is not None and not args.docs.is_dir():
+        raise BadInput(f"--docs {args.docs}: not an existing folder (give the folder to write "
+                       "results.md and its figures into, e.g. docs)")
+    folder = run_paper(args.out, args.docs)
     print(f"paper: run folder {os.path.abspath(folder)}")
     return 0
 

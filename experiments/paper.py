@@ -23,6 +23,9 @@
                                virtual spring: the co-contraction at which it starts a limit
                                cycle, simulated and predicted
 ``summary.json``               each run's status and headline numbers
+``results.md``                 every run's question, headline table, discussion and figure,
+                               written from summary.json (:mod:`experiments.results_doc`);
+                               with ``--docs DIR`` also into DIR with its figures
 =============================  ===============================================================
 """
 
@@ -35,6 +38,7 @@ from experiments.framework.headline import format_table, status_with
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
+from experiments.results_doc import write_docs, write_results
 
 __all__ = ["PAPER_RUNS", "paper_line", "run_paper"]
 
@@ -60,8 +64,9 @@ def paper_line(sub: str, summary: dict) -> str:
     return "\n".join([f"paper: {sub}: {summary['status']}", format_table(rows)])
 
 
-def run_paper(out: Path) -> Path:
-    """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished)."""
+def run_paper(out: Path, docs: Path | None = None) -> Path:
+    """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished), with
+    its ``results.md``; with ``docs``, also write ``results.md`` and its figures there."""
     summaries = {}
     with RunFolder(out) as tmp:
         for sub, name, sets in PAPER_RUNS:
@@ -72,4 +77,7 @@ def run_paper(out: Path) -> Path:
         status = status_with("ok", ("ok" if s["status"] == "ok" else "not_ok"
                                     for s in summaries.values()), "runs", bad=("not_ok",))
         write_json(tmp / "summary.json", {"status": status, "runs": summaries})
+        write_results(tmp)
+    if docs is not None:
+        write_docs(out, docs)
     return out

@@ -1,0 +1,173 @@
+"""``results.md``: every section renders from a small fake paper summary, its numbers are the
+summary's (change one and the text changes), a run that diverged or failed says so without
+numbers, ``write_docs`` writes only the files it names, and ``--docs`` refuses bad input."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from experiments.cli import main
+from experiments.paper import PAPER_RUNS
+from experiments.results_doc import SECTIONS, render_results, write_docs, write_results
+
+
+def _phase(c, verdict, k, peak, lc_hz=None):
+    lc = {"angle": {"status": "limit_cycle" if lc_hz else "stable", "frequency_hz": lc_hz}}
+    return {"cocontraction": c, "verdict": verdict, "effective_stiffness_nm_rad": k,
+            "peak_excursion_rad": peak, "limit_cycle": lc,
+            "linear_stability": {"euler_max_timestep_s": 0.25 / (1 + 40 * c)}}
+
+
+def _elbow(tendon, integrator, h, phases):
+    return {"tendon": tendon, "integrator": integrator, "timestep_s": h, "phases": phases}
+
+
+def _window(w):
+    pole = {"real": {"median": -3.5}, "imag": {"median": 15.5}}
+    return {"window_s": w, "pole_1": pole, "pole_2": pole, "trials_fitted": 4,
+            "agreement": {"relative_error": {"median": 0.031}}}
+
+
+def _sysid(limb):
+    return {"limb": limb, "coupling": "rigid weld",
+            "conditions": [{"label": "u=0", "truth_poles": [[-3.8, 15.4], [-3.8, -15.4]],
+                            "windows": [_window(0.1), _window(1.0)],
+                            "greybox": {"values": {"stiffness": 1.07}}}],
+            "second_pole_shift": {"from_cocontraction": 0.0, "to_cocontraction": 1.0,
+                                  "truth": {"modulus_change_1_s": 71.7},
+                                  "windows": [{"window_s": 0.1, "modulus_change_1_s": 89.3,
+                                               "same_direction_as_truth": True}]}}
+
+
+def _map(scene, disagree):
+    return {"scene": scene, "x_param": "cocontraction", "y_param": "stiffness_nm_rad",
+            "x_values": [0.0, 1.0], "y_values": [12.0, 48.0],
+            "counts": {"stable": 2, "limit_cycle": 1, "diverged": 1},
+            "agreement": {"points": 4, "disagree": len(disagree), "agree_fraction": 0.75,
+                          "boundary_margin": 0.1, "near_boundary": 1,
+                          "disagree_away_from_boundary": 0, "disagreeing_points": disagree}}
+
+
+def fake_paper() -> dict:
+    """A paper summary with every run of PAPER_RUNS and the keys their headlines read."""
+    runs = {
+        "fig3_linear": _elbow("linear", "rk4", 0.001, [
+            _phase(0.0, "stable", 0.7595, 2.652), _phase(0.5, "stable", 11.95, 1.229),
+            _phase(1.0, "stable", 12.94, 0.7484)]),
+        "fig4_quartic": _elbow("quartic", "rk4", 0.001, [
+            _phase(0.0, "stable", 0.7601, 2.651), _phase(0.5, "stable", 16.23, 0.6012),
+            _phase(1.0, "diverged", 31.7, 1.781)]),
+        "fig3_linear_euler_10ms": _elbow("linear", "euler", 0.01, [
+            _phase(0.0, "stable", 0.76, 2.65), _phase(0.5, "stable", 12.1, 1.22),
+            _phase(1.0, "limit_cycle", 14.09, 0.7657, lc_hz=49.97)]),
+        "integrator_study": {
+            "matching_reference": 61, "runs": 70,
+            "reference": {"linear": {"verdicts": ["stable"] * 3}},
+            "converged_timestep_s": {"linear": {"euler": 0.0002, "rk4": 0.005}},
+            "answer": ["linear tendon: euler converged for h <= 0.2 ms."]},
+        "fig1_wrist": _sysid("wrist"),
+        "fig1_finger": _sysid("finger"),
+        "virtual_wall": {
+            "k_crit_sim": 4782.0, "k_crit_theory": 4786.2, "ratio": 0.9991,
+            "frequency_theory_hz": 43.55, "frequency_sim_hz": 43.54,
+            "linear_limit_agrees": True, "bounds": {"passivity_n_m": 1000.0},
+            "limit_cycle": {"wall_stiffness_n_m": 5738.0, "status": "limit_cycle",
+                            "amplitude_m": 1.7e-4, "frequency_hz": 43.48},
+            "sweep": {"points": [
+                {"limb_stiffness_n_m": 100.0, "k_crit_sim": 4401.0, "k_crit_theory": 4405.0},
+                {"limb_stiffness_n_m": 6000.0, "k_crit_sim": 7721.0, "k_crit_theory": 7725.0},
+                {"limb_stiffness_n_m": 30000.0, "k_crit_sim": 1920.0,
+                 "k_crit_theory": 1921.0}]}},
+        "stability_map": _map("phantom", []),
+        "stability_map_1dof": _map("1dof", [
+            {"x": 448.1, "y": 4534.2, "status": "limit_cycle", "stiffness_over_critical": 0.9973}]),
+        "onset": {"limb": "wrist", "controller": "spring", "onset_sim": 0.5781,
+                  "onset_theory": 0.5771, "onset_difference": 0.001, "reason": None,
+                  "simulation": {"bracket": [0.575, 0.5813]},
+                  "theory": {"bracket": [0.575, 0.5813]},
+                  "points": [{"unstable": False}, {"unstable": True}]},
+    }
+    return {"status": "ok", "runs": {
+        sub: {"experiment": name, "set": sets, "status": "ok", **runs[sub]}
+        for sub, name, sets in PAPER_RUNS}}
+
+
+def _no_figures(sub, name):
+    return None
+
+
+def _section(text: str, title: str) -> str:
+    return text.split(f"## {title}\n")[1].split("\n## ")[0]
+
+
+def test_every_paper_run_has_a_section_that_renders_its_headline_and_discussion():
+    assert list(SECTIONS) == [sub for sub, _, _ in PAPER_RUNS]
+    text = render_results(fake_paper(), lambda sub, name: f"{sub}/{name}")
+    for sub, (title, question, _, fig) in SECTIONS.items():
+        body = _section(text, title)
+        assert question in body and f"Run `{sub}`" in body and "| quantity | value | unit |" in body
+        assert f"]({sub}/{fig})" in body
+    assert "4782 N/m against the exact sampled-data theory's 4786 N/m" in text
+    assert "co-contraction 0.5781 in simulation" in text
+    assert "oscillates at 49.97 Hz; the Nyquist frequency of this step is 50 Hz" in text
+    assert "1 of 4 points agree" not in text and "4 of 4 points agree" in text
+
+
+@pytest.mark.parametrize("sub, path, old, new", [
+    ("onset", ("onset_sim",), "0.5781", "0.6123"),
+    ("virtual_wall", ("k_crit_sim",), "4782 N/m", "5123 N/m"),
+    ("fig3_linear", ("phases", 1, "effective_stiffness_nm_rad"), "11.95 N m/rad", "9.876 N m/rad"),
+    ("fig1_wrist", ("second_pole_shift", "truth", "modulus_change_1_s"), "71.7 1/s", "12.34 1/s"),
+])
+def test_the_numbers_are_the_summarys(sub, path, old, new):
+    paper = fake_paper()
+    before = render_results(paper, _no_figures)
+    changed = copy.deepcopy(paper)
+    node = changed["runs"][sub]
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = float(new.split()[0])
+    after = render_results(changed, _no_figures)
+    title = SECTIONS[sub][0]
+    assert old in _section(before, title) and old not in _section(after, title)
+    assert new in _section(after, title)
+
+
+def test_a_diverged_phase_and_a_failed_run_are_reported_without_numbers():
+    paper = fake_paper()
+    paper["runs"]["virtual_wall"]["status"] = "diverged"
+    text = render_results(paper, _no_figures)
+    wall = _section(text, SECTIONS["virtual_wall"][0])
+    assert "status **diverged**" in wall and "The run diverged" in wall
+    assert "4782" not in wall and "| quantity |" not in wall
+    quartic = _section(text, SECTIONS["fig4_quartic"][0])
+    assert "diverged at co-contraction 1" in quartic and "31.7" not in quartic.split("\n\n", 3)[3]
+    del paper["runs"]["onset"]
+    assert "**not run**" in _section(render_results(paper, _no_figures), SECTIONS["onset"][0])
+
+
+def test_write_docs_writes_only_the_files_it_names(tmp_path):
+    run = tmp_path / "paper"
+    (run / "onset").mkdir(parents=True)
+    (run / "onset" / "onset.png").write_bytes(b"png")
+    (run / "summary.json").write_text(json.dumps(fake_paper()))
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "design.md").write_text("kept")
+    assert write_results(run).read_text().count("](onset/onset.png)") == 1
+    written = write_docs(run, docs)
+    assert sorted(p.name for p in written) == ["onset.png", "results.md"]
+    assert sorted(p.name for p in docs.iterdir()) == ["design.md", "onset.png", "results.md"]
+    assert (docs / "design.md").read_text() == "kept"
+    assert "](onset.png)" in (docs / "results.md").read_text()
+
+
+def test_paper_docs_must_be_an_existing_folder(tmp_path, capsys):
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--docs", str(tmp_path / "nope")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--docs" in err and "nope" in err
+    assert not out.exists()
