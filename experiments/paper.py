@@ -77,7 +77,7 @@ def run_paper(out: Path, docs: Path | None = None) -> Path:
         status = status_with("ok", ("ok" if s["status"] == "ok" else "not_ok"
                                     for s in summaries.values()), "runs", bad=("not_ok",))
         write_json(tmp / "summary.json", {"status": status, "runs": summaries})
-        write_results(tmp)
+    write_results(out)  # after the move: a failure here keeps the finished runs
     if docs is not None:
         write_docs(out, docs)
     return out
