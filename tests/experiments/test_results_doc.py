@@ -171,3 +171,26 @@ def test_paper_docs_must_be_an_existing_folder(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "--docs" in err and "nope" in err
     assert not out.exists()
+
+
+def test_run_paper_writes_results_md_into_its_folder_and_docs(tmp_path, monkeypatch):
+    """The wiring of ``testbed paper``: each run's summary (faked here, the runs are minutes
+    long) ends in the folder's results.md and, with ``docs``, in docs/ with its figures."""
+    import experiments.paper as paper
+
+    fakes = fake_paper()["runs"]
+
+    def fake_run(experiment, config, folder):
+        sub = folder.name
+        folder.mkdir(parents=True)
+        (folder / SECTIONS[sub][3]).write_bytes(b"png")
+        return {k: v for k, v in fakes[sub].items() if k != "set"}
+
+    monkeypatch.setattr(paper, "run_experiment", fake_run)
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    out = paper.run_paper(tmp_path / "paper", docs)
+    text = (out / "results.md").read_text()
+    assert "4782 N/m against" in text and "](virtual_wall/virtual_wall.png)" in text
+    assert sorted(p.name for p in docs.iterdir()) == sorted(
+        ["results.md", *(f"{sub}.png" for sub in SECTIONS)])
