@@ -9,9 +9,9 @@ that installs them for a block of stepping and puts back whatever was installed 
         mujoco.mj_step(model, data)
 
 Two backends compute the same law: ``"compiled"`` (the default) installs the numba ``cfunc``
-callbacks of :mod:`humanarm.compiled`, built from this module's Python law and bit-identical to
-it (an RK4 step of the elbow with its two muscles: 5.9 us, 1.04x MuJoCo's native muscle, against
-84 us with the Python callbacks; ``bench/bench.py``);
+callbacks of :mod:`humanarm.compiled`, built from the same source as the Python functions below
+(the laws and the glue of :mod:`humanarm.muscle`) and bit-identical to them (speed:
+``bench/bench.py``);
 ``"python"`` installs the functions below, the readable reference. The compiled callbacks
 cannot chain to a *Python* callback installed before them, so when one is, the block falls
 back to the Python backend (``HillMuscleCallbacks.backend`` tells which one is active).
@@ -44,12 +44,9 @@ import mujoco
 
 from humanarm.muscle import (
     is_testbed_muscle,
-    muscle_act_dot,
-    muscle_act_dot_state,
-    muscle_act_exact,
-    muscle_force,
-    muscle_gain_state,
-    uses_state_law,
+    muscle_act_dot_into,
+    muscle_excitation,
+    muscle_gain,
 )
 
 __all__ = ["BACKENDS", "DEFAULT_BACKEND", "HillMuscleCallbacks", "muscle_act_dyn",
@@ -60,55 +57,35 @@ BACKENDS = ("compiled", "python")
 DEFAULT_BACKEND = "compiled" if importlib.util.find_spec("numba") else "python"
 
 
-def _excitation(model, data, i: int) -> float:
-    """``ctrl`` clamped as MuJoCo would (callbacks see it raw), and to [0, 1]."""
-    u = float(data.ctrl[i])
-    if model.actuator_ctrllimited[i]:
-        lo, hi = model.actuator_ctrlrange[i].tolist()
-        u = min(max(u, lo), hi)
-    return min(max(u, 0.0), 1.0)
-
-
 def muscle_act_dyn(model, data, i: int) -> float:
-    """``mjcb_act_dyn`` for testbed muscle ``i``: writes ``act_dot[adr:adr+actdim]``."""
+    """``mjcb_act_dyn`` for testbed muscle ``i``: writes ``act_dot[adr:adr+actdim]``
+    (:func:`humanarm.muscle.muscle_act_dot_into` on the model's and data's values)."""
     adr = int(model.actuator_actadr[i])
     n = int(model.actuator_actnum[i])
     gainprm = model.actuator_gainprm[i].tolist()
     dynprm = model.actuator_dynprm[i].tolist()
-    length_mt = -float(data.actuator_length[i])
-    u = _excitation(model, data, i)
-    if uses_state_law(gainprm, dynprm, n):
-        x = data.act[adr:adr + n].tolist()
-        user = model.actuator_user[i].tolist() if dynprm[6] > 0.0 else (0.0, 0.0, 0.0)
-        data.act_dot[adr:adr + n] = muscle_act_dot_state(
-            gainprm, dynprm, user, length_mt, -float(data.actuator_velocity[i]), u, x)
-        return 0.0
-    w1, w2, a = data.act[adr:adr + 3].tolist()
-    if dynprm[5] == 1.0:
-        h = float(model.opt.timestep)
-        n1, n2, na = muscle_act_exact(gainprm, dynprm, length_mt, u, w1, w2, a, h)
-        data.act_dot[adr:adr + 3] = ((n1 - w1) / h, (n2 - w2) / h, (na - a) / h)
-    else:
-        data.act_dot[adr:adr + 3] = muscle_act_dot(gainprm, dynprm, length_mt, u, w1, w2, a)
+    lower, upper = model.actuator_ctrlrange[i].tolist()
+    u = muscle_excitation(float(data.ctrl[i]), model.actuator_ctrllimited[i], lower, upper)
+    user = model.actuator_user[i].tolist() if dynprm[6] > 0.0 else (0.0, 0.0, 0.0)
+    out = [0.0] * n
+    muscle_act_dot_into(out, gainprm, dynprm, user, -float(data.actuator_length[i]),
+                        -float(data.actuator_velocity[i]), u, data.act[adr:adr + n].tolist(),
+                        float(model.opt.timestep))
+    data.act_dot[adr:adr + n] = out
     return 0.0
 
 
 def muscle_act_gain(model, data, i: int) -> float:
-    """``mjcb_act_gain`` for testbed muscle ``i``: force per unit activation (N).
+    """``mjcb_act_gain`` for testbed muscle ``i``: force per unit activation (N),
+    :func:`humanarm.muscle.muscle_gain`.
 
     ``F_max max(f_hill(v), 0)``, plus the short-range spring ``k_srs clip(L_ce - r_s)`` when
     it is on (clipped at zero: a muscle pulls, it never pushes).
     """
     adr = int(model.actuator_actadr[i])
     n = int(model.actuator_actnum[i])
-    if uses_state_law(model.actuator_gainprm[i], model.actuator_dynprm[i], n):
-        return muscle_gain_state(model.actuator_gainprm[i].tolist(),
-                                 model.actuator_dynprm[i].tolist(),
-                                 data.act[adr:adr + n].tolist(),
-                                 -float(data.actuator_length[i]))
-    w1, w2 = data.act[adr:adr + 2].tolist()
-    return muscle_force(model.actuator_gainprm[i].tolist(), model.actuator_dynprm[i].tolist(),
-                        w1, w2, 1.0)
+    return muscle_gain(model.actuator_gainprm[i].tolist(), model.actuator_dynprm[i].tolist(),
+                       data.act[adr:adr + n].tolist(), -float(data.actuator_length[i]))
 
 
 _MUJOCO_DEFAULT = {"dyn": 0.0, "gain": 1.0, "bias": 0.0}
