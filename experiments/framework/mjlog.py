@@ -13,8 +13,6 @@ import contextlib
 import time
 from pathlib import Path
 
-import mujoco
-
 __all__ = ["warnings_to"]
 
 
@@ -22,6 +20,8 @@ __all__ = ["warnings_to"]
 def warnings_to(path: Path):
     """``with warnings_to(path) as count:`` MuJoCo's warnings are appended to ``path``;
     ``count[0]`` is how many there were. The previous handler is restored on exit."""
+    import mujoco  # here, not at the top: the CLI imports this module at start-up
+
     count = [0]
 
     def handler(message: str) -> None:
