@@ -145,8 +145,8 @@ def test_cli_run_writes_its_folder(tmp_path):
             "--set", "wall_stiffness_n_m=300", "--out", str(out)]
     assert main(args) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "bode.png", "config.toml", "nyquist.png", "recording.rrd", "summary.json", "trace.npz",
-        "virtual_wall.png"]
+        ".testbed-run", "bode.png", "config.toml", "nyquist.png", "recording.rrd", "summary.json",
+        "trace.npz", "virtual_wall.png"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and summary["linear_limit_agrees"] is True
     assert summary["k_crit_sim"] == pytest.approx(summary["k_crit_theory"], rel=0.02)
