@@ -189,13 +189,12 @@ def _cmd_run(args) -> int:
     if args.scheduler and args.executor != "dask":
         return _error(f"--scheduler {args.scheduler}: only used with --executor dask")
     if args.executor == "dask" and not executors.dask_available():
-        return _error(executors.DASK_MISSING)
+        return _error(executors.DASK_MISSING, 1)
     try:
         config = build_config(experiment.config_cls, sets=args.set, file=args.config)
     except ConfigError as exc:
         return _error(str(exc))
-    out = Path(args.out) if args.out is not None else _default_out(args.name)
-    check_out(out)
+    out = check_out(args.out if args.out is not None else _default_out(args.name))
     _check_environment(spawn=args.spawn)
     if (out / "summary.json").is_file():
         print(f"testbed: replacing the previous run in {os.path.abspath(out)}", file=sys.stderr)

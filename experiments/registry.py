@@ -51,12 +51,13 @@ class Experiment:
     def headline(self):
         """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function;
         :func:`experiments.framework.headline.scalar_rows` for a study without one."""
-        try:
-            return _load(self.headliner)
-        except AttributeError:
-            from experiments.framework.headline import scalar_rows
+        from experiments.framework.headline import failure_rows, scalar_rows
 
-            return scalar_rows
+        try:
+            rows = _load(self.headliner)
+        except AttributeError:
+            rows = scalar_rows
+        return lambda summary: failure_rows(summary) or rows(summary)
 
 
 def _study(name: str, description: str, module: str, config: str, run: str,

@@ -334,8 +334,11 @@ def config_to_dict(config) -> dict[str, Any]:
 
 
 def config_to_toml(config, experiment: str) -> str:
-    """TOML text of a resolved config, loadable again with ``--config``."""
-    return tomli_w.dumps({"experiment": experiment, **config_to_dict(config)})
+    """TOML text of a resolved config, loadable again with ``--config``: the keys the
+    experiment uses (:func:`used_keys`), since a file naming any other key is refused."""
+    used = set(used_keys(type(config)))
+    values = {k: v for k, v in config_to_dict(config).items() if k in used}
+    return tomli_w.dumps({"experiment": experiment, **values})
 
 
 def describe_config(cls) -> list[tuple[str, str, str]]:

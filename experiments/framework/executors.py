@@ -61,17 +61,15 @@ def current() -> ExecutorChoice:
     return _current
 
 
-DASK_MISSING = ("--executor dask needs the dask extra: pip install 'haptic-testbed[dask]'")
+DASK_MISSING = ("--executor dask: the optional dependency 'distributed' is missing; "
+                "pip install 'haptic-testbed[dask]'")
 
 
 def dask_available() -> bool:
-    """Whether ``dask.distributed`` can be imported (the ``[dask]`` extra), without importing it."""
+    """Whether ``distributed`` (the ``[dask]`` extra) can be imported, without importing it."""
     import importlib.util
 
-    try:
-        return importlib.util.find_spec("dask.distributed") is not None
-    except ModuleNotFoundError:  # no dask at all
-        return False
+    return importlib.util.find_spec("distributed") is not None
 
 
 @contextlib.contextmanager

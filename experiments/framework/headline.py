@@ -17,8 +17,8 @@ import math
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["Row", "status_with", "scalar_rows", "format_value", "format_table", "result_text",
-           "load_summary"]
+__all__ = ["Row", "status_with", "failure_rows", "scalar_rows", "format_value", "format_table",
+           "result_text", "load_summary"]
 
 #: One headline row: ``(quantity, value, unit)``; a value of ``None`` prints as ``-``.
 Row = tuple[str, object, str]
@@ -38,6 +38,20 @@ def status_with(base: str, verdicts: Iterable[str], noun: str,
     parts = [f"{n} of {len(verdicts)} {noun} {b.replace('_', ' ')}"
              for b, n in counts.items() if n]
     return ", ".join([base, *parts])
+
+
+def failure_rows(summary: dict) -> list[Row]:
+    """The rows of a run that ended before its results (a numerical failure after the
+    simulation: only ``status`` and ``cause``), or ``[]`` for a run that has results.
+
+    >>> failure_rows({"status": "diverged", "cause": "numerical failure after the simulation"})
+    [('cause', 'numerical failure after the simulation', '')]
+    """
+    bookkeeping = {"status", "cause", "experiment", "testbed_version", "total_wall_time_s",
+                   "wall_time_s", "mujoco_warnings"}
+    if summary.get("status") != "ok" and "cause" in summary and set(summary) <= bookkeeping:
+        return [("cause", summary["cause"], "")]
+    return []
 
 
 def scalar_rows(summary: dict) -> list[Row]:

@@ -97,7 +97,7 @@ def test_executor_refused_by_experiments_that_do_not_sweep(tmp_path, capsys):
 def test_dask_without_the_extra_is_one_line_before_any_work(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(executors, "dask_available", lambda: False)
     out = tmp_path / "run"
-    assert main(["run", "onset", "--executor", "dask", "--out", str(out)]) == 2
+    assert main(["run", "onset", "--executor", "dask", "--out", str(out)]) == 1  # environment
     err = capsys.readouterr().err.strip()
     assert err == "testbed: error: " + executors.DASK_MISSING
     assert "pip install 'haptic-testbed[dask]'" in err and not out.exists()

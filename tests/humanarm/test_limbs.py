@@ -584,7 +584,8 @@ def test_limb_stiffness_run_folder(tmp_path, capsys):
                  "cocontraction=0,0.5", "--set", "mechanisms=+srs,+srs+reflex", "--set",
                  "lines=4", "--set", "periods=2", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "| hill+tendon+srs+reflex | 0.5 |" in printed
+    assert printed.startswith("limb-stiffness: status ok") and "hill+tendon+srs+reflex" in printed
+    assert "| hill+tendon+srs+reflex | 0.5 |" in (out / "table.md").read_text()
     for name in ("table.md", "summary.json", "stiffness.png", "recording.rrd", "config.toml"):
         assert (out / name).is_file()
     import json

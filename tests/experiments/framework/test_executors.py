@@ -140,9 +140,8 @@ def test_cli_dask_executor(scheduler, tmp_path, capsys):
 
 
 def test_cli_executor_errors(tmp_path, capsys):
+    # `--executor dask` alone starts a local cluster (tests/experiments/test_presentation.py)
     out = tmp_path / "x"
-    assert main(["run", "stability-map", "--out", str(out), "--executor", "dask"]) == 2
-    assert "--scheduler" in capsys.readouterr().err
     assert main(["run", "stability-map", "--out", str(out), "--scheduler", "tcp://1.2.3.4:1"]) == 2
     assert "only used with --executor dask" in capsys.readouterr().err
     assert not out.exists()

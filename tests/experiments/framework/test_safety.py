@@ -445,7 +445,7 @@ def test_mujoco_warnings_go_to_the_log_not_stderr_or_the_working_folder(tmp_path
      '<motor name="flexor" joint="elbow" gear="0.059"/>', "Element name 'flexor'"),
 ])
 def test_a_bad_model_file_is_one_line_before_any_run(tmp_path, cli_rejects, old, new, fragment):
-    source = Path(__file__).parents[1] / "models" / "human_elbow"
+    source = Path(__file__).parents[3] / "models" / "human_elbow"
     for f in source.glob("*.xml"):
         text = f.read_text()
         if f.name == "human_elbow.xml":

@@ -96,8 +96,8 @@ def test_cli_writes_its_folder(tmp_path):
             "verdict_settle_s=0.8", "--out", str(out)]
     assert main(args) == 0
     assert sorted(p.name for p in out.iterdir()) == [
-        "bode.png", "config.toml", "nyquist.png", "onset.png", "recording.rrd", "summary.json",
-        "trace.npz"]
+        ".testbed-run", "bode.png", "config.toml", "nyquist.png", "onset.png", "recording.rrd",
+        "summary.json", "trace.npz"]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "ok" and len(summary["points"]) == 3
 
