@@ -212,9 +212,14 @@ SECTIONS: dict[str, Section] = {
 }
 
 
+def _cell(text) -> str:
+    """A markdown table cell: a ``|`` in the text (``peak |angle|``) would end the cell."""
+    return str(text).replace("|", "\\|")
+
+
 def _table(rows: list[Row]) -> list[str]:
     out = ["| quantity | value | unit |", "|---|---|---|"]
-    out += [f"| {q} | {format_value(v)} | {u} |" for q, v, u in rows]
+    out += [f"| {_cell(q)} | {_cell(format_value(v))} | {_cell(u)} |" for q, v, u in rows]
     return out
 
 
