@@ -23,6 +23,15 @@ the scenarios here (the finger behind the pad, where the radius is flattest, 1.2
 level), plus one bracket each side, so 0.015; the 1-DOF
 wall's ``k_crit_sim`` agrees with ``k_crit_theory`` within 2 %.
 
+Each onset scenario runs twice: on the realistic device (the onset experiment's default:
+friction, encoder, motor limit, a start 0.05 rad off), checked against its baseline only, since
+the linear theory does not describe it and the describing functions' onset (``onset_df``) is
+not close enough to hold it (the realistic onsets lie 0.02-0.11 from it, on either side,
+docs/theory.md; the baseline keeps ``onset_df``, ``onset_theory`` and ``onset_independent``
+for the reader); and on the ideal device (``<name>-ideal``, ``device=ideal``: the linear device
+of the theory, the baselines from before the realistic default, reproduced exactly), checked
+against its baseline and its own linear theory.
+
 The onset scenarios (``experiments.studies.onset``, spring on ``q1``, 1 kHz, one sample of delay,
 RK4 at 1 ms: converged, see ``experiments.studies.onset``) and why co-contraction destabilises each
 (critical K of the linear theory, relaxed -> full co-contraction, in N m/rad):
@@ -90,36 +99,46 @@ class Scenario:
         return max(self.theory_abs_tolerance, self.theory_rel_tolerance * abs(theory))
 
 
-def _onset(name: str, sets: tuple[str, ...], description: str) -> Scenario:
-    return Scenario(name, "onset", sets, "onset_sim", abs_tolerance=0.01,
-                    description=description, theory_key="onset_theory",
-                    theory_abs_tolerance=0.015)
+def _onset(name: str, sets: tuple[str, ...], description: str) -> tuple[Scenario, Scenario]:
+    """The scenario on the realistic device (the default; its baseline alone) and on the ideal
+    device (``-ideal``; also against the run's own linear theory)."""
+    return (Scenario(name, "onset", sets, "onset_sim", abs_tolerance=0.01,
+                     description=description + " (realistic device, start 0.05 rad)"),
+            Scenario(f"{name}-ideal", "onset", ("device=ideal", *sets), "onset_sim",
+                     abs_tolerance=0.01, description=description + " (ideal device)",
+                     theory_key="onset_theory", theory_abs_tolerance=0.015))
 
 
 SCENARIOS = (
-    _onset("onset-wrist-spring-pad", (),
-           "co-contraction onset of a virtual spring on the PHANToM holding the wrist through a "
-           "200 N/m pad"),
-    _onset("onset-finger-spring-pad", ("limb=finger", "stiffness_nm_rad=21"),
-           "co-contraction onset of a 21 N m/rad virtual spring on the PHANToM holding the "
-           "finger through a 200 N/m pad"),
-    _onset("onset-wrist-spring-weld",
-           ("limb=wrist", "pad_stiffness_n_m=none", "stiffness_nm_rad=100"),
-           "co-contraction onset of a 100 N m/rad virtual spring on the PHANToM welded to the "
-           "wrist"),
-    _onset("onset-finger-spring-weld",
-           ("limb=finger", "pad_stiffness_n_m=none", "stiffness_nm_rad=115"),
-           "co-contraction onset of a 115 N m/rad virtual spring on the PHANToM welded to the "
-           "finger"),
-    _onset("onset-elbow-spring-weld",
-           ("limb=elbow", "pad_stiffness_n_m=none", "stiffness_nm_rad=70"),
-           "co-contraction onset of a 70 N m/rad virtual spring on the PHANToM welded to the "
-           "seed's elbow"),
+    *_onset("onset-wrist-spring-pad", (),
+            "co-contraction onset of a virtual spring on the PHANToM holding the wrist through "
+            "a 200 N/m pad"),
+    *_onset("onset-finger-spring-pad", ("limb=finger", "stiffness_nm_rad=21"),
+            "co-contraction onset of a 21 N m/rad virtual spring on the PHANToM holding the "
+            "finger through a 200 N/m pad"),
+    *_onset("onset-wrist-spring-weld",
+            ("limb=wrist", "pad_stiffness_n_m=none", "stiffness_nm_rad=100"),
+            "co-contraction onset of a 100 N m/rad virtual spring on the PHANToM welded to the "
+            "wrist"),
+    *_onset("onset-finger-spring-weld",
+            ("limb=finger", "pad_stiffness_n_m=none", "stiffness_nm_rad=115"),
+            "co-contraction onset of a 115 N m/rad virtual spring on the PHANToM welded to the "
+            "finger"),
+    *_onset("onset-elbow-spring-weld",
+            ("limb=elbow", "pad_stiffness_n_m=none", "stiffness_nm_rad=70"),
+            "co-contraction onset of a 70 N m/rad virtual spring on the PHANToM welded to the "
+            "seed's elbow"),
     Scenario("virtual-wall-pad", "virtual-wall", ("limb_stiffness_sweep_n_m=1000",),
              "k_crit_sim", rel_tolerance=0.005,
              description="critical wall stiffness of the 1-DOF device holding a limb through a "
                          "pad", theory_key="k_crit_theory", theory_rel_tolerance=0.02),
 )
+
+
+#: predictions an onset run reports beside its simulation, kept in the baseline for the reader
+#: (not compared): the ideal device's linear onsets and the describing functions' for the run's
+#: device and start
+_BESIDE = ("onset_theory", "onset_independent", "onset_df")
 
 
 def _run(scenario: Scenario) -> dict:
@@ -249,6 +268,7 @@ def regress(*, update: bool = False, names: list[str] | None = None,
                               theory_abs_tolerance=scenario.theory_abs_tolerance,
                               theory_rel_tolerance=scenario.theory_rel_tolerance,
                               **_frequencies(summary))
+            record.update({k: summary[k] for k in _BESIDE if k in summary})
             path.write_text(json.dumps(record, indent=2) + "\n")
             log(f"regress: {scenario.name}: baseline {scenario.key} = {new} written to {path}")
         elif not path.is_file():

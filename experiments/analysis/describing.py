@@ -47,7 +47,7 @@ D)`` (:func:`passivity_bounds`, from :mod:`experiments.analysis.sampled_theory`)
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import control
 import numpy as np
@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from experiments.analysis.sampled_theory import abbott_okamura_bound, passivity_bound
 from experiments.references.phantom import (
+    LimbLinear,
     LoopModel,
     continuous_plant,
     servo_law,
@@ -76,6 +77,13 @@ __all__ = [
     "encoder_cycle",
     "sampled_encoder_run",
     "passivity_bounds",
+    "DeviceNonlinearities",
+    "device_radius",
+    "device_cycles",
+    "start_oscillates",
+    "device_onset",
+    "envelope",
+    "crossing_frequency",
 ]
 
 QUANTISER_KINDS = ("round", "floor")
@@ -364,3 +372,222 @@ def passivity_bounds(loop: LoopModel, friction_nm: float, resolution_rad: float)
             "abbott_okamura_nm_rad": abbott_okamura_bound(b, loop.period_s, friction_nm,
                                                           resolution_rad),
             "stiffness_nm_rad": loop.stiffness_nm_rad}
+
+
+@dataclass(frozen=True)
+class DeviceNonlinearities:
+    """The real device's nonlinearities at q1, in the loop's units (joint side).
+
+    ``friction_nm`` the joint's Coulomb friction, ``torque_limit_nm`` the motor's torque limit
+    times the capstan ratio (``inf``: none), ``resolution_rad`` the encoder's count at the joint
+    (0: exact).
+    """
+
+    friction_nm: float = 0.0
+    torque_limit_nm: float = math.inf
+    resolution_rad: float = 0.0
+
+
+def _plant(loop: LoopModel, limb: LimbLinear):
+    """``(A, b, c, i)`` of :func:`continuous_plant` as arrays, ``i`` the index of ``q1'``."""
+    sys = continuous_plant(loop, limb)
+    return (np.asarray(sys.A), np.asarray(sys.B)[:, 0], np.asarray(sys.C)[0],
+            1 if loop.pad_stiffness_n_m is None else 2)
+
+
+def _quasi_radius(plant, loop: LoopModel, gain: float, extra_damping: float
+                  ) -> tuple[float, float]:
+    """Spectral radius and frequency (Hz) of the sampled loop with the servo law scaled by
+    ``gain`` and ``extra_damping`` (N m s/rad) added at ``q1`` before the zero-order hold:
+    :func:`experiments.references.phantom.sampled_closed_loop`'s poles, in numpy (the ZOH
+    through the modes of ``A``, ``V exp(Lambda T) V^-1`` and ``V ((exp(Lambda T) - 1) /
+    Lambda) V^-1 b``, which assumes ``A`` diagonalisable, as a damped plant's is; the loop's
+    state ``(x, y_{k-1}, c_{k-1}
+    ... c_{k-d})`` as in :func:`experiments.studies.onset.closed_loop`)."""
+    a, b, c, iv = plant
+    a = a.copy()
+    a[:, iv] -= extra_damping * b
+    n, period = a.shape[0], loop.period_s
+    lam, vec = np.linalg.eig(a)          # ZOH by the modes: exp(A T), int_0^T exp(A s) ds b
+    lt = lam * period
+    hold = np.where(np.abs(lt) < 1e-9, period, np.expm1(lt) / np.where(lt == 0, 1.0, lam))
+    inv = np.linalg.inv(vec)
+    ad = np.real((vec * np.exp(lt)) @ inv)
+    bd = np.real((vec * hold) @ (inv @ b))
+    bt = gain * loop.damping_nms_rad / period
+    kc = -(gain * loop.stiffness_nm_rad + bt) * c
+    d = int(loop.delay_samples)
+    m = np.zeros((n + 1 + d, n + 1 + d))
+    m[n, :n] = c
+    if d == 0:
+        m[:n, :n] = ad + np.outer(bd, kc)
+        m[:n, n] = bd * bt
+    else:
+        m[:n, :n] = ad
+        m[:n, n + d] = bd
+        m[n + 1, :n], m[n + 1, n] = kc, bt
+        for j in range(1, d):
+            m[n + 1 + j, n + j] = 1.0
+    eig = np.linalg.eigvals(m)
+    z = eig[np.argmax(np.abs(eig))]
+    return float(abs(z)), float(abs(np.angle(z)) / (2 * math.pi * period))
+
+
+def device_radius(loop: LoopModel, limb: LimbLinear, amplitude_rad: float,
+                  device: DeviceNonlinearities, *, iterations: int = 3,
+                  plant=None) -> tuple[float, float]:
+    """Spectral radius and frequency (Hz) of the quasi-linear loop for a q1 oscillation of
+    amplitude ``A`` at the loop's own frequency: every nonlinearity replaced by its describing
+    function at that amplitude, together.
+
+    - the encoder, in the measured signal: ``N_q(A)`` (:func:`quantiser_df`, rounding about a
+      tread: the mean shift of the floor is left out, which at ``A >> D`` changes ``N_q`` by
+      less than ``D / A``);
+    - the motor limit, on the command: ``N_s(|C(e^{jwT})| N_q A)``
+      (``control.saturation_nonlinearity``); encoder and limit scale the servo law, ``K`` and
+      ``B`` by ``N_q N_s``;
+    - Coulomb friction, on the joint velocity ``w A``: the equivalent viscous damper
+      ``4 f_c / (pi w A)`` added to the device's damping before the zero-order hold.
+
+    ``w`` is the frequency of the dominant pole, iterated ``iterations`` times from the
+    linear loop's (the describing functions depend on it through friction and the law's
+    damping term). A start of amplitude ``A`` grows when the radius exceeds 1 (Gelb and Vander
+    Velde 1968, ch. 2: the quasi-linear loop's stability at the amplitude decides whether the
+    oscillation grows or decays there). ``plant``: :func:`continuous_plant`'s matrices for
+    ``limb``, when already at hand.
+    """
+    if not amplitude_rad > 0:
+        raise ValueError(f"amplitude_rad={amplitude_rad!r}: must be > 0")
+    plant = _plant(loop, limb) if plant is None else plant
+    rho, f_hz = _quasi_radius(plant, loop, 1.0, 0.0)
+    saturation = (control.saturation_nonlinearity(device.torque_limit_nm)
+                  if math.isfinite(device.torque_limit_nm) else None)
+    n_q = (quantiser_df(amplitude_rad, device.resolution_rad) if device.resolution_rad > 0
+           else 1.0)
+    k, bt = loop.stiffness_nm_rad, loop.damping_nms_rad / loop.period_s
+    for _ in range(iterations):
+        w = 2 * math.pi * max(f_hz, 1e-3)
+        n = n_q
+        if saturation is not None:     # |C(e^{jwT})| = |K + B/T - (B/T) e^{-jwT}|
+            law = abs(k + bt - bt * np.exp(-1j * w * loop.period_s))
+            n *= float(np.real(saturation.describing_function(law * n_q * amplitude_rad)))
+        b_eq = 4.0 * device.friction_nm / (math.pi * w * amplitude_rad)
+        rho, f_hz = _quasi_radius(plant, loop, n, b_eq)
+    return rho, f_hz
+
+
+def device_cycles(loop: LoopModel, limb: LimbLinear, device: DeviceNonlinearities, *,
+                  amplitudes_rad: ArrayLike | None = None, rtol: float = 1e-4) -> list[dict]:
+    """The limit cycles the describing functions predict: amplitudes where
+    :func:`device_radius` crosses 1, on a log scan (default 1e-5 to 1 rad, 61 values) each
+    crossing bisected in ``log A`` to ``rtol``.
+
+    A cycle is *stable* (observed) where the radius falls through 1 as ``A`` grows (the motor
+    limit's), *unstable* (a threshold of the start's amplitude: friction's) where it rises.
+    Returns ``amplitude_rad``, ``frequency_hz``, ``stable`` per cycle, smallest first.
+    """
+    amps = (np.geomspace(1e-5, 1.0, 61) if amplitudes_rad is None
+            else np.asarray(amplitudes_rad, dtype=float))
+    plant = _plant(loop, limb)
+
+    def radius(a):
+        return device_radius(loop, limb, a, device, plant=plant)
+
+    grows = np.array([radius(a)[0] > 1.0 for a in amps])
+    out = []
+    for i in np.flatnonzero(grows[1:] != grows[:-1]):
+        lo, hi, up = float(amps[i]), float(amps[i + 1]), bool(grows[i + 1])
+        while hi / lo - 1.0 > rtol:
+            mid = math.sqrt(lo * hi)
+            if (radius(mid)[0] > 1.0) == up:
+                hi = mid
+            else:
+                lo = mid
+        a = math.sqrt(lo * hi)
+        out.append({"amplitude_rad": a, "frequency_hz": radius(a)[1],
+                    "stable": not up})
+    return out
+
+
+def start_oscillates(loop: LoopModel, limb: LimbLinear, amplitude_rad: float,
+                     device: DeviceNonlinearities, *, points: int = 24) -> bool:
+    """Whether an oscillation started at amplitude ``A0`` is still there at the end: it grows
+    (:func:`device_radius` above 1 at ``A0``, up to the stable cycle above), or it decays onto
+    a stable cycle below ``A0``, which exists exactly when the radius exceeds 1 somewhere
+    below ``A0`` (the amplitude falls until the first crossing below, where the radius goes
+    from above 1 to below).
+
+    The amplitudes below are scanned on ``points`` log-spaced values from
+    ``min(1e-5, A0 / 10)`` rad, and each local maximum of the radius on the scan is refined
+    (bounded search in ``log A`` between its neighbours, to 0.1 %), so that a band of
+    instability narrower than the scan's step (friction's threshold just below the motor
+    limit's cycle, a few % apart near the onset) is found when it sits under a maximum of the
+    scan; a band away from every scanned maximum can still be missed.
+    """
+    from scipy.optimize import minimize_scalar
+
+    plant = _plant(loop, limb)
+    logs = np.linspace(math.log(min(1e-5, 0.1 * amplitude_rad)), math.log(amplitude_rad),
+                       points)
+
+    def radius(u: float) -> float:
+        return device_radius(loop, limb, math.exp(u), device, plant=plant)[0]
+
+    rho = np.array([radius(u) for u in logs[::-1]])[::-1]
+    if np.any(rho > 1.0):
+        return True
+    for i in range(1, points - 1):
+        if rho[i] >= rho[i - 1] and rho[i] >= rho[i + 1]:
+            best = minimize_scalar(lambda u: -radius(u), bounds=(logs[i - 1], logs[i + 1]),
+                                   method="bounded", options={"xatol": 1e-3})
+            if -best.fun > 1.0:
+                return True
+    return False
+
+
+def device_onset(loop: LoopModel, limb_name: str, device: DeviceNonlinearities,
+                 amplitude_rad: float, preset=None, *, points: int = 11,
+                 tolerance: float = 1e-3) -> dict:
+    """Lowest co-contraction in [0, 1] at which an oscillation started at ``amplitude_rad``
+    lasts on the real device (:func:`start_oscillates`): a grid of ``points`` levels, then
+    bisection of its first stable-to-unstable step to ``tolerance``. ``onset`` None (with
+    ``reason``) when there is none. With friction the onset depends on the amplitude
+    (friction's threshold falls with the level above the linear onset); this is the one a run
+    started ``amplitude_rad`` off sees (the start's offset taken as the oscillation's
+    amplitude).
+    """
+    def grows(level):
+        return start_oscillates(loop, loop.limb(limb_name, level, preset), amplitude_rad,
+                                device)
+
+    levels = np.linspace(0.0, 1.0, points)
+    unstable = [grows(x) for x in levels]
+    i = next((k for k in range(1, points) if unstable[k] and not unstable[k - 1]), None)
+    if i is None:
+        reason = ("lasts already at co-contraction 0" if unstable[0] else
+                  "decays up to co-contraction 1" if not any(unstable) else
+                  "no stable-to-unstable transition")
+        return {"onset": None, "bracket": None, "reason": reason,
+                "amplitude_rad": amplitude_rad}
+    lo, hi = float(levels[i - 1]), float(levels[i])
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if grows(mid) else (mid, hi)
+    return {"onset": 0.5 * (lo + hi), "bracket": [lo, hi], "reason": None,
+            "amplitude_rad": amplitude_rad}
+
+
+def envelope(t, y, start_s: float, stop_s: float) -> tuple[float, float]:
+    """Half the peak-to-peak and the mean of ``y`` over ``[start_s, stop_s)``."""
+    m = (t >= start_s) & (t < stop_s)
+    return 0.5 * float(np.ptp(y[m])), float(np.mean(y[m]))
+
+
+def crossing_frequency(t, y, start_s: float, stop_s: float) -> float:
+    """Frequency from the mean crossings of ``y`` over ``[start_s, stop_s)`` (Hz)."""
+    m = (t >= start_s) & (t < stop_s)
+    s = np.signbit(y[m] - y[m].mean())
+    idx = np.nonzero(s[1:] != s[:-1])[0]
+    if idx.size < 3:
+        return math.nan
+    return float((idx.size - 1) / 2 / (t[m][idx[-1]] - t[m][idx[0]]))

@@ -2,9 +2,9 @@
 
 Default wrist scenario of :mod:`experiments.studies.onset` (behind the 200 N/m pad, spring
 K = 17 N m/rad on q1, T = 1 ms, d = 1), each nonlinearity switched on alone in the simulation
-(:func:`simulate`: the onset experiment's operating point and compiled servo, with
-``device_friction_nm`` and the servo's ``encoder_resolution``; the motor limit, 0.129 N m, is
-always on):
+(:func:`simulate`: the onset experiment's operating point and compiled servo on
+``device=ideal`` with ``device_friction_nm`` and ``encoder_counts_per_rev`` set; the motor
+limit, 0.129 N m, is always on):
 
 ``saturation``
     frictionless, exact encoder, started 0.15 rad off: the cycle's amplitude and frequency over
@@ -37,6 +37,7 @@ import control
 import numpy as np
 
 from experiments.analysis import describing as dfm
+from experiments.analysis.describing import crossing_frequency, envelope
 from experiments.framework.config import build_config
 from experiments.references.phantom import LoopModel
 from experiments.studies.onset import OnsetConfig, operating_point, start_closed_loop
@@ -44,7 +45,7 @@ from humanarm.callbacks import HillMuscleCallbacks
 from phantom.compiled_servo import make_servo
 from phantom.params import PhantomParams
 
-__all__ = ["ENCODER_STEP_RAD", "simulate", "envelope", "crossing_frequency", "main"]
+__all__ = ["ENCODER_STEP_RAD", "simulate", "main"]
 
 _P = PhantomParams()
 ENCODER_STEP_RAD = 1.0 / _P.joint_counts_per_rad[0]
@@ -56,7 +57,8 @@ _POINTS: dict = {}
 def simulate(level: float, *, friction_nm: float = 0.0, encoder: bool = False,
              offset_rad: float = 0.002, duration_s: float = 4.0):
     """``(t, q1 - q1_0, status)`` of one closed-loop run of the default wrist scenario."""
-    cfg = build_config(OnsetConfig, sets=(f"device_friction_nm={friction_nm}",
+    cfg = build_config(OnsetConfig, sets=("device=ideal", f"device_friction_nm={friction_nm}",
+                                          f"encoder_counts_per_rev={4096 if encoder else 0}",
                                           f"initial_offset_rad={offset_rad}",
                                           f"duration_s={duration_s}"))
     model = cfg.model()
@@ -65,27 +67,10 @@ def simulate(level: float, *, friction_nm: float = 0.0, encoder: bool = False,
         _POINTS[key] = operating_point(cfg, model, level)
     point = _POINTS[key]
     data, servo, controller = start_closed_loop(cfg, model, point)
-    loop = make_servo(model, controller, encoder_resolution=ENCODER_STEP_RAD if encoder else 0.0,
-                      **servo)
+    loop = make_servo(model, controller, **servo)
     with HillMuscleCallbacks():
         rec = loop.run(data, cfg.duration_s, max_abs_position=math.pi)
     return rec.time_s, rec.position[:, 0] - point.q1_rad, rec.status
-
-
-def envelope(t, y, start_s: float, stop_s: float) -> tuple[float, float]:
-    """Half the peak-to-peak and the mean of ``y`` over ``[start_s, stop_s)``."""
-    m = (t >= start_s) & (t < stop_s)
-    return 0.5 * float(np.ptp(y[m])), float(np.mean(y[m]))
-
-
-def crossing_frequency(t, y, start_s: float, stop_s: float) -> float:
-    """Frequency from the mean crossings of ``y`` over ``[start_s, stop_s)`` (Hz)."""
-    m = (t >= start_s) & (t < stop_s)
-    s = np.signbit(y[m] - y[m].mean())
-    idx = np.nonzero(s[1:] != s[:-1])[0]
-    if idx.size < 3:
-        return math.nan
-    return float((idx.size - 1) / 2 / (t[m][idx[-1]] - t[m][idx[0]]))
 
 
 def _saturation(loop, levels):

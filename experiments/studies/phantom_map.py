@@ -7,6 +7,10 @@ co-contraction level and an :class:`~experiments.studies.onset.OnsetConfig`; the
 simulated
     one closed-loop run of :func:`experiments.studies.onset.simulate_level` from the settled
     operating point (verdict, amplitude and frequency on ``q1``);
+describing functions
+    the device's nonlinearities (friction, encoder, motor limit) by their describing functions
+    on the independent loop: whether the start's oscillation lasts (``df_unstable``,
+    :func:`experiments.analysis.describing.start_oscillates`);
 predicted
     the spectral radius of the linearised sampled loop at the same operating point
     (:func:`experiments.studies.onset.spectral_radius`; unstable above 1), and the *critical
@@ -26,7 +30,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from experiments.studies.onset import OnsetConfig, OperatingPoint, operating_point, simulate_level
+from experiments.analysis.describing import start_oscillates
+from experiments.studies.onset import (
+    OnsetConfig,
+    OperatingPoint,
+    device_of,
+    loop_model,
+    nonlinearities,
+    operating_point,
+    simulate_level,
+)
 from experiments.studies.onset import spectral_radius as loop_spectral_radius
 
 __all__ = ["SCENE_PARAMS", "operating_point_job", "point_from_record", "critical_stiffness",
@@ -121,6 +134,9 @@ def point_job(job) -> tuple[dict, None]:
                   key=lambda c: abs(math.log(k / c)))
     predicted = bool(rho > 1.0)
     sim = bool(run["unstable"])
+    loop = loop_model(config)
+    df = start_oscillates(loop, loop.limb(config.limb, point.level), config.offset_rad,
+                          nonlinearities(device_of(config, model)))
     amplitude = _finite_or_nan(run["amplitude_rad"])
     return {"i": i, "j": j, "x": x, "y": y, "cocontraction": point.level,
             "stiffness_nm_rad": k, "status": run["status"],
@@ -135,6 +151,7 @@ def point_job(job) -> tuple[dict, None]:
             "k_crit_theory": k_crit, "frequency_theory_hz": crit["frequency_hz"],
             "spectral_radius": rho, "frequency_radius_hz": freq,
             "predicted_unstable": predicted, "sim_unstable": sim, "agrees": predicted == sim,
+            "df_unstable": df, "df_agrees": df == sim,
             "stiffness_over_critical": margin, "crossings_nm_rad": crit["crossings"],
             "stiffness_over_nearest_crossing": (k / nearest if math.isfinite(nearest)
                                                 else margin),

@@ -82,7 +82,7 @@ from experiments.framework.config import (
 from experiments.framework.headline import Row
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map, virtual_wall
-from experiments.studies.onset import OnsetConfig
+from experiments.studies.onset import OnsetConfig, device_of, device_text
 from experiments.studies.onset import spectral_radius as loop_spectral_radius
 from experiments.studies.virtual_wall import (
     SHORT_NAMES,
@@ -149,7 +149,8 @@ the onset experiment's scene and controller."""
 
 #: parameters of the PHANToM scene that the 1-DOF scene does not have, named as in OnsetConfig
 _PHANTOM_ONLY = ("limb", "controller", PHANTOM_K, "damping_nms_rad", "pad_mass_kg",
-                 "device_friction_nm", "initial_offset_rad", "min_amplitude_rad",
+                 "device", "device_friction_nm", "encoder_counts_per_rev",
+                 "motor_torque_limit_nm", "initial_offset_rad", "min_amplitude_rad",
                  "cocontraction", "operating_point_settle_s")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
@@ -257,11 +258,14 @@ class StabilityMapConfig(VirtualWallConfig):
     stiffness_nm_rad: float = _from_onset(PHANTOM_K)
     damping_nms_rad: float = _from_onset("damping_nms_rad")
     pad_mass_kg: float = _from_onset("pad_mass_kg")
-    device_friction_nm: float = _from_onset("device_friction_nm")
+    device: str = _from_onset("device")
+    device_friction_nm: float | None = _from_onset("device_friction_nm")
+    encoder_counts_per_rev: int | None = _from_onset("encoder_counts_per_rev")
+    motor_torque_limit_nm: float | None = _from_onset("motor_torque_limit_nm")
     cocontraction: float = param(1.0, "co-contraction level of the limb when not an axis "
                                  "(scene=phantom)", ge=0, le=1)
     operating_point_settle_s: float = _from_onset("settle_s")
-    initial_offset_rad: float = _from_onset("initial_offset_rad")
+    initial_offset_rad: float | None = _from_onset("initial_offset_rad")
     min_amplitude_rad: float = _from_onset("min_amplitude_rad")
 
     x_param: str | None = _auto("x_param", "parameter on the x axis")
@@ -734,6 +738,12 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
     t_points = time.perf_counter() - start - t_scenes
     curve = theory_curve(config, scenes=scenes)
     summary = _summary(config, xs, ys, points, curve)
+    if config.scene == "phantom":
+        onset = config.onset_config()
+        summary["device"] = device_of(onset, onset.model())
+        agreed = sum(p["df_agrees"] for p in points)
+        summary["df_agreement"] = {"points": len(points), "agree": agreed,
+                                   "agree_fraction": agreed / len(points)}
     _save_npz(folder / "stability_map.npz", summary, points)
     png = map_figure(config, summary, folder / "stability_map.png")
     log_map_recording(summary, png, folder / "recording.rrd", spawn=spawn)
@@ -748,13 +758,20 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
 def headline(summary: dict) -> list[Row]:
     """The grid, the verdict counts and the agreement with the theory."""
     a, c = summary["agreement"], summary["counts"]
+    device = ([("device", device_text(summary["device"]), ""),
+               ("start offset of q1", summary["device"]["initial_offset_rad"], "rad")]
+              if "device" in summary else [])
+    df = ([("agree with the describing functions (this device)",
+            summary["df_agreement"]["agree_fraction"], "fraction")]
+          if "df_agreement" in summary else [])
     return [
-        ("scene", summary["scene"], ""),
+        ("scene", summary["scene"], ""), *device,
         ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
          f"{len(summary['x_values'])} x {len(summary['y_values'])}", ""),
         ("stable / limit cycle / diverged",
          f"{c['stable']} / {c['limit_cycle']} / {c['diverged']}", "points"),
-        ("agree with the theory", a["agree_fraction"], "fraction"),
+        ("agree with the ideal device's linear theory", a["agree_fraction"], "fraction"),
+        *df,
         ("disagree", a["disagree"], "points"),
         (f"disagree beyond {a['boundary_margin']:g} of the boundary",
          a["disagree_away_from_boundary"], "points"),
@@ -917,14 +934,21 @@ def _phantom_label(name: str) -> str:
 
 def _phantom_fixed_text(config: StabilityMapConfig) -> str:
     c = config.resolved()
-    pad = f"pad {c.pad_stiffness_n_m:g} N/m, {c.pad_damping_ns_m:g} N s/m, {c.pad_mass_kg:g} kg"
+    onset = c.onset_config()    # the device's values where a key is none
+    pad = ("welded" if c.pad_stiffness_n_m is None else
+           f"pad {c.pad_stiffness_n_m:g} N/m, {c.pad_damping_ns_m:g} N s/m, {c.pad_mass_kg:g} kg")
     items = [("limb", f"limb {c.limb}"), ("pad_stiffness_n_m", pad),
              ("cocontraction", f"co-contraction {c.cocontraction:g}"),
              (PHANTOM_K, f"K={c.stiffness_nm_rad:g} N m/rad"),
              ("damping_nms_rad", f"B={c.damping_nms_rad:g} N m s/rad"),
              ("period_s", f"T={c.period_s * 1e3:g} ms"), ("delay_samples", f"d={c.delay_samples}"),
-             ("device_friction_nm", f"friction {c.device_friction_nm:g} N m"),
-             ("initial_offset_rad", f"start {c.initial_offset_rad * 1e3:g} mrad off"),
+             ("device", f"{c.device} device"),
+             ("device_friction_nm", f"friction {onset.friction_nm:g} N m"),
+             ("encoder_counts_per_rev", f"{onset.counts_per_rev} counts/rev"
+              if onset.counts_per_rev else "exact encoder"),
+             ("motor_torque_limit_nm", "motor limit ctrlrange" if c.motor_torque_limit_nm is None
+              else f"motor limit {c.motor_torque_limit_nm:g} N m"),
+             ("initial_offset_rad", f"start {onset.offset_rad * 1e3:g} mrad off"),
              ("timestep_s", f"{c.integrator} at {c.timestep_s * 1e3:g} ms")]
     xp, yp = config.axis_names()
     return ", ".join(text for name, text in items if name not in (xp, yp))

@@ -20,23 +20,11 @@ import argparse
 import json
 
 from experiments.framework.config import build_config
-from experiments.references.phantom import LoopModel, independent_onset
+from experiments.references.phantom import independent_onset
 from experiments.regress import BASELINES, SCENARIOS
-from experiments.studies.onset import OnsetConfig, theory_at
+from experiments.studies.onset import OnsetConfig, loop_model, theory_at
 
-__all__ = ["loop_model", "mujoco_onset", "compare", "main"]
-
-
-def loop_model(config: OnsetConfig) -> LoopModel:
-    """The independent loop with the onset experiment's servo, pad and device damping."""
-    if config.controller != "spring":
-        raise ValueError(f"controller={config.controller!r}: the independent theory is the "
-                         "spring's (the wall's engaged side)")
-    return LoopModel(stiffness_nm_rad=config.stiffness_nm_rad,
-                     damping_nms_rad=config.damping_nms_rad, period_s=config.period_s,
-                     delay_samples=config.delay_samples,
-                     pad_stiffness_n_m=config.pad_stiffness_n_m,
-                     pad_damping_ns_m=config.pad_damping_ns_m, pad_mass_kg=config.pad_mass_kg)
+__all__ = ["mujoco_onset", "compare", "main"]
 
 
 def mujoco_onset(config: OnsetConfig, bracket: tuple[float, float],
@@ -78,7 +66,8 @@ def main(argv=None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tolerance", type=float, default=1e-4)
     args = parser.parse_args(argv)
-    rows = [compare(s, args.tolerance) for s in SCENARIOS if s.experiment == "onset"]
+    rows = [compare(s, args.tolerance) for s in SCENARIOS
+            if s.experiment == "onset" and "device=ideal" in s.sets]
     print("| scenario | independent | MuJoCo linearisation | simulation | ind./MuJoCo - 1 | "
           "ind./sim. - 1 | f ind. / MuJoCo / sim. (Hz) |")
     print("| --- | --- | --- | --- | --- | --- | --- |")

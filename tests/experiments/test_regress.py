@@ -36,6 +36,8 @@ def test_every_onset_scenario_has_an_onset_inside_the_range_matching_its_theory(
         (), ("limb=finger",), ("limb=elbow",)}
     assert any("pad_stiffness_n_m=none" in s.sets for s in onsets)
     for s in SCENARIOS:
+        if s.theory_key is None:
+            continue                    # the realistic device: the next test
         record = json.loads((BASELINES / f"{s.name}.json").read_text())
         value, theory = record["value"], record["theory_value"]
         assert abs(value - theory) <= s.theory_tolerance(theory), s.name
@@ -43,6 +45,25 @@ def test_every_onset_scenario_has_an_onset_inside_the_range_matching_its_theory(
                                                            rel=0.01), s.name
         if s in onsets:
             assert 0.0 < value < 1.0, s.name
+
+
+def test_every_onset_scenario_runs_on_both_devices_and_friction_delays_the_onset():
+    """Each onset scenario runs on the realistic device (the default, its baseline alone) and
+    on the ideal one (``-ideal``, against its linear theory); from the realistic 0.05 rad start
+    the onset lies above the ideal device's (friction damps more than the encoder excites
+    there) and below 1, and the baseline keeps the predictions beside it."""
+    onsets = {s.name: s for s in SCENARIOS if s.experiment == "onset"}
+    realistic = [s for s in onsets.values() if "device=ideal" not in s.sets]
+    assert len(realistic) == 5 and len(onsets) == 10
+    for s in realistic:
+        ideal = onsets[f"{s.name}-ideal"]
+        assert ideal.sets == ("device=ideal", *s.sets) and s.theory_key is None
+        assert ideal.theory_key == "onset_theory"
+        record = json.loads((BASELINES / f"{s.name}.json").read_text())
+        ideal_record = json.loads((BASELINES / f"{ideal.name}.json").read_text())
+        assert ideal_record["value"] + 0.01 < record["value"] < 1.0, s.name
+        assert record["onset_theory"] == pytest.approx(ideal_record["theory_value"], abs=0.01)
+        assert record["onset_independent"] == pytest.approx(record["onset_theory"], rel=0.1)
 
 
 def _summary(scenario, value, theory="same"):
@@ -79,7 +100,7 @@ def test_a_moved_onset_fails_naming_scenario_baseline_value_and_tolerance(tmp_pa
 def test_a_simulation_away_from_its_theory_fails_even_when_updating(tmp_path, monkeypatch):
     folder = tmp_path / "baselines"
     shutil.copytree(BASELINES, folder)
-    onset = SCENARIOS[0]
+    onset = next(s for s in SCENARIOS if s.theory_key is not None)
     baseline = json.loads((folder / f"{onset.name}.json").read_text())["value"]
     monkeypatch.setattr(regress_module, "_run", lambda s: _summary(s, baseline, baseline + 0.02))
     for update in (False, True):

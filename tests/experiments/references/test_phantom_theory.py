@@ -135,7 +135,7 @@ def test_the_theory_calls_no_mujoco(monkeypatch):
 
 def test_wrist_pad_onset_within_2_percent_of_mujocos_linearisation():
     """The default scenario: the baseline keeps MuJoCo's linear onset (bracket 1/160)."""
-    baseline = json.loads((BASELINES / "onset-wrist-spring-pad.json").read_text())
+    baseline = json.loads((BASELINES / "onset-wrist-spring-pad-ideal.json").read_text())
     out = pt.independent_onset(pt.LoopModel(stiffness_nm_rad=17.0), "wrist", tolerance=1e-4)
     assert abs(out["onset"] / baseline["theory_value"] - 1) < 0.02
     assert abs(out["frequency_hz"] / baseline["frequency_theory_hz"] - 1) < 0.005

@@ -21,11 +21,14 @@ from experiments.studies.onset import (
     closed_loop,
     operating_point,
     run_onset,
+    simulate_level,
     spectral_radius,
+    start_closed_loop,
     theory_at,
 )
+from phantom.params import PhantomParams
 
-FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8)
+FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8, device="ideal")
 
 
 @pytest.fixture(scope="module")
@@ -182,3 +185,112 @@ def test_open_loop_closes_into_the_sampled_loop_and_figures_are_written(default_
         rho, _ = spectral_radius(config, model, point)
         assert np.max(np.abs(poles)) == pytest.approx(rho, abs=1e-7)
     assert (folder / "bode.png").is_file() and (folder / "nyquist.png").is_file()
+
+
+# --- the realistic device (the default) ------------------------------------------------------
+
+REALISTIC = dict(points=3, duration_s=2.5, verdict_settle_s=0.8)
+
+
+@pytest.fixture(scope="module")
+def realistic_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("onset_realistic")
+    config = OnsetConfig(**REALISTIC)
+    return config, run_onset(config, folder), folder
+
+
+def test_the_default_device_is_the_realistic_one_and_the_summary_says_what_ran(realistic_run):
+    """The summary's device is read back from the model and the servo that ran: the published
+    friction and damping, 4096 counts a motor turn through the 13.3 capstan, the RE25's peak
+    torque; the run's encoder readings are whole counts."""
+    config, summary, _ = realistic_run
+    p = PhantomParams()
+    assert config.device == "realistic"
+    d = summary["device"]
+    assert d["device"] == "realistic"
+    assert d["joint_friction_nm"] == p.joint_friction_nm == 0.01
+    assert d["joint_damping_nms_rad"] == p.joint_damping_nms_per_rad
+    assert d["encoder_counts_per_rev"] == 4096
+    assert d["encoder_resolution_rad"] == pytest.approx(2 * np.pi / (4096 * 13.3), rel=1e-12)
+    assert d["motor_torque_limit_nm"] == p.motor_stall_torque_nm
+    assert d["initial_offset_rad"] == 0.05
+    model = config.model()
+    _, servo, _ = start_closed_loop(config, model, operating_point(config, model, 1.0))
+    assert servo["encoder_resolution"] == d["encoder_resolution_rad"]
+    run = simulate_level(config, model, 1.0)
+    counts = run["record"].measured[:, 0] / d["encoder_resolution_rad"]
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+    assert np.max(np.abs(run["record"].applied[:, 0])) <= d["motor_torque_limit_nm"]
+
+
+def test_realistic_summary_reports_simulation_both_linear_theories_and_describing_functions(
+        realistic_run):
+    """Friction holds the onset above the ideal device's linear theories (MuJoCo's and the
+    independent one, within 1 %), the describing functions predict an onset for the 0.05 rad
+    start and none for a 2 mrad one (and the simulation agrees at level 1 from 2 mrad)."""
+    _, summary, _ = realistic_run
+    ideal = summary["onset_theory"]
+    assert summary["onset_independent"] == pytest.approx(ideal, rel=0.01)
+    assert summary["onset_sim"] > ideal + 0.1
+    assert summary["onset_df"] is not None and summary["onset_df"] > ideal
+    by_offset = {o["offset_rad"]: o["onset"] for o in summary["describing"]["onset_by_offset"]}
+    assert by_offset[0.002] is None and by_offset[0.05] == summary["onset_df"]
+    small = summary["small_start"]
+    assert small["offset_rad"] == 0.002 and not small["unstable"] and not small["df_start_lasts"]
+    assert summary["df_existence"]["agreed"] == summary["df_existence"]["levels"] == 3
+
+
+# tolerances of the describing functions' stable cycle (motor limit with friction, wrist
+# behind the pad, co-contraction 1) against the simulated one: measured -1.3 % in amplitude
+# (the relay describing function of friction and the saturation's first harmonic) and
+# +0.43 % in frequency; a tolerance is at its edge when the error lies in (tol/2, tol]
+AMPLITUDE_TOLERANCE = 0.02
+FREQUENCY_TOLERANCE = 0.005
+
+
+def test_describing_functions_cycle_against_the_simulated_one_at_the_tolerance_edge(
+        realistic_run):
+    _, summary, _ = realistic_run
+    check = summary["cycle_check"]
+    assert check["checked"] and check["level"] == 1.0 and check["status"] == "limit_cycle"
+    # settled: the last second's amplitude within 0.2 % of the second before
+    assert check["sim_amplitude_rad"] == pytest.approx(check["sim_previous_amplitude_rad"],
+                                                       rel=2e-3)
+    for error, tol in ((check["amplitude_error"], AMPLITUDE_TOLERANCE),
+                       (check["frequency_error"], FREQUENCY_TOLERANCE)):
+        assert tol / 2 < abs(error) <= tol, (error, tol)
+
+
+def test_realistic_headline_shows_the_device_and_every_prediction(realistic_run):
+    from experiments.studies.onset import headline
+
+    rows = {q: v for q, v, _ in headline(realistic_run[1])}
+    assert rows["device"].startswith("realistic: friction 0.01 N m, 4096 counts/rev")
+    for key in ("onset, simulated on this device (start 0.05 rad)",
+                "onset, ideal device, MuJoCo linearisation",
+                "onset, ideal device, independent theory (Cavusoglu)",
+                "onset, describing functions (this device, start 0.05 rad)",
+                "cycle at 1: amplitude, DF / simulated", "cycle at 1: frequency, DF / simulated"):
+        assert key in rows, key
+
+
+def test_ideal_device_is_the_linear_device_of_before():
+    """``device=ideal`` builds today's device: no friction, an exact encoder, the servo's
+    own motor limit (ctrlrange), a 2 mrad start."""
+    config = OnsetConfig(device="ideal")
+    model = config.model()
+    assert np.all(model.dof_frictionloss[:3] == 0.0)
+    _, servo, _ = start_closed_loop(config, model, operating_point(config, model, 0.0))
+    assert servo["encoder_resolution"] == 0.0 and servo["force_limits"] is None
+    assert config.offset_rad == 0.002
+    # a key overrides the device's value
+    assert OnsetConfig(device="ideal", device_friction_nm=0.01).model().dof_frictionloss[0] == (
+        0.01)
+
+
+def test_bad_device_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "onset", "--set", "device=bogus", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "device=bogus" in err and "realistic, ideal" in err
+    assert not out.exists()

@@ -115,7 +115,9 @@ def test_cli_writes_the_run_folder(tmp_path, capsys):
 # co-contraction x spring stiffness; the theory's critical K (RK4 at 1 ms, converged) is 18.1,
 # 25.6 and 14.8 N m/rad at levels 0, 0.5 and 1: K = 10 is >= 30 % below it, K = 40 >= 55 %
 # above, and K = 16.5 is stable relaxed (0.91 K_crit) and unstable co-contracted (1.11 K_crit).
-PHANTOM = ["x_values=0,0.5,1", "y_values=10,16.5,40", "workers=2"]
+# On the ideal device (the linear device of the theory); the realistic default is checked by
+# the CLI test below.
+PHANTOM = ["x_values=0,0.5,1", "y_values=10,16.5,40", "workers=2", "device=ideal"]
 
 
 @pytest.fixture(scope="module")
@@ -132,6 +134,9 @@ def test_phantom_map_agrees_with_theory_away_from_boundary(phantom_map_points):
     for p in points:
         assert abs(np.log(p["stiffness_over_nearest_crossing"])) > np.log(1.08), p
         assert p["agrees"], p
+        # the describing functions run on the independent model (no MuJoCo): on the ideal
+        # device, from a 2 mrad start below the motor limit, they are its linear verdict
+        assert p["df_unstable"] == p["predicted_unstable"] and p["df_agrees"], p
     by_xy = {(p["x"], p["y"]): p for p in points}
     for x in xs:
         below, above = by_xy[(x, 10.0)], by_xy[(x, 40.0)]
@@ -218,6 +223,14 @@ def test_phantom_cli_writes_the_run_folder(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scene"] == "phantom" and summary["status"] == "ok"
+    # the default device is the realistic one, read back from the model that ran
+    device = summary["device"]
+    assert device["device"] == "realistic" and device["joint_friction_nm"] == 0.01
+    assert device["encoder_counts_per_rev"] == 4096 and device["initial_offset_rad"] == 0.05
+    assert summary["df_agreement"] == {"points": 4, "agree": 4, "agree_fraction": 1.0}
+    shown = capsys.readouterr().out
+    assert "realistic: friction 0.01 N m, 4096 counts/rev, motor limit 0.129 N m" in shown
+    assert "agree with the describing functions (this device)" in shown
     assert summary["agreement"]["points"] == 4 and summary["agreement"]["disagree"] == 0
     assert summary["counts"]["stable"] == 2
     curve = summary["theory_curve"]
