@@ -28,8 +28,13 @@ class Experiment:
     including ``"status"``; ``headline(summary)`` gives the rows ``(quantity, value, unit)``
     printed after a run and by ``testbed show`` (:mod:`experiments.framework.headline`).
     ``sweeps``: its points run through :func:`experiments.framework.sweep.run_jobs`, so
-    ``--executor`` applies. ``config``, ``runner`` and ``headliner`` are ``module:attribute``
-    paths, imported when first used.
+    ``--executor`` applies. ``resumable``: its run function takes ``checkpoint_dir`` (the store
+    :func:`experiments.framework.sweep.checkpoint_folder` names beside the run folder) and keeps
+    finished points there, so an interrupted run resumes where it stopped
+    (:func:`experiments.framework.sweep.checkpoint_store` builds the store); the declaration is
+    held to the run function's signature by ``tests/experiments/test_registry.py``.
+    ``config``, ``runner`` and ``headliner`` are ``module:attribute`` paths, imported when first
+    used.
     """
 
     name: str
@@ -38,6 +43,7 @@ class Experiment:
     runner: str
     headliner: str
     sweeps: bool = False
+    resumable: bool = False
 
     @property
     def config_cls(self) -> type:
@@ -61,10 +67,10 @@ class Experiment:
 
 
 def _study(name: str, description: str, module: str, config: str, run: str,
-           sweeps: bool = False) -> Experiment:
+           sweeps: bool = False, resumable: bool = False) -> Experiment:
     path = f"experiments.studies.{module}"
     return Experiment(name, description, f"{path}:{config}", f"{path}:{run}",
-                      f"{path}:headline", sweeps)
+                      f"{path}:headline", sweeps, resumable)
 
 
 _TABLE = [
@@ -76,17 +82,19 @@ _TABLE = [
            "elbow_cocontraction", "ElbowCocontractionConfig", "run_elbow_cocontraction"),
     _study("integrator-study",
            "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
-           "integrator_study", "IntegratorStudyConfig", "run_integrator_study", sweeps=True),
+           "integrator_study", "IntegratorStudyConfig", "run_integrator_study",
+           sweeps=True, resumable=True),
     _study("limb-stiffness",
            "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
            "limb_stiffness", "LimbStiffnessConfig", "run_limb_stiffness"),
     _study("onset",
            "PHANToM on a splinted limb: co-contraction at which the servo loop oscillates, "
            "MuJoCo vs the linearised sampled-data theory", "onset", "OnsetConfig", "run_onset",
-           sweeps=True),
+           sweeps=True, resumable=True),
     _study("stability-map",
            "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
-           "stability_map", "StabilityMapConfig", "run_stability_map", sweeps=True),
+           "stability_map", "StabilityMapConfig", "run_stability_map",
+           sweeps=True, resumable=True),
     _study("seed-map",
            "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small amount' of "
            "stiffening and a clean RK4 hold, over F_max x k x filter x step", "seed_map",
@@ -97,7 +105,8 @@ _TABLE = [
                "experiments.studies.sysid.run:headline"),
     _study("virtual-wall",
            "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
-           "virtual_wall", "VirtualWallConfig", "run_virtual_wall", sweeps=True),
+           "virtual_wall", "VirtualWallConfig", "run_virtual_wall",
+           sweeps=True, resumable=True),
 ]
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in _TABLE}

@@ -17,7 +17,7 @@ cannot chain to a *Python* callback installed before them, so when one is, the b
 back to the Python backend (``HillMuscleCallbacks.backend`` tells which one is active).
 
 Each callback is a pure function of ``(model, data, id)``: every parameter is read from the
-compiled model (layout in :mod:`humanarm.muscle`). Actuators that are not testbed muscles are
+compiled model (layout in :mod:`humanarm.muscle_law`). Actuators that are not testbed muscles are
 left as MuJoCo treats them: handed to the callback installed before, or, when there was none,
 given MuJoCo's own defaults (act_dot 0, gain 1, bias 0).
 
@@ -29,7 +29,7 @@ backend should not rely on that.)
 
 With ``actdim > 1`` MuJoCo ignores the dyn callback's return value: the callback writes every
 ``act_dot`` entry of the muscle (three with the seed's mechanisms only, more with short-range
-stiffness and reflexes: layout in :mod:`humanarm.muscle`). A three-state muscle is evaluated
+stiffness and reflexes: layout in :mod:`humanarm.muscle_law`). A three-state muscle is evaluated
 by exactly the seed's arithmetic, so switching the new mechanisms off changes no bit.
 In the ``"exact"`` act update (seed's mechanisms only) it writes ``(x_next - x) / h`` so that
 MuJoCo's explicit-Euler act update lands on the exact zero-order-hold solution; that is only
@@ -42,12 +42,8 @@ import importlib.util
 
 import mujoco
 
-from humanarm.muscle import (
-    is_testbed_muscle,
-    muscle_act_dot_into,
-    muscle_excitation,
-    muscle_gain,
-)
+from humanarm.muscle import is_testbed_muscle
+from humanarm.muscle_law import muscle_act_dot_into, muscle_excitation, muscle_gain
 
 __all__ = ["BACKENDS", "DEFAULT_BACKEND", "HillMuscleCallbacks", "muscle_act_dyn",
            "muscle_act_gain", "callbacks_installed"]
@@ -59,7 +55,7 @@ DEFAULT_BACKEND = "compiled" if importlib.util.find_spec("numba") else "python"
 
 def muscle_act_dyn(model, data, i: int) -> float:
     """``mjcb_act_dyn`` for testbed muscle ``i``: writes ``act_dot[adr:adr+actdim]``
-    (:func:`humanarm.muscle.muscle_act_dot_into` on the model's and data's values)."""
+    (:func:`humanarm.muscle_law.muscle_act_dot_into` on the model's and data's values)."""
     adr = int(model.actuator_actadr[i])
     n = int(model.actuator_actnum[i])
     gainprm = model.actuator_gainprm[i].tolist()

@@ -3,7 +3,7 @@
 The Python callbacks of :mod:`humanarm.callbacks` cost a trip through the interpreter per
 muscle per call, several times a step under RK4. This module compiles *the same source* (the
 scalar laws of :mod:`humanarm.hill`, :mod:`humanarm.tendon`, :mod:`humanarm.dynamics` and
-:mod:`humanarm.muscle`, down to the callbacks' glue ``muscle_excitation``,
+:mod:`humanarm.muscle_law`, down to the callbacks' glue ``muscle_excitation``,
 ``muscle_act_dot_into``, ``muscle_gain`` and ``is_testbed_muscle_row``, registered with
 :func:`numba.extending.register_jitable`, so they stay plain Python when called from Python)
 into two C functions with MuJoCo's ``mjfAct`` signature, ``mjtNum f(const mjModel* m, const
@@ -34,7 +34,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from humanarm import dynamics, hill, muscle, tendon
+from humanarm import dynamics, hill, muscle_law, tendon
 from humanarm.mjstruct import struct_offsets
 
 __all__ = ["available", "compiled_callbacks"]
@@ -66,7 +66,7 @@ _FIELDS = ("m_actuator_dyntype", "m_actuator_gaintype", "m_actuator_dynprm",
  _NUSER, _TIMESTEP, _CTRL, _ACT, _ACT_DOT, _LENGTH, _VELOCITY) = range(len(_FIELDS))
 _NDYN, _NGAIN = int(mujoco.mjNDYN), int(mujoco.mjNGAIN)
 _DYN_USER, _GAIN_USER = int(mujoco.mjtDyn.mjDYN_USER), int(mujoco.mjtGain.mjGAIN_USER)
-_LAW_MODULES = ("hill", "tendon", "dynamics", "muscle")
+_LAW_MODULES = ("hill", "tendon", "dynamics", "muscle_law")
 
 
 def _register_laws() -> None:
@@ -77,7 +77,7 @@ def _register_laws() -> None:
             (dynamics, ("filter_derivative", "filter_velocity", "filter_exact_step",
                         "activation_time_constant", "activation_derivative",
                         "activation_exact_step")),
-            (muscle, ("muscle_force", "_contractile_length", "muscle_act_dot",
+            (muscle_law, ("muscle_force", "_contractile_length", "muscle_act_dot",
                       "muscle_act_exact", "_clip", "_hill_gain", "srs_contractile_length",
                       "muscle_gain_state", "muscle_act_dot_state", "is_testbed_muscle_row",
                       "muscle_excitation", "muscle_act_dot_into", "muscle_gain",
@@ -107,7 +107,7 @@ if numba is not None:
 
     @numba.njit(inline="always")
     def _is_muscle(o, m, i, gainprm, dynprm):
-        return muscle.is_testbed_muscle_row(
+        return muscle_law.is_testbed_muscle_row(
             read_array(m, o[_DYNTYPE], i + 1, np.int32)[i],
             read_array(m, o[_GAINTYPE], i + 1, np.int32)[i], gainprm, dynprm,
             read_array(m, o[_ACTNUM], i + 1, np.int32)[i],
@@ -126,7 +126,7 @@ if numba is not None:
         if not _is_muscle(o, m, i, gainprm, dynprm):
             return 0.0
         lo_hi = read_array(m, o[_CTRLRANGE], 2 * (i + 1), np.float64)
-        u = muscle.muscle_excitation(read_array(d, o[_CTRL], i + 1, np.float64)[i],
+        u = muscle_law.muscle_excitation(read_array(d, o[_CTRL], i + 1, np.float64)[i],
                                      read_array(m, o[_CTRLLIMITED], i + 1, np.uint8)[i],
                                      lo_hi[2 * i], lo_hi[2 * i + 1])
         user = np.zeros(3)
@@ -135,7 +135,7 @@ if numba is not None:
             src = read_array(m, o[_USER], nuser * (i + 1), np.float64)
             for k in range(3):
                 user[k] = src[nuser * i + k]
-        muscle.muscle_act_dot_into(
+        muscle_law.muscle_act_dot_into(
             _act(o, m, d, i, _ACT_DOT), gainprm, dynprm, user,
             -read_array(d, o[_LENGTH], i + 1, np.float64)[i],
             -read_array(d, o[_VELOCITY], i + 1, np.float64)[i], u, _act(o, m, d, i, _ACT),
@@ -148,7 +148,7 @@ if numba is not None:
         gainprm, dynprm = _rows(o, m, i)
         if not _is_muscle(o, m, i, gainprm, dynprm):
             return 1.0
-        return muscle.muscle_gain(gainprm, dynprm, _act(o, m, d, i, _ACT),
+        return muscle_law.muscle_gain(gainprm, dynprm, _act(o, m, d, i, _ACT),
                                   -read_array(d, o[_LENGTH], i + 1, np.float64)[i])
 
 

@@ -61,14 +61,8 @@ def forward_kinematics(
 def jacobian(
     q: ArrayLike, l1_m: float = _DEFAULT.l1_m, l2_m: float = _DEFAULT.l2_m
 ) -> NDArray[np.float64]:
-    """Analytic Jacobian ``d p / d q`` of :func:`forward_kinematics` (m/rad).
-
-    Parameters
-    ----------
-    q
-        Joint angles ``(q1, q2, q3)`` in rad, shape ``(..., 3)``.
-    l1_m, l2_m
-        Upper-arm and forearm lengths.
+    """Analytic Jacobian ``d p / d q`` of :func:`forward_kinematics` (m/rad), of the same
+    arguments.
 
     Returns
     -------

@@ -27,8 +27,9 @@ more so the closer the poles crowd to ``z = 1`` (Söderström and Stoica, *Syste
 
 Each starts from the least-squares fit (an :class:`experiments.analysis.arx.ArxFit`, passed
 in, so that this module does not depend on :mod:`experiments.analysis.arx`) and returns a copy
-of it with new coefficients, so that :func:`experiments.analysis.arx.identify` reads its poles in
-the same way whatever the estimator (:func:`experiments.analysis.arx.fit_model` chooses);
+of it with new coefficients, so that :func:`experiments.analysis.identification.identify`
+reads its poles in the same way whatever the estimator
+(:func:`experiments.analysis.arx.fit_model` chooses);
 ``residual_rms`` is that estimator's own residual (the equation error for ``"ls"`` and
 ``"iv"``, the output error for ``"oe"``). :func:`regressor` builds the regressor matrix for
 both this module and :func:`experiments.analysis.arx.fit_arx`.
@@ -42,7 +43,7 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
-__all__ = ["ESTIMATORS", "fit_iv", "fit_oe", "regressor"]
+__all__ = ["ESTIMATORS", "fit_iv", "fit_oe", "regressor", "regressor_lag"]
 
 ESTIMATORS = ("ls", "iv", "oe")
 """Names :func:`experiments.analysis.arx.fit_model` (and ``identify(..., estimator=)``) accept."""
@@ -51,10 +52,21 @@ _IV_ITERATIONS = 4             # bootstrap IV refinements after the least-square
 _OE_MAX_NFEV = 200             # most evaluations of the output-error cost per parameter
 
 
+def regressor_lag(na: int, nb: int, nk: int) -> int:
+    """Index of the first regression row: ``max(na, nk + nb - 1)`` lags precede it.
+
+    Examples
+    --------
+    >>> regressor_lag(2, 2, 1), regressor_lag(0, 1, 3)
+    (2, 3)
+    """
+    return max(na, nk + nb - 1)
+
+
 def regressor(u: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int) -> np.ndarray:
     """The ARX regressor: row ``k`` is ``[-y[k-1] .. -y[k-na], u[k-nk] .. u[k-nk-nb+1]]``.
 
-    One row per ``k`` from ``max(na, nk + nb - 1)`` to the end (the earlier samples serve only
+    One row per ``k`` from :func:`regressor_lag` on to the end (the earlier samples serve only
     as lags). ``u`` and ``y`` are 1-D float arrays of one length; the caller checks them.
 
     Examples
@@ -63,8 +75,7 @@ def regressor(u: np.ndarray, y: np.ndarray, na: int, nb: int, nk: int) -> np.nda
     array([[-4.,  1.],
            [-5.,  2.]])
     """
-    lag = max(na, nk + nb - 1)
-    k = np.arange(lag, y.size)
+    k = np.arange(regressor_lag(na, nb, nk), y.size)
     return np.column_stack([-y[k - i] for i in range(1, na + 1)]
                            + [u[k - nk - j] for j in range(nb)])
 
@@ -94,6 +105,13 @@ def _simulate(a: np.ndarray, b: np.ndarray, nk: int, u: np.ndarray, y: np.ndarra
     x[:lag] = y[:lag]
     x[lag:] = signal.lfilter(num, a, u[lag:], zi=zi)[0] if lag else signal.lfilter(num, a, u)
     return x
+
+
+def _prepared(u, y, start):
+    """``u, y`` as float arrays, the orders of ``start`` and the first regression row."""
+    na, nb, nk = start.na, start.nb, start.nk
+    return (np.asarray(u, dtype=float), np.asarray(y, dtype=float), na, nb, nk,
+            regressor_lag(na, nb, nk))
 
 
 def _fit_from(theta: np.ndarray, residual: np.ndarray, start):
@@ -130,10 +148,7 @@ def fit_iv(u, y, start):
     >>> bool(np.allclose(fit.a, [1.0, -1.5, 0.7], atol=0.02))
     True
     """
-    na, nb, nk = start.na, start.nb, start.nk
-    u = np.asarray(u, dtype=float)
-    y = np.asarray(y, dtype=float)
-    lag = max(na, nk + nb - 1)
+    u, y, na, nb, nk, lag = _prepared(u, y, start)
     phi = regressor(u, y, na, nb, nk)
     target = y[lag:]
     theta = np.concatenate([start.a[1:], start.b])
@@ -157,34 +172,20 @@ def fit_iv(u, y, start):
 def fit_oe(u, y, start):
     """Output-error fit: least squares on the simulated output (module docstring).
 
-    Parameters
-    ----------
-    u, y : array_like, shape (n,)
-        Input and output, as checked by :func:`experiments.analysis.arx.fit_arx`.
-    start : experiments.analysis.arx.ArxFit
-        The least-squares fit of ``u, y``; its orders ``na, nb, nk`` are kept and its
-        coefficients are the starting point.
-
-    Returns
-    -------
-    experiments.analysis.arx.ArxFit
-        ``start`` with this estimator's coefficients and residual RMS.
+    Arguments and result as :func:`fit_iv`.
 
     Examples
     --------
+    On the data of :func:`fit_iv`'s example, whose output carries white noise:
+
     >>> rng = np.random.default_rng(0)
     >>> u = rng.standard_normal(400)
-    >>> x = signal.lfilter([0.0, 0.5, 0.25], [1.0, -1.5, 0.7], u)
+    >>> y = signal.lfilter([0.0, 0.5, 0.25], [1.0, -1.5, 0.7], u) + 0.05 * rng.standard_normal(400)
     >>> from experiments.analysis.arx import fit_arx
-    >>> y = x + 0.05 * rng.standard_normal(400)
-    >>> fit = fit_oe(u, y, fit_arx(u, y))
-    >>> bool(np.allclose(fit.a, [1.0, -1.5, 0.7], atol=0.02))
+    >>> bool(np.allclose(fit_oe(u, y, fit_arx(u, y)).a, [1.0, -1.5, 0.7], atol=0.02))
     True
     """
-    na, nb, nk = start.na, start.nb, start.nk
-    u = np.asarray(u, dtype=float)
-    y = np.asarray(y, dtype=float)
-    lag = max(na, nk + nb - 1)
+    u, y, na, nb, nk, lag = _prepared(u, y, start)
 
     def error(theta):
         a = np.concatenate([[1.0], theta[:na]])

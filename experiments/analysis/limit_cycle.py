@@ -20,40 +20,32 @@ transient is skipped):
    with a response that grows towards it at the rate of the filter's poles, which reads as a
    growing oscillation at the end of a window that stops at the corner.
 3. A peak residual below ``min_amplitude`` is at rest ("stable").
-4. Zero crossings are found with hysteresis and located by linear interpolation; each extremum
-   between two crossings is refined by the parabola through its sample and their neighbours.
+4. Zero crossings are found with hysteresis (:mod:`experiments.analysis.cycles`) and located
+   by linear interpolation; each extremum between two crossings is refined by the parabola
+   through its sample and their neighbours.
    The amplitude at an extremum is half the mean of the swings into and out of it,
    ``|2 e[j] - e[j-1] - e[j+1]| / 4``, and the frequency is taken from as many upward as
    downward crossings (both cancel a residual linear trend).
-5. The growth rate is a least-squares fit of damped sinusoids over the whole window (Prony's
-   model, refined by Gauss-Newton as in Kay 1988, *Modern Spectral Estimation*, ch. 11):
-
-   ``y(tau) = c0 + c1 tau + sum_k exp(sigma_k tau) (a_k cos(w_k tau) + b_k sin(w_k tau))``,
-
-   ``tau`` the time from the window's centre. Modes are added one at a time at the highest
-   peak of the Hann-windowed spectrum of what the modes so far leave unexplained, while that
-   peak is at least ``_MODE_FRACTION`` of the first one (up to ``_MAX_MODES``), each time
-   refitting all of them (``scipy.optimize.least_squares`` with the analytic Jacobian). The
-   standard error of each ``sigma_k`` is the square root of its diagonal element of
-   ``s**2 (J^T J)^-1``, ``s**2`` the residual variance (Gauss-Markov; white residuals
-   assumed, so for a strongly non-sinusoidal cycle it is indicative). Two beating tones are two
-   modes of rate 0, harmonics of a non-sinusoidal cycle further modes of rate 0, a transient at
-   another frequency a mode of negative rate. Modes of less than one cycle in the window, or
-   below ``highpass_hz``, are drift and not judged. The verdict's rate is the largest
-   ``sigma_k`` among the modes whose amplitude at the end of the window is at least
-   ``_MODE_FRACTION`` of the largest there (that of the largest, unless another outgrows it by
-   more than ``_SIGNIFICANCE`` of its own standard errors: the harmonics of a square-ish cycle
+5. The growth rate is a least-squares fit of damped sinusoids over the whole window
+   (:mod:`experiments.analysis.damped_modes`: Prony's model refined by Gauss-Newton, each rate
+   with its standard error; for a strongly non-sinusoidal cycle that error is indicative). Two
+   beating tones are two modes of rate 0, harmonics of a non-sinusoidal cycle further modes of
+   rate 0, a transient at another frequency a mode of negative rate. Modes of less than one
+   cycle in the window, or below ``highpass_hz``, are drift and not judged. The verdict's rate
+   is the largest ``sigma_k`` among the modes whose amplitude at the end of the window is at
+   least ``MODE_FRACTION`` of the largest there (that of the largest, unless another outgrows it
+   by more than ``SIGNIFICANCE`` of its own standard errors: the harmonics of a square-ish cycle
    are fitted less well than its fundamental): a rate above ``rate_tolerance_per_s`` is a
-   divergence, below ``-rate_tolerance_per_s`` a decaying transient ("stable"), each only if
-   the rate is ``_SIGNIFICANCE`` standard errors from 0 (broadband noise fits modes of any
-   rate, none of them resolved), and anything else, over at least ``min_cycles`` complete
-   cycles, a limit cycle. When the modes explain less than ``_MIN_FIT_R2`` of the window's
-   variance (broadband motion, an oscillation that sets in within the window), the rate is
-   instead the slope of the log-amplitudes of the extrema against their times, by least
-   squares weighted by the squared amplitude, with its standard error. Its amplitude is the
-   median of the extrema's amplitudes and its frequency from the crossings, both measured after
-   the decaying modes (transients, whose rate is below ``-rate_tolerance_per_s``) are
-   subtracted; the crossing frequency is cross-checked against the spectrum's peak.
+   divergence, below ``-rate_tolerance_per_s`` a decaying transient ("stable"), each only if the
+   rate is ``SIGNIFICANCE`` standard errors from 0 (broadband noise fits modes of any rate, none
+   of them resolved), and anything else, over at least ``min_cycles`` complete cycles, a limit
+   cycle. When the modes explain less than ``_MIN_FIT_R2`` of the window's variance (broadband
+   motion, an oscillation that sets in within the window), the rate is instead the slope of the
+   log-amplitudes of the extrema against their times, by least squares weighted by the squared
+   amplitude, with its standard error. Its amplitude is the median of the extrema's amplitudes
+   and its frequency from the crossings, both measured after the decaying modes (transients,
+   whose rate is below ``-rate_tolerance_per_s``) are subtracted; the crossing frequency is
+   cross-checked against the spectrum's peak.
 
 Because the thresholds are rates, a verdict does not depend on the window's length; a longer
 window only narrows the rate's uncertainty.
@@ -68,9 +60,17 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import optimize, signal
+from scipy import signal
 
-from experiments.framework.checks import is_real
+from experiments.analysis.cycles import envelope_rate, find_cycles, irregularities
+from experiments.analysis.damped_modes import (
+    SIGNIFICANCE,
+    fit_damped_modes,
+    judged_modes,
+    leading_mode,
+)
+from experiments.framework.checks import is_real, uniform_step
+from experiments.framework.jsonvalues import jsonable
 
 __all__ = ["STATUSES", "DEFAULT_RATE_TOLERANCE_PER_S", "LimitCycleVerdict",
            "detect_limit_cycle"]
@@ -85,15 +85,7 @@ _MIN_SAMPLES = 16              # fewest samples accepted in the record and in th
 _SAMPLING_JITTER = 1e-2        # largest accepted |dt - median dt| / median dt
 _HIGHPASS_ORDER = 4            # Butterworth order; applied twice forwards (order 8 magnitude)
 _EDGE_PERIODS = 3.0            # record start left out after high-pass, in periods of cut-off
-_HYSTERESIS = 0.1              # crossing band: this fraction of the window's extremes
-_PERIOD_SPREAD = 0.1           # relative spread of periods above which a cycle is "irregular"
-_FFT_PADDING = 8               # zero-padding factor of the spectra
-_FFT_MAX_POINTS = 1 << 20      # ... up to this many points
-_MODE_FRACTION = 0.1           # modes kept and judged: at least this fraction of the largest
-_MAX_MODES = 6                 # most damped sinusoids fitted
-_MAX_EXPONENT = 60.0           # |sigma tau| beyond which a fitted envelope is held (overflow)
 _MIN_FIT_R2 = 0.9              # below this share of the variance explained, the envelope fit
-_SIGNIFICANCE = 3.0            # standard errors that make a rate, or a difference of rates, real
 
 
 @dataclass(frozen=True)
@@ -154,71 +146,7 @@ class LimitCycleVerdict:
         >>> v.as_dict()["amplitude"], v.as_dict()["frequency_hz"]
         (0.0, None)
         """
-        return {key: (None if isinstance(value, float) and not math.isfinite(value) else value)
-                for key, value in asdict(self).items()}
-
-
-@dataclass(frozen=True)
-class _Cycles:
-    """Zero crossings of a zero-mean signal and the amplitude at each extremum between them."""
-
-    up_s: np.ndarray           # interpolated upward-crossing times (s)
-    down_s: np.ndarray         # interpolated downward-crossing times (s)
-    amplitudes: np.ndarray     # half the mean swing into and out of each interior extremum
-    times_s: np.ndarray        # ... and the time of each of those extrema (s)
-
-    @property
-    def count(self) -> int:
-        """Complete cycles: pairs of crossings after the first."""
-        return (self.up_s.size + self.down_s.size - 1) // 2
-
-    @property
-    def frequency_hz(self) -> float:
-        """Cycles over the time they span, from as many upward as downward crossings."""
-        m = min(self.up_s.size, self.down_s.size) - 1
-        if m >= 1:
-            span = (self.up_s[m] - self.up_s[0]) + (self.down_s[m] - self.down_s[0])
-            return float(2 * m / span)
-        crossings = self.up_s if self.up_s.size > 1 else self.down_s
-        if crossings.size < 2:
-            return math.nan
-        return float((crossings.size - 1) / (crossings[-1] - crossings[0]))
-
-    @property
-    def periods_s(self) -> np.ndarray:
-        return np.concatenate([np.diff(self.up_s), np.diff(self.down_s)])
-
-
-@dataclass(frozen=True)
-class _Modes:
-    """Damped sinusoids fitted to a window (module docstring, step 5)."""
-
-    tau: np.ndarray            # time from the window's centre (s)
-    params: np.ndarray         # c0, c1, then (sigma, omega, a, b) per mode
-    se: np.ndarray             # standard errors of params
-    explained: float           # share of the window's variance the fit explains (R**2)
-
-    @property
-    def sigma(self) -> np.ndarray:
-        return self.params[2::4]
-
-    @property
-    def sigma_se(self) -> np.ndarray:
-        return self.se[2::4]
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        return np.abs(self.params[3::4]) / (2.0 * np.pi)
-
-    def amplitude_at(self, tau: float) -> np.ndarray:
-        return np.hypot(self.params[4::4], self.params[5::4]) \
-            * np.exp(np.clip(self.sigma * tau, -_MAX_EXPONENT, _MAX_EXPONENT))
-
-    def mode(self, k: int) -> np.ndarray:
-        """Samples of mode ``k`` over the window."""
-        s, w, a, b = self.params[2 + 4 * k : 6 + 4 * k]
-        env = np.exp(np.clip(s * self.tau, -_MAX_EXPONENT, _MAX_EXPONENT))
-        return env * (a * np.cos(w * self.tau) + b * np.sin(w * self.tau))
+        return jsonable(asdict(self))
 
 
 def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude=np.inf,
@@ -356,22 +284,22 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
 
     span = float(tw[-1] - tw[0])
     floor_hz = max(1.0 / span, highpass_hz or 0.0)
-    modes = _fit_modes(tw, y, dt, floor_hz)
-    judged = _judged_modes(modes, floor_hz, 0.5 * span)
+    modes = fit_damped_modes(tw, y, dt, floor_hz)
+    judged = judged_modes(modes, floor_hz, 0.5 * span)
     if judged.size == 0:
-        cycles = _find_cycles(tw, y, min_amplitude)
+        cycles = find_cycles(tw, y, min_amplitude)
         return LimitCycleVerdict(
             "stable", peak, cycles.frequency_hz, math.nan,
             f"non-oscillatory drift: residual {peak:.3g}{units} with no mode of a cycle or more "
             f"in the window")
-    k = _leading_mode(modes, judged, 0.5 * span)
+    k = leading_mode(modes, judged, 0.5 * span)
     rate, rate_se = float(modes.sigma[k]), float(modes.sigma_se[k])
     clean = y - sum((modes.mode(j) for j in range(modes.sigma.size)
                      if modes.sigma[j] < -tol and j not in judged), np.zeros_like(y))
-    cycles = _find_cycles(tw, clean, min_amplitude)
+    cycles = find_cycles(tw, clean, min_amplitude)
     how = ""
     if modes.explained < _MIN_FIT_R2 and cycles.amplitudes.size >= 3:
-        rate, rate_se = _envelope_rate(cycles)
+        rate, rate_se = envelope_rate(cycles)
         how = f", from the extrema: damped sinusoids explain {modes.explained:.0%}"
     growth = math.exp(min(rate * span, 700.0))
     rate_text = f"rate {_pm(rate, rate_se)} 1/s{how}"
@@ -383,7 +311,7 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
             rate, rate_se)
 
     frequency = cycles.frequency_hz
-    resolved = abs(rate) > _SIGNIFICANCE * rate_se
+    resolved = abs(rate) > SIGNIFICANCE * rate_se
     if rate > tol and resolved:
         last = float(modes.amplitude_at(0.5 * span)[k])
         return LimitCycleVerdict(
@@ -405,7 +333,7 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
             f"(lengthen the window)", rate, rate_se)
     cause = f"amplitude {amplitude:.3g}{units} sustained over {cycles.count} cycles at " \
             f"{frequency:.4g} Hz ({rate_text})"
-    warnings = _irregularities(tw, clean, cycles, dt)
+    warnings = irregularities(tw, clean, cycles, dt)
     if rate_se > tol or not resolved and abs(rate) > tol:
         warnings.append(f"rate uncertain: standard error {rate_se:.2g} 1/s above the "
                         f"tolerance")
@@ -423,116 +351,6 @@ def _pm(value: float, se: float) -> str:
     return f"{value:.3g} +- {se:.2g}"
 
 
-def _spectrum_peak(y: np.ndarray, dt: float, floor_hz: float,
-                   exclude_hz: np.ndarray) -> tuple[float, float]:
-    """Frequency (Hz) and sine amplitude of the highest Hann-windowed spectral peak above
-    ``floor_hz``, away (by two bins of the window's main lobe) from ``exclude_hz``."""
-    n = y.size
-    nfft = 1 << int(math.ceil(math.log2(max(n, min(_FFT_PADDING * n, _FFT_MAX_POINTS)))))
-    hann = np.hanning(n)
-    spectrum = np.abs(np.fft.rfft(y * hann, nfft)) * 2.0 / hann.sum()
-    freqs = np.fft.rfftfreq(nfft, dt)
-    usable = freqs >= floor_hz
-    for f in exclude_hz:
-        usable &= np.abs(freqs - f) > 1.0 / (n * dt)
-    if not usable.any():
-        return math.nan, 0.0
-    i = int(np.flatnonzero(usable)[np.argmax(spectrum[usable])])
-    return float(freqs[i]), float(spectrum[i])
-
-
-def _model(params: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The model of step 5 and its Jacobian with respect to ``params``."""
-    jac = np.empty((tau.size, params.size))
-    jac[:, 0] = 1.0
-    jac[:, 1] = tau
-    value = params[0] + params[1] * tau
-    for j in range(2, params.size, 4):
-        s, w, a, b = params[j : j + 4]
-        env = np.exp(np.clip(s * tau, -_MAX_EXPONENT, _MAX_EXPONENT))
-        cos, sin = env * np.cos(w * tau), env * np.sin(w * tau)
-        mode = a * cos + b * sin
-        value = value + mode
-        jac[:, j] = tau * mode
-        jac[:, j + 1] = tau * (b * cos - a * sin)
-        jac[:, j + 2] = cos
-        jac[:, j + 3] = sin
-    return value, jac
-
-
-def _fit_modes(t: np.ndarray, y: np.ndarray, dt: float, floor_hz: float) -> _Modes:
-    """Damped sinusoids added one at a time at the residual's spectral peak (step 5)."""
-    tau = t - 0.5 * (t[0] + t[-1])
-    params = np.zeros(2)
-    first = None
-    residual = y
-    for _ in range(_MAX_MODES):
-        f, a = _spectrum_peak(residual, dt, floor_hz, np.abs(params[3::4]) / (2 * np.pi))
-        if not math.isfinite(f) or (first is not None and a < _MODE_FRACTION * first):
-            break
-        first = a if first is None else first
-        w = 2.0 * np.pi * f
-        cos, sin = np.cos(w * tau), np.sin(w * tau)
-        ab = np.linalg.lstsq(np.column_stack([cos, sin]), residual, rcond=None)[0]
-        trial = np.concatenate([params, [0.0, w, ab[0], ab[1]]])
-        fit = optimize.least_squares(lambda p: _model(p, tau)[0] - y, trial,
-                                     jac=lambda p: _model(p, tau)[1], x_scale="jac",
-                                     method="lm")
-        params = fit.x
-        residual = y - _model(params, tau)[0]
-    value, jac = _model(params, tau)
-    dof = max(y.size - params.size, 1)
-    s2 = float(np.sum((y - value) ** 2)) / dof
-    try:
-        cov = np.linalg.pinv(jac.T @ jac) * s2
-        se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    except np.linalg.LinAlgError:
-        se = np.full(params.size, math.nan)
-    explained = 1.0 - float(np.sum((y - value) ** 2) / max(np.sum(y**2), 1e-300))
-    return _Modes(tau, params, se, explained)
-
-
-def _leading_mode(modes: _Modes, judged: np.ndarray, tau_end: float) -> int:
-    """The judged mode the verdict's rate is taken from: the largest at the end of the window,
-    unless another judged mode grows faster by more than three of its standard errors."""
-    k = int(judged[np.argmax(modes.amplitude_at(tau_end)[judged])])
-    for j in judged:
-        if modes.sigma[j] - _SIGNIFICANCE * modes.sigma_se[j] > modes.sigma[k]:
-            k = int(j)
-    return k
-
-
-def _envelope_rate(cycles: _Cycles) -> tuple[float, float]:
-    """Rate (1/s) and its standard error from the extrema: ``ln a_j = ln A + sigma t_j`` by
-    least squares weighted by ``a_j**2`` (so the fit is that of ``a_j = A exp(sigma t_j)``,
-    not ruled by the smallest extrema), standard error from the weighted residuals."""
-    a, t = cycles.amplitudes, cycles.times_s
-    keep = a > 0.0
-    a, t = a[keep], t[keep]
-    if a.size < 3:
-        return math.nan, math.nan
-    w = a**2 / np.sum(a**2)
-    tc = t - np.sum(w * t)
-    sxx = float(np.sum(w * tc**2))
-    if sxx <= 0.0:
-        return math.nan, math.nan
-    la = np.log(a)
-    rate = float(np.sum(w * tc * la) / sxx)
-    resid = la - np.sum(w * la) - rate * tc
-    s2 = float(np.sum(w * resid**2)) * a.size / (a.size - 2)
-    return rate, math.sqrt(s2 / (sxx * a.size))
-
-
-def _judged_modes(modes: _Modes, floor_hz: float, tau_end: float) -> np.ndarray:
-    """Indices of the modes the verdict is about: oscillatory (at least ``floor_hz``) and at
-    the end of the window at least ``_MODE_FRACTION`` of the largest such mode there."""
-    oscillatory = np.flatnonzero(modes.frequency_hz >= floor_hz)
-    if oscillatory.size == 0:
-        return oscillatory
-    end = modes.amplitude_at(tau_end)[oscillatory]
-    return oscillatory[end >= _MODE_FRACTION * end.max()]
-
-
 def _check_record(t, x) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -546,17 +364,7 @@ def _check_record(t, x) -> tuple[np.ndarray, np.ndarray]:
     if not np.all(np.isfinite(t)):
         i = int(np.flatnonzero(~np.isfinite(t))[0])
         raise ValueError(f"t must be finite, got t[{i}]={t[i]}")
-    dt = np.diff(t)
-    if np.any(dt <= 0.0):
-        i = int(np.flatnonzero(dt <= 0.0)[0])
-        raise ValueError(f"t must be strictly increasing, got t[{i}]={t[i]} and "
-                         f"t[{i + 1}]={t[i + 1]}")
-    step = np.median(dt)
-    jitter = np.abs(dt - step) / step
-    if np.max(jitter) > _SAMPLING_JITTER:
-        i = int(np.argmax(jitter))
-        raise ValueError(f"t must be uniformly sampled (to {_SAMPLING_JITTER:.0%}): step "
-                         f"t[{i + 1}]-t[{i}]={dt[i]:.6g} s against the median {step:.6g} s")
+    uniform_step(t, _SAMPLING_JITTER)
     return t, x
 
 
@@ -626,65 +434,3 @@ def _detrend(t: np.ndarray, x: np.ndarray) -> np.ndarray:
     tc = t - 0.5 * (t[0] + t[-1])
     line = np.column_stack([np.ones_like(tc), tc])
     return x - line @ np.linalg.lstsq(line, x, rcond=None)[0]
-
-
-def _find_cycles(t: np.ndarray, y: np.ndarray, min_amplitude: float) -> _Cycles:
-    """Zero crossings of ``y`` with hysteresis, and the amplitude at each extremum between them.
-
-    A crossing counts when ``y`` passes from one side of the band ``[lo, hi]`` to the other,
-    the band being a fraction of the window's extremes and at least ``min_amplitude`` wide; its
-    time is that of the last sign change before the far side is reached, interpolated linearly.
-    """
-    hi = max(_HYSTERESIS * float(np.max(y)), 0.5 * min_amplitude)
-    lo = min(_HYSTERESIS * float(np.min(y)), -0.5 * min_amplitude)
-    state = np.where(y > hi, 1, np.where(y < lo, -1, 0))
-    marked = np.flatnonzero(state)
-    turns = marked[1:][state[marked[1:]] != state[marked[:-1]]]
-    rising = state[turns] == 1
-    up = np.flatnonzero((y[:-1] < 0.0) & (y[1:] >= 0.0))
-    down = np.flatnonzero((y[:-1] >= 0.0) & (y[1:] < 0.0))
-    k = np.empty(turns.size, dtype=int)
-    k[rising] = up[np.searchsorted(up, turns[rising]) - 1]
-    k[~rising] = down[np.searchsorted(down, turns[~rising]) - 1]
-    crossings = t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
-    between = zip(k[:-1], k[1:], rising[:-1], strict=True)
-    where = np.array([a + 1 + int((np.argmax if rise else np.argmin)(y[a + 1 : b + 1]))
-                      for a, b, rise in between], dtype=int)
-    peaks = np.array([_extremum(y, i) for i in where])
-    amplitudes = np.abs(2.0 * peaks[1:-1] - peaks[:-2] - peaks[2:]) / 4.0
-    return _Cycles(crossings[rising], crossings[~rising], amplitudes, t[where[1:-1]])
-
-
-def _extremum(y: np.ndarray, i: int) -> float:
-    """Extremum at sample ``i`` refined by the parabola through it and its neighbours."""
-    if i == 0 or i == y.size - 1:
-        return float(y[i])
-    left, centre, right = y[i - 1], y[i], y[i + 1]
-    curvature = left - 2.0 * centre + right
-    if curvature == 0.0:
-        return float(centre)
-    return float(centre - (right - left) ** 2 / (8.0 * curvature))
-
-
-def _irregularities(t: np.ndarray, y: np.ndarray, cycles: _Cycles, dt: float) -> list[str]:
-    """Reasons to doubt that a sustained oscillation is periodic (empty when it is)."""
-    notes = []
-    periods = cycles.periods_s
-    spread = float(np.std(periods) / np.mean(periods))
-    if spread > _PERIOD_SPREAD:
-        notes.append(f"irregular: cycle periods vary by {spread:.0%}")
-    n = y.size
-    nfft = 1 << int(math.ceil(math.log2(max(n, min(_FFT_PADDING * n, _FFT_MAX_POINTS)))))
-    spectrum = np.abs(np.fft.rfft(y * np.hanning(n), nfft))
-    freqs = np.fft.rfftfreq(nfft, dt)
-    span = t[-1] - t[0]
-    usable = np.flatnonzero(freqs >= 1.5 / span)
-    i = int(usable[np.argmax(spectrum[usable])])
-    f_fft = float(freqs[i])
-    if 0 < i < spectrum.size - 1 and spectrum[i - 1] > 0 and spectrum[i + 1] > 0:
-        la, lb, lc = np.log(spectrum[i - 1 : i + 2])
-        f_fft += 0.5 * (la - lc) / (la - 2 * lb + lc) * (freqs[1] - freqs[0])
-    f_zc = cycles.frequency_hz
-    if abs(f_fft - f_zc) > max(1.0 / span, 0.02 * f_zc):
-        notes.append(f"spectral peak at {f_fft:.4g} Hz disagrees")
-    return notes

@@ -18,28 +18,15 @@ import ctypes
 import errno
 import glob
 import json
-import math
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
+from experiments.framework.jsonvalues import jsonable
 from experiments.framework.outpath import MARKER, OutputLock, check_out, is_run_folder
 
-__all__ = ["RunFolder", "write_json", "jsonable"]
-
-
-def jsonable(value):
-    """``value`` with NaN/inf as ``None`` and numpy scalars/arrays as Python numbers/lists."""
-    if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if hasattr(value, "tolist"):
-        return jsonable(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
+__all__ = ["RunFolder", "write_json"]
 
 
 def write_json(path: Path, data) -> Path:

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import inspect
 import time
 from pathlib import Path
 
@@ -27,8 +26,9 @@ def testbed_version() -> str:
 
 
 def is_resumable(experiment: Experiment) -> bool:
-    """Whether ``experiment`` keeps finished points across an interrupted run."""
-    return "checkpoint_dir" in inspect.signature(experiment.run).parameters
+    """Whether ``experiment`` keeps finished points across an interrupted run: its declaration
+    (:attr:`experiments.registry.Experiment.resumable`)."""
+    return experiment.resumable
 
 
 def run_experiment(experiment: Experiment, config, out: Path, *, spawn: bool = False) -> dict:

@@ -45,10 +45,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from experiments.framework import executors
+from experiments.framework.config import config_to_dict
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
 
-__all__ = ["Checkpoints", "CorruptCheckpoint", "checkpoint_folder", "config_key", "run_jobs"]
+__all__ = ["RUN_ONLY_FIELDS", "Checkpoints", "CorruptCheckpoint", "checkpoint_folder",
+           "checkpoint_key", "checkpoint_store", "config_key", "run_jobs"]
+
+RUN_ONLY_FIELDS = ("workers", "scene_rate_hz")
+"""Config fields that change how a run is carried out but not its results, so not its key."""
 
 _KEY = re.compile(r"[A-Za-z0-9][A-Za-z0-9._+-]*")
 _STORE_NAME = _KEY  # a configuration's sub-folder; nothing else in the store is touched
@@ -69,6 +74,39 @@ def config_key(data: dict) -> str:
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=True,
                       default=_json_default)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def checkpoint_key(experiment: str, config, *, extra: dict | None = None) -> str:
+    """The key of a resumable experiment's points: :func:`config_key` of its name, its resolved
+    config less :data:`RUN_ONLY_FIELDS`, and ``extra`` (anything else its results depend on).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass(frozen=True)
+    ... class Demo:
+    ...     gain: float = 1.0
+    ...     workers: int = 1
+    >>> checkpoint_key("demo", Demo(workers=4)) == checkpoint_key("demo", Demo())
+    True
+    >>> checkpoint_key("demo", Demo(gain=2.0)) == checkpoint_key("demo", Demo())
+    False
+    """
+    data = {k: v for k, v in config_to_dict(config).items() if k not in RUN_ONLY_FIELDS}
+    return config_key({"experiment": experiment, **data, **(extra or {})})
+
+
+def checkpoint_store(checkpoint_dir: Path | None, experiment: str, config, *,
+                     extra: dict | None = None) -> Checkpoints | None:
+    """The store of a resumable experiment's run: ``None`` without ``checkpoint_dir`` (a run
+    that is not to be resumed), else :class:`Checkpoints` keyed by :func:`checkpoint_key`.
+
+    The run function of an experiment declared ``resumable`` in :mod:`experiments.registry`
+    takes ``checkpoint_dir`` and passes this store to :func:`run_jobs`.
+    """
+    if checkpoint_dir is None:
+        return None
+    return Checkpoints(checkpoint_dir, checkpoint_key(experiment, config, extra=extra))
 
 
 def _json_default(value):

@@ -24,11 +24,11 @@ from scipy.integrate import solve_ivp
 
 from experiments.analysis.protocols import ElbowProtocol
 from humanarm.elbow import MUSCLES, ElbowPreset, elbow_model
-from humanarm.muscle import (
+from humanarm.muscle import muscle_act_layout
+from humanarm.muscle_law import (
     MUSCLE_ACTDIM,
     muscle_act_dot,
     muscle_act_dot_state,
-    muscle_act_layout,
     muscle_force,
     muscle_force_state,
 )

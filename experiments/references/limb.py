@@ -31,13 +31,8 @@ from scipy.optimize import fsolve
 
 from experiments.references.elbow import solve_piecewise
 from humanarm.limbs import LIMBS, limb_ids
-from humanarm.muscle import (
-    act_layout,
-    is_testbed_muscle,
-    muscle_act_dot_state,
-    muscle_act_layout,
-    muscle_force_state,
-)
+from humanarm.muscle import is_testbed_muscle, muscle_act_layout
+from humanarm.muscle_law import act_layout, muscle_act_dot_state, muscle_force_state
 from humanarm.tendon import tendon_stretch_scalar
 
 __all__ = ["LimbEquations", "limb_equations", "limb_reference", "frequency_response",

@@ -10,7 +10,7 @@ zero-order-hold response at the ``sample_period_s`` record rate (python-control
 ``sample_system(..., "zoh")`` and ``forced_response``), so the only error is the noise's. Per
 estimator (:mod:`experiments.analysis.estimators`: ``ls``, ``iv``, ``oe``), noise level,
 window from the first step (the seed's 0.1 s and 1 s) and seed,
-:func:`experiments.analysis.arx.identify` gives the continuous poles (model period as
+:func:`experiments.analysis.identification.identify` gives the continuous poles (model period as
 ``testbed run sysid``'s default: ``min(10 ms, window / 50)`` in record periods, 2 ms and 10 ms),
 and the pole error is the largest relative distance of the two identified poles from the true ones
 (best pairing; a fit with a non-finite pole, e.g. at the Nyquist frequency, counts as failed). Seed
@@ -31,8 +31,8 @@ from pathlib import Path
 import control
 import numpy as np
 
-from experiments.analysis.arx import first_step_time, identify
 from experiments.analysis.estimators import ESTIMATORS
+from experiments.analysis.identification import first_step_time, identify
 from experiments.analysis.modes import pole_relative_error
 from experiments.analysis.perturbation import random_torque_steps
 from experiments.framework.config import param

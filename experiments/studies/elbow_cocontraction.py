@@ -47,7 +47,8 @@ from experiments.scenes.runner import simulate, step_times
 from humanarm.dynamics import ACT_UPDATES
 from humanarm.elbow import INTEGRATORS, MUSCLES, ElbowPreset, check_elbow_file, elbow_model
 from humanarm.hill import ECCENTRIC_READINGS, hill_force_factor
-from humanarm.muscle import HillMuscle, muscle_act_layout, muscle_force_state
+from humanarm.muscle import HillMuscle, muscle_act_layout
+from humanarm.muscle_law import muscle_force_state
 from humanarm.tendon import TENDON_LAWS, quartic_k_matching, tendon_stretch
 
 __all__ = ["ElbowCocontractionConfig", "ElbowRun", "simulate_elbow", "analyse_phases",

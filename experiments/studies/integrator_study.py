@@ -39,7 +39,7 @@ import numpy as np
 from experiments.framework.config import Size, config_to_dict, param, run_sizes
 from experiments.framework.headline import Row, status_with
 from experiments.framework.runfolder import write_json
-from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.references.elbow import elbow_reference
 from experiments.studies.elbow_cocontraction import (
@@ -178,10 +178,9 @@ def study_key(config: IntegratorStudyConfig) -> str:
     """Hash of everything the study's results depend on: its resolved parameters but
     ``workers`` (serial and parallel runs agree bit for bit) and the resolved config of each
     run, so a change of the elbow's defaults also starts the study afresh."""
-    data = {k: v for k, v in config_to_dict(config).items() if k != "workers"}
     runs = [config_to_dict(config.elbow(tendon, method, h)) for tendon in config.tendons
             for method in config.methods for h in sorted(config.timesteps_s)]
-    return config_key({"experiment": "integrator-study", **data, "runs": runs})
+    return checkpoint_key("integrator-study", config, extra={"runs": runs})
 
 
 def study_rows(config: IntegratorStudyConfig, *, progress: bool = True,

@@ -20,7 +20,7 @@ import pytest
 
 from humanarm import ElbowPreset, HillMuscle, HillMuscleCallbacks, elbow_model
 from humanarm.callbacks import BACKENDS, callbacks_installed
-from humanarm.muscle import MUSCLE_TAG, muscle_act_dot, muscle_act_exact
+from humanarm.muscle_law import MUSCLE_TAG, muscle_act_dot, muscle_act_exact
 from humanarm.paths import model_path
 
 KINDS = ("dyn", "gain", "bias")

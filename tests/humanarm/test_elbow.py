@@ -41,7 +41,7 @@ def test_rk4_linear_tendon_matches_reference():
     force_ref = run.trace["flexor_force"]
     assert np.max(np.abs(force_ref)) > 1000
     w1, w2, a = y[:, 2], y[:, 3], y[:, 4]
-    from humanarm.muscle import muscle_force
+    from humanarm.muscle_law import muscle_force
     g, p = cfg.preset().muscle.gainprm(), cfg.preset().muscle.dynprm()
     f_ref = np.array([muscle_force(g, p, *s) for s in zip(w1, w2, a, strict=True)])
     assert np.max(np.abs(force_ref - f_ref)) < 1e-4 * np.max(f_ref)

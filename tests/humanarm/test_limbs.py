@@ -31,15 +31,8 @@ from humanarm.limbs import (
     with_mechanisms,
     wrist_preset,
 )
-from humanarm.muscle import (
-    MUSCLE_TAG,
-    act_layout,
-    is_testbed_muscle,
-    muscle_act_dot,
-    muscle_act_layout,
-    muscle_force,
-    muscle_mechanisms,
-)
+from humanarm.muscle import is_testbed_muscle, muscle_act_layout, muscle_mechanisms
+from humanarm.muscle_law import MUSCLE_TAG, act_layout, muscle_act_dot, muscle_force
 from humanarm.paths import model_path
 
 OBJ = mujoco.mjtObj

@@ -50,9 +50,10 @@ of the device:
     a rigid coupling; with a pad it neglects the pad's own dynamics.
 
 Identification (per trial, level and window)
-    :func:`experiments.analysis.arx.identify`: ARX(2, 2) by ``estimator`` (least squares by
-    default; ``iv`` and ``oe``, :mod:`experiments.analysis.estimators`, are not biased by the
-    angle's noise; ``nk = 1``: the zero-order-hold structure) over ``window_s`` from the first
+    :func:`experiments.analysis.identification.identify`: ARX(2, 2) by ``estimator`` (least
+    squares by default; ``iv`` and ``oe``, :mod:`experiments.analysis.estimators`, are not
+    biased by the angle's noise; ``nk = 1``: the zero-order-hold structure) over ``window_s``
+    from the first
     torque step, with the model sampled at ``arx_sample_time_s`` (auto: the largest whole
     number of servo periods not above ``min(10 ms, window / 50)``: 2 ms for 0.1 s, 10 ms for
     1 s; at the servo rate the quantisation biases the poles badly, see
@@ -146,8 +147,8 @@ from dataclasses import dataclass, field, replace
 import mujoco
 import numpy as np
 
-from experiments.analysis.arx import first_step_time, identify, second_order_parameters
 from experiments.analysis.estimators import ESTIMATORS
+from experiments.analysis.identification import first_step_time, identify
 from experiments.analysis.modes import (
     complex_poles,
     dominant_modes,
@@ -155,6 +156,7 @@ from experiments.analysis.modes import (
     pole_relative_error,
 )
 from experiments.analysis.perturbation import random_torque_steps
+from experiments.analysis.second_order import second_order_parameters
 from experiments.framework.config import Size, param, run_sizes
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.runner import simulate

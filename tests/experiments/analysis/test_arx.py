@@ -1,4 +1,5 @@
-"""Tests of :mod:`experiments.analysis.arx` and :mod:`experiments.analysis.perturbation`.
+"""Tests of :mod:`experiments.analysis.arx`, :mod:`~experiments.analysis.second_order`,
+:mod:`~experiments.analysis.identification` and :mod:`experiments.analysis.perturbation`.
 
 References, none of them the identification's own output:
 
@@ -47,16 +48,10 @@ import control
 import numpy as np
 import pytest
 
-from experiments.analysis.arx import (
-    ArxIdentification,
-    continuous_poles,
-    discrete_poles,
-    first_step_time,
-    fit_arx,
-    identify,
-    second_order_parameters,
-)
+from experiments.analysis.arx import continuous_poles, discrete_poles, fit_arx
+from experiments.analysis.identification import ArxIdentification, first_step_time, identify
 from experiments.analysis.perturbation import random_torque_steps
+from experiments.analysis.second_order import second_order_parameters
 
 SERVO_DT = 1e-3                              # s, the PHANToM's servo period
 ENCODER_Q = 2.0 * math.pi / (4096 * 13.3)    # rad per count at the base joint

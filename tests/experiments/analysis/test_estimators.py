@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from experiments.analysis.arx import fit_model, identify
+from experiments.analysis.arx import fit_model
 from experiments.analysis.estimators import ESTIMATORS
+from experiments.analysis.identification import identify
 from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, study
 
 

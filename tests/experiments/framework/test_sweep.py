@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.framework.runfolder import jsonable
+from experiments.framework.jsonvalues import jsonable
 from experiments.framework.sweep import Checkpoints, checkpoint_folder, run_jobs
 from experiments.framework.trace import Trace
 from experiments.studies.integrator_study import IntegratorStudyConfig, study_rows

@@ -19,7 +19,7 @@ from experiments.analysis.sampled_theory import spectral_radius as wall_spectral
 from experiments.references import phantom as pt
 from experiments.regress import BASELINES
 from humanarm.limbs import LIMBS, default_preset
-from humanarm.muscle import muscle_act_dot_state, muscle_force_state
+from humanarm.muscle_law import muscle_act_dot_state, muscle_force_state
 from humanarm.tendon import tendon_stretch
 from phantom import cavusoglu
 from phantom.coupling import DEFAULT_PAD_MASS_KG

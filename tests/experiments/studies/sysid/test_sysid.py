@@ -47,7 +47,7 @@ import pytest
 import rerun as rr
 import scipy.linalg
 
-from experiments.analysis.arx import identify
+from experiments.analysis.identification import identify
 from experiments.analysis.modes import dominant_modes
 from experiments.cli import main
 from experiments.framework.rerun_log import read_recording

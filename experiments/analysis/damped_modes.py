@@ -1,0 +1,170 @@
+"""Damped sinusoids fitted to a window of a signal: the growth rates behind a limit-cycle verdict.
+
+The model (Prony's, refined by Gauss-Newton as in Kay 1988, *Modern Spectral Estimation*,
+ch. 11) is
+
+``y(tau) = c0 + c1 tau + sum_k exp(sigma_k tau) (a_k cos(w_k tau) + b_k sin(w_k tau))``,
+
+``tau`` the time from the window's centre. :func:`fit_damped_modes` adds modes one at a time at
+the highest peak of the Hann-windowed spectrum of what the modes so far leave unexplained
+(:func:`spectrum_peak`), while that peak is at least :data:`MODE_FRACTION` of the first one (up
+to ``_MAX_MODES``), each time refitting all of them (``scipy.optimize.least_squares`` with the
+analytic Jacobian). The standard error of each ``sigma_k`` is the square root of its diagonal
+element of ``s**2 (J^T J)^-1``, ``s**2`` the residual variance (Gauss-Markov; white residuals
+assumed). :func:`judged_modes` and :func:`leading_mode` choose the modes and the mode whose
+rate :func:`experiments.analysis.limit_cycle.detect_limit_cycle` judges (its docstring, step 5).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+__all__ = ["MODE_FRACTION", "SIGNIFICANCE", "DampedModes", "fft_length", "fit_damped_modes",
+           "judged_modes", "leading_mode", "spectrum_peak"]
+
+MODE_FRACTION = 0.1
+"""Modes kept and judged: at least this fraction of the largest (in the spectrum, at the end)."""
+SIGNIFICANCE = 3.0
+"""Standard errors that make a rate, or a difference of rates, real."""
+
+_FFT_PADDING = 8               # zero-padding factor of the spectra
+_FFT_MAX_POINTS = 1 << 20      # ... up to this many points
+_MAX_MODES = 6                 # most damped sinusoids fitted
+_MAX_EXPONENT = 60.0           # |sigma tau| beyond which a fitted envelope is held (overflow)
+
+
+@dataclass(frozen=True)
+class DampedModes:
+    """Damped sinusoids fitted to a window (module docstring)."""
+
+    tau: np.ndarray            # time from the window's centre (s)
+    params: np.ndarray         # c0, c1, then (sigma, omega, a, b) per mode
+    se: np.ndarray             # standard errors of params
+    explained: float           # share of the window's variance the fit explains (R**2)
+
+    @property
+    def sigma(self) -> np.ndarray:
+        return self.params[2::4]
+
+    @property
+    def sigma_se(self) -> np.ndarray:
+        return self.se[2::4]
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return np.abs(self.params[3::4]) / (2.0 * np.pi)
+
+    def amplitude_at(self, tau: float) -> np.ndarray:
+        return np.hypot(self.params[4::4], self.params[5::4]) \
+            * np.exp(np.clip(self.sigma * tau, -_MAX_EXPONENT, _MAX_EXPONENT))
+
+    def mode(self, k: int) -> np.ndarray:
+        """Samples of mode ``k`` over the window."""
+        s, w, a, b = self.params[2 + 4 * k : 6 + 4 * k]
+        env = np.exp(np.clip(s * self.tau, -_MAX_EXPONENT, _MAX_EXPONENT))
+        return env * (a * np.cos(w * self.tau) + b * np.sin(w * self.tau))
+
+
+def fft_length(n: int) -> int:
+    """Points of a zero-padded FFT of ``n`` samples: a power of two of at least ``n``, padded
+    ``_FFT_PADDING`` times up to ``_FFT_MAX_POINTS``.
+
+    Examples
+    --------
+    >>> fft_length(100), fft_length(1 << 20)
+    (1024, 1048576)
+    """
+    return 1 << int(math.ceil(math.log2(max(n, min(_FFT_PADDING * n, _FFT_MAX_POINTS)))))
+
+
+def spectrum_peak(y: np.ndarray, dt: float, floor_hz: float,
+                   exclude_hz: np.ndarray) -> tuple[float, float]:
+    """Frequency (Hz) and sine amplitude of the highest Hann-windowed spectral peak above
+    ``floor_hz``, away (by two bins of the window's main lobe) from ``exclude_hz``."""
+    n = y.size
+    nfft = fft_length(n)
+    hann = np.hanning(n)
+    spectrum = np.abs(np.fft.rfft(y * hann, nfft)) * 2.0 / hann.sum()
+    freqs = np.fft.rfftfreq(nfft, dt)
+    usable = freqs >= floor_hz
+    for f in exclude_hz:
+        usable &= np.abs(freqs - f) > 1.0 / (n * dt)
+    if not usable.any():
+        return math.nan, 0.0
+    i = int(np.flatnonzero(usable)[np.argmax(spectrum[usable])])
+    return float(freqs[i]), float(spectrum[i])
+
+
+def _model(params: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The model (module docstring) and its Jacobian with respect to ``params``."""
+    jac = np.empty((tau.size, params.size))
+    jac[:, 0] = 1.0
+    jac[:, 1] = tau
+    value = params[0] + params[1] * tau
+    for j in range(2, params.size, 4):
+        s, w, a, b = params[j : j + 4]
+        env = np.exp(np.clip(s * tau, -_MAX_EXPONENT, _MAX_EXPONENT))
+        cos, sin = env * np.cos(w * tau), env * np.sin(w * tau)
+        mode = a * cos + b * sin
+        value = value + mode
+        jac[:, j] = tau * mode
+        jac[:, j + 1] = tau * (b * cos - a * sin)
+        jac[:, j + 2] = cos
+        jac[:, j + 3] = sin
+    return value, jac
+
+
+def fit_damped_modes(t: np.ndarray, y: np.ndarray, dt: float, floor_hz: float) -> DampedModes:
+    """Damped sinusoids added one at a time at the residual's spectral peak (module docstring)."""
+    tau = t - 0.5 * (t[0] + t[-1])
+    params = np.zeros(2)
+    first = None
+    residual = y
+    for _ in range(_MAX_MODES):
+        f, a = spectrum_peak(residual, dt, floor_hz, np.abs(params[3::4]) / (2 * np.pi))
+        if not math.isfinite(f) or (first is not None and a < MODE_FRACTION * first):
+            break
+        first = a if first is None else first
+        w = 2.0 * np.pi * f
+        cos, sin = np.cos(w * tau), np.sin(w * tau)
+        ab = np.linalg.lstsq(np.column_stack([cos, sin]), residual, rcond=None)[0]
+        trial = np.concatenate([params, [0.0, w, ab[0], ab[1]]])
+        fit = optimize.least_squares(lambda p: _model(p, tau)[0] - y, trial,
+                                     jac=lambda p: _model(p, tau)[1], x_scale="jac",
+                                     method="lm")
+        params = fit.x
+        residual = y - _model(params, tau)[0]
+    value, jac = _model(params, tau)
+    dof = max(y.size - params.size, 1)
+    s2 = float(np.sum((y - value) ** 2)) / dof
+    try:
+        cov = np.linalg.pinv(jac.T @ jac) * s2
+        se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+    except np.linalg.LinAlgError:
+        se = np.full(params.size, math.nan)
+    explained = 1.0 - float(np.sum((y - value) ** 2) / max(np.sum(y**2), 1e-300))
+    return DampedModes(tau, params, se, explained)
+
+
+def leading_mode(modes: DampedModes, judged: np.ndarray, tau_end: float) -> int:
+    """The judged mode the verdict's rate is taken from: the largest at the end of the window,
+    unless another judged mode grows faster by more than three of its standard errors."""
+    k = int(judged[np.argmax(modes.amplitude_at(tau_end)[judged])])
+    for j in judged:
+        if modes.sigma[j] - SIGNIFICANCE * modes.sigma_se[j] > modes.sigma[k]:
+            k = int(j)
+    return k
+
+
+def judged_modes(modes: DampedModes, floor_hz: float, tau_end: float) -> np.ndarray:
+    """Indices of the modes the verdict is about: oscillatory (at least ``floor_hz``) and at
+    the end of the window at least ``MODE_FRACTION`` of the largest such mode there."""
+    oscillatory = np.flatnonzero(modes.frequency_hz >= floor_hz)
+    if oscillatory.size == 0:
+        return oscillatory
+    end = modes.amplitude_at(tau_end)[oscillatory]
+    return oscillatory[end >= MODE_FRACTION * end.max()]
