@@ -29,11 +29,9 @@ model:
         r_s'   = y / tau_adapt + (e - y) / tau_slip
 
     The spring is in series with the tendon, so ``F`` and ``L_ce`` depend on each other. The
-    loop is not left to the integrator, and not broken by a lag: acting on a lagged length
-    (the seed's filter state ``w1``, or a dedicated few-ms lag) makes a lagged spring, i.e. a
-    negative damping ``-K tau`` that outgrows the wrist's small passive damping and
-    destabilises its mode (measured: +0.5 1/s at 15 Hz with a 5 ms lag). Instead the two
-    springs in series are solved exactly inside the pure force function,
+    loop is not left to the integrator, and not broken by a lag (a lagged spring is a negative
+    damping, docs/design.md section 3.3). Instead the two springs in series are solved
+    exactly inside the pure force function,
     :func:`srs_contractile_length`: ``F - max(a G_hill + a k_srs clip(L_mt - stretch(F) - r_s),
     0)`` is strictly increasing in ``F``, so the root is unique; it is in closed form for the
     linear tendon (piecewise linear) and found by safeguarded Newton for the quartic one. The
@@ -74,14 +72,12 @@ model:
         F = a G_hill f_L(L_ce),     L_ce = L_mt - stretch(F)       (solved together)
 
     As with SRS the loop through the tendon is solved exactly inside the pure force function
-    (:func:`fl_contractile_length`), not lagged: the filter's lagged length (``w1``, 0.13 s
-    behind at the seed's 5 rad/s) makes a lagged spring, and with a physiological tendon that
-    negative damping destabilised the elbow at co-contraction 0.5 (measured). ``F - a G f_L(L_mt
+    (:func:`fl_contractile_length`), not lagged (docs/design.md section 3.3). ``F - a G f_L(L_mt
     - stretch(F))`` is increasing in ``F`` on the ascending limb, where the root is unique; a
     bracketing Newton-bisection finds it. Without the relation the model's force at rest does
     not depend on length, so its static stiffness is the passive KP at every co-contraction;
-    with it, on the ascending limb (``l_ref < 1``), each muscle adds its force-length slope
-    ``a F_max f_L'(l) / L0`` in series with its tendon. Not combined with SRS.
+    with it, on the ascending limb (``l_ref < 1``), each muscle adds its force-length slope ``a
+    F_max f_L'(l) / L0`` in series with its tendon. Not combined with SRS.
 
 State, in ``act`` (MuJoCo multiplies the gain by the *last* act element, so every extra state
 goes before activation)::
