@@ -1,8 +1,9 @@
 """Start-up time of the ``testbed`` command line, against the 0.5 s target.
 
-Runs each command below in a fresh interpreter (``python -m experiments.cli ...``, which is what
-the ``testbed`` console script does) ``--repeat`` times and prints the best wall time of each,
-and its ratio to the target, in one table::
+Runs each command below (``run NAME --help`` for every registered experiment) in a fresh
+interpreter (``python -m experiments.cli ...``, which is what the ``testbed`` console script
+does) ``--repeat`` times and prints the best wall time of each, and its ratio to the target, in
+one table::
 
     python bench/startup.py [--repeat 5]
 
@@ -17,17 +18,12 @@ import subprocess
 import sys
 import time
 
+from experiments.registry import EXPERIMENTS
+
 TARGET_S = 0.5
 
-COMMANDS = [
-    ["--version"],
-    ["--help"],
-    ["list"],
-    ["run", "--help"],
-    ["run", "elbow-cocontraction", "--help"],
-    ["run", "virtual-wall", "--help"],
-    ["run", "stability-map", "--help"],
-]
+COMMANDS = [["--version"], ["--help"], ["list"], ["run", "--help"],
+            *(["run", name, "--help"] for name in EXPERIMENTS)]
 
 
 def best_time(argv: list[str], repeat: int) -> float | None:

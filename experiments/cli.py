@@ -59,7 +59,7 @@ class _Version(argparse.Action):
     """``--version``, reading the installed version only when asked."""
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from experiments.framework.session import testbed_version
+        from experiments.framework.version import testbed_version
 
         print(f"testbed {testbed_version()}")
         parser.exit()
@@ -167,11 +167,6 @@ def _error(message: str, code: int = EXIT_USAGE) -> int:
 
 
 def _cmd_run(args) -> int:
-    from experiments.framework import executors, headline, progress
-    from experiments.framework.config import ConfigError, build_config
-    from experiments.framework.session import is_resumable, run_experiment
-    from experiments.framework.sweep import checkpoint_folder
-
     if args.name is None:
         if args.help:
             print(args.run_parser.format_help())
@@ -179,9 +174,14 @@ def _cmd_run(args) -> int:
         return _error("run needs an experiment NAME; see `testbed list`")
     if args.name not in EXPERIMENTS:
         return _error(f"unknown experiment {args.name!r}; allowed: {', '.join(EXPERIMENTS)}")
-    if args.help:
+    if args.help:  # before the imports below: only the config's light module is needed
         print(_param_help(args.name))
         return 0
+    from experiments.framework import executors, headline, progress
+    from experiments.framework.config import ConfigError, build_config
+    from experiments.framework.session import is_resumable, run_experiment
+    from experiments.framework.sweep import checkpoint_folder
+
     experiment = get_experiment(args.name)
     if not experiment.sweeps and (args.executor or args.scheduler):
         return _error(f"{args.name} does not sweep: --executor and --scheduler apply only to "

@@ -3,7 +3,8 @@
 The table below names each experiment's config class, run function and headline function by
 dotted path (``module:attribute``); nothing is imported until an attribute is asked for, so
 ``testbed list`` and ``testbed --help`` load none of the simulation's heavy modules (MuJoCo,
-numba, scipy, python-control, matplotlib, Rerun).
+numba, scipy, python-control, matplotlib, Rerun). The configs live in the light
+:mod:`experiments.configs`, so ``testbed run NAME --help`` loads none of them either.
 """
 
 from __future__ import annotations
@@ -63,8 +64,8 @@ class Experiment:
 def _study(name: str, description: str, module: str, config: str, run: str,
            sweeps: bool = False) -> Experiment:
     path = f"experiments.studies.{module}"
-    return Experiment(name, description, f"{path}:{config}", f"{path}:{run}",
-                      f"{path}:headline", sweeps)
+    return Experiment(name, description, f"experiments.configs.{module}:{config}",
+                      f"{path}:{run}", f"{path}:headline", sweeps)
 
 
 _TABLE = [
@@ -92,7 +93,7 @@ _TABLE = [
            "stiffening and a clean RK4 hold, over F_max x k x filter x step", "seed_map",
            "SeedMapConfig", "run_seed_map"),
     Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth",
-               "experiments.studies.sysid.trials:SysidConfig",
+               "experiments.configs.sysid:SysidConfig",
                "experiments.studies.sysid.run:run_sysid",
                "experiments.studies.sysid.run:headline"),
     _study("virtual-wall",

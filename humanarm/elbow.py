@@ -14,22 +14,12 @@ from pathlib import Path
 
 import mujoco
 
+from humanarm.catalog import INTEGRATORS, MUSCLES, mj_integrator
 from humanarm.muscle import HillMuscle, fit_keyframes, write_muscle
 from humanarm.paths import model_path
 
 __all__ = ["ElbowPreset", "INTEGRATORS", "elbow_spec", "elbow_model", "check_elbow_file",
            "MUSCLES"]
-
-#: MuJoCo integrators by the names the testbed accepts.
-INTEGRATORS = {
-    "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
-    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-}
-
-#: The muscle actuators of the elbow, flexor first.
-MUSCLES = ("flexor", "extensor")
 
 # Centre of mass of the forearm and hand from the elbow (Gossett 1994, Table 1 column 1).
 _COM_M = 0.177
@@ -107,8 +97,7 @@ def elbow_spec(preset: ElbowPreset | None = None, *, integrator: str = "rk4",
     name the same joint, body and actuators (checked by :func:`check_elbow_file`).
     """
     preset = preset or ElbowPreset()
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
+    mj_integrator(integrator)  # an unknown name: one line naming the allowed ones
     if not timestep_s > 0:
         raise ValueError(f"timestep_s={timestep_s!r}: must be > 0")
     if preset.muscle.act_update == "exact" and integrator == "rk4":
@@ -119,7 +108,7 @@ def elbow_spec(preset: ElbowPreset | None = None, *, integrator: str = "rk4",
     else:
         spec = mujoco.MjSpec.from_file(str(model_path(
             "human_elbow", "scene.xml" if scene else "human_elbow.xml")))
-    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.integrator = mj_integrator(integrator)
     spec.option.timestep = timestep_s
     joint = spec.joint("elbow")
     joint.stiffness[0] = preset.stiffness_nm_rad

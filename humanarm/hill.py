@@ -35,6 +35,8 @@ import math
 
 import numpy as np
 
+from humanarm.catalog import ECCENTRIC_READINGS
+
 __all__ = [
     "ECCENTRIC_READINGS",
     "hill_slope_at_zero",
@@ -46,9 +48,6 @@ __all__ = [
     "force_length_factor",
 ]
 
-#: Readings of the seed's shaping parameter ``p``, by name; the value is the code stored in the
-#: compiled model (``actuator_gainprm[4]``).
-ECCENTRIC_READINGS = {"intercept": 0, "plateau": 1}
 
 
 def hill_slope_at_zero(vmax: float, af: float) -> float:

@@ -29,7 +29,8 @@ from dataclasses import asdict, dataclass, field, replace
 import mujoco
 import numpy as np
 
-from humanarm.elbow import INTEGRATORS, MUSCLES, ElbowPreset, elbow_spec
+from humanarm.catalog import LIMBS, MECHANISM_FLAGS, MUSCLES, POSTURES, LimbInfo, mj_integrator
+from humanarm.elbow import ElbowPreset, elbow_spec
 from humanarm.muscle import HillMuscle, fit_keyframes, is_testbed_muscle, write_muscle
 from humanarm.paths import model_path
 
@@ -48,42 +49,6 @@ __all__ = [
     "cocontraction_ctrl",
     "limb_ids",
 ]
-
-#: Postures of the wrist and finger: root-body orientation (MuJoCo quaternion, wxyz).
-POSTURES = {"neutral": (1.0, 0.0, 0.0, 0.0),
-            "pronated": (np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0)}
-
-#: Switchable mechanisms by the name used on the command line -> HillMuscle flags.
-MECHANISM_FLAGS = {"srs": ("srs",), "stretch": ("stretch_reflex",), "gto": ("gto",),
-                   "reflex": ("stretch_reflex", "gto")}
-
-
-@dataclass(frozen=True)
-class LimbInfo:
-    """What the rest of the testbed needs to know of a limb model."""
-
-    name: str
-    model: str                 # folder under models/ (and the MJCF's base name)
-    joint: str                 # the studied hinge
-    contact_site: str          # where a thimble or splint couples
-    muscles: tuple[str, ...]   # Hill muscle actuators, flexor first
-    segment_body: str          # the moving (distal) body
-    root_body: str             # the splinted body the posture turns
-    mass_kg: float             # of the moving segment
-    com_m: float               # its centre of mass from the hinge, along the segment
-    contact_m: float           # distance of the contact site from the hinge
-    torque_actuator: str = "applied_torque"
-
-
-LIMBS: dict[str, LimbInfo] = {
-    "elbow": LimbInfo("elbow", "human_elbow", "elbow", "contact", MUSCLES, "forearm",
-                      "upper_arm", 1.77, 0.177, 0.34),
-    "wrist": LimbInfo("wrist", "human_wrist", "wrist_flexion", "contact", MUSCLES, "hand",
-                      "forearm", 0.445, 0.0681, 0.075),
-    "finger": LimbInfo("finger", "human_finger", "mcp_flexion", "contact", MUSCLES, "finger",
-                       "metacarpus", 0.016, 0.04, 0.09),
-}
-
 
 def _info(name: str) -> LimbInfo:
     if name not in LIMBS:
@@ -249,8 +214,7 @@ def limb_spec(name: str, preset=None, *, integrator: str = "rk4", timestep_s: fl
     preset = preset if preset is not None else default_preset(name)
     if not isinstance(preset, LimbPreset) or preset.limb != name:
         raise ValueError(f"limb {name!r} takes a LimbPreset with limb={name!r}, not {preset!r}")
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
+    mj_integrator(integrator)  # an unknown name: one line naming the allowed ones
     if not timestep_s > 0:
         raise ValueError(f"timestep_s={timestep_s!r}: must be > 0")
     if integrator == "rk4" and any(m.act_update == "exact" for m in preset.muscles.values()):
@@ -258,7 +222,7 @@ def limb_spec(name: str, preset=None, *, integrator: str = "rk4", timestep_s: fl
                          "step (euler, implicit, implicitfast), not rk4")
     spec = mujoco.MjSpec.from_file(str(model_path(
         info.model, "scene.xml" if scene else f"{info.model}.xml")))
-    spec.option.integrator = INTEGRATORS[integrator]
+    spec.option.integrator = mj_integrator(integrator)
     spec.option.timestep = timestep_s
     joint = spec.joint(info.joint)
     joint.stiffness[0] = preset.stiffness_nm_rad

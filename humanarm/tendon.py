@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from humanarm.catalog import TENDON_LAWS
+
 __all__ = [
     "TENDON_LAWS",
     "tendon_force",
@@ -32,8 +34,6 @@ __all__ = [
     "quartic_k_matching",
 ]
 
-#: Tendon laws by name; the value is the code stored in the compiled model (``dynprm[3]``).
-TENDON_LAWS = {"linear": 0, "quartic": 1}
 
 
 def _code(law: str) -> int:

@@ -15,30 +15,29 @@
   :func:`load_controller`).
 - :mod:`phantom.controllers`: virtual spring-damper, unilateral virtual wall, and the
   Hannaford-Ryu passivity observer/controller around either, as control laws.
+- :mod:`phantom.catalog`: what a config names without MuJoCo (the limbs a scene couples, the
+  pad's defaults, the servo's step rule).
+
+The names below are imported from their modules on first use, so that importing one light
+module (:mod:`phantom.catalog`) does not load MuJoCo.
 """
 
-from phantom.device import (
-    joint_angles,
-    phantom_model,
-    phantom_spec,
-    set_joint_angles,
-    tip_position,
-)
-from phantom.encoder import counts_per_rad, encoder_counts, quantise
-from phantom.kinematics import forward_kinematics, jacobian
-from phantom.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
+import importlib
 
-__all__ = [
-    "PhantomParams",
-    "PUBLISHED_DEVICE_FIGURES",
-    "forward_kinematics",
-    "jacobian",
-    "counts_per_rad",
-    "encoder_counts",
-    "quantise",
-    "phantom_spec",
-    "phantom_model",
-    "joint_angles",
-    "set_joint_angles",
-    "tip_position",
-]
+_HOMES = {"PhantomParams": "params", "PUBLISHED_DEVICE_FIGURES": "params",
+          "forward_kinematics": "kinematics", "jacobian": "kinematics",
+          "counts_per_rad": "encoder", "encoder_counts": "encoder", "quantise": "encoder",
+          "phantom_spec": "device", "phantom_model": "device", "joint_angles": "device",
+          "set_joint_angles": "device", "tip_position": "device"}
+
+__all__ = list(_HOMES)
+
+
+def __getattr__(name: str):
+    if name in _HOMES:
+        return getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_HOMES])

@@ -68,7 +68,16 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from humanarm.catalog import MUSCLES, mj_integrator
 from phantom import device
+from phantom.catalog import (
+    DEFAULT_PAD_DAMPING_NS_M,
+    DEFAULT_PAD_MASS_KG,
+    DEFAULT_PAD_STIFFNESS_N_M,
+    DEFAULT_TIMESTEP_S,
+    STUDIED_JOINTS,
+    available_limbs,
+)
 from phantom.servo import SERVO_NUSERDATA
 
 __all__ = [
@@ -95,10 +104,7 @@ __all__ = [
 ]
 
 LIMB_PREFIX = "limb/"
-#: The one hinge each limb model lets move; every other limb joint is splinted.
-STUDIED_JOINTS = {"elbow": "elbow", "wrist": "wrist_flexion", "finger": "mcp_flexion"}
 CONTACT_SITE = "contact"
-MUSCLES = ("flexor", "extensor")
 APPLIED_TORQUE = "applied_torque"
 PAD_BODY = "pad"
 PAD_SITE = "pad"
@@ -106,26 +112,6 @@ PAD_JOINTS = ("pad_x", "pad_y", "pad_z")
 PAD_WELD = "pad_weld"
 HOME_KEY = "home"
 _LIMB_TEXT = "testbed_limb"
-
-DEFAULT_PAD_STIFFNESS_N_M = 2000.0
-"""Pad stiffness (N/m). *Assumption*: a foam-lined finger splint or thimble pad; the fingertip
-pulp itself is of order 10^2-10^3 N/m (Hajian and Howe 1997 measured 255-1230 N/m for the
-whole finger). 2000 N/m keeps the pad stiffer than every relaxed limb seen at the thimble, so
-that the identified model is the limb's (docs/design.md section 5); it is a parameter."""
-DEFAULT_PAD_DAMPING_NS_M = 5.0
-"""Pad damping (N s/m). *Assumption*, the order of Hajian and Howe's fingertip damping
-(4-7.4 N s/m); with the device's ~76 g tangential tip mass it damps the device-on-pad mode
-(about 24 Hz at 2000 N/m) at a damping ratio of about 0.2."""
-DEFAULT_PAD_MASS_KG = 0.005
-"""Mass of the pad body (kg), the splint: it moves with the limb. It also sets how well the
-soft weld holds: the weld opens by about ``h^2 F / m_pad`` (``h`` the time step, ``F`` the pad
-force), so a lighter pad at the same step leaves it more open (measured at h = 0.5 ms under the
-seed's perturbation: 6e-5 m at 1 g, 1e-5 m at 5 g, 2e-6 m at 20 g, against a 1.5 mm pad
-deflection). 5 g is small beside the device's tangential tip mass (94 g) but not beside a
-finger's own inertia (4.5e-5 kg m^2 about the MCP; 5 g at 9 cm adds 4e-5): lower it for the
-finger, and the time step with it."""
-DEFAULT_TIMESTEP_S = 0.0005
-"""The device model's time step: two physics steps per 1 kHz servo tick."""
 
 _PAD_RADIUS_M = 0.008
 # Impedance 0.999 at zero violation (the device's parallelogram: 0.99): a soft constraint in
@@ -135,13 +121,6 @@ _SOLIMP = (0.999, 0.9999, 0.001, 0.5, 2.0)
 
 
 # --- the limb ------------------------------------------------------------------------------
-
-
-def available_limbs() -> tuple[str, ...]:
-    """The limbs a coupled scene can be built with: those of ``humanarm.limbs.LIMBS``."""
-    from humanarm.limbs import LIMBS
-
-    return tuple(name for name in LIMBS if name in STUDIED_JOINTS)
 
 
 def limb_spec(limb: str, preset=None, *, integrator: str = "implicitfast",
@@ -271,10 +250,7 @@ def coupled_spec(limb: str, *, limb_preset=None,
         On an unknown limb or integrator, a non-positive stiffness, damping < 0, mass, or time
         step, or a pose outside the device's joint range.
     """
-    from humanarm.elbow import INTEGRATORS
-
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator={integrator!r}: allowed {sorted(INTEGRATORS)}")
+    mj_integrator(integrator)  # an unknown name: one line naming the allowed ones
     if not (np.isfinite(timestep_s) and timestep_s > 0):
         raise ValueError(f"timestep_s={timestep_s!r}: must be > 0")
     if pad_stiffness_n_m is not None and not (np.isfinite(pad_stiffness_n_m)
@@ -294,7 +270,7 @@ def coupled_spec(limb: str, *, limb_preset=None,
     parent = device.phantom_spec(scene=False, damping_nms_per_rad=device_damping_nms_per_rad,
                                  friction_nm=device_friction_nm)
     parent.modelname = f"phantom_premium_1_5_{limb}"
-    parent.option.integrator = INTEGRATORS[integrator]
+    parent.option.integrator = mj_integrator(integrator)
     parent.option.timestep = timestep_s
     thimble_pos, thimble_mat, yaw_anchor, yaw_axis = _device_frames(parent, pose)
 

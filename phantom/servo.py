@@ -71,6 +71,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from phantom import laws
+from phantom.catalog import substeps_per_period
 
 __all__ = [
     "ServoController",
@@ -324,23 +325,6 @@ class DiscreteServo:
         self.position, self.velocity, self.command, self.applied = x, v, c, u
         self.ticks += 1
         return u
-
-
-def substeps_per_period(period_s: float, timestep_s: float) -> int:
-    """Physics steps per servo period; ``ValueError`` unless the timestep divides the period.
-
-    Examples
-    --------
-    >>> substeps_per_period(1e-3, 2e-4)
-    5
-    """
-    if not (period_s > 0 and timestep_s > 0):
-        raise ValueError(f"period_s={period_s!r}, timestep_s={timestep_s!r}: must be > 0")
-    n = round(period_s / timestep_s)
-    if n < 1 or abs(n * timestep_s - period_s) > 1e-9 * period_s:
-        raise ValueError(f"the physics timestep {timestep_s:g} s must divide the servo period "
-                         f"{period_s:g} s (a whole number of physics steps per tick)")
-    return int(n)
 
 
 @dataclass

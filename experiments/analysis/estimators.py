@@ -42,10 +42,10 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
+from experiments.analysis.catalog import ESTIMATORS
+
 __all__ = ["ESTIMATORS", "fit_iv", "fit_oe", "regressor"]
 
-ESTIMATORS = ("ls", "iv", "oe")
-"""Names :func:`experiments.analysis.arx.fit_model` (and ``identify(..., estimator=)``) accept."""
 
 _IV_ITERATIONS = 4             # bootstrap IV refinements after the least-squares start
 _OE_MAX_NFEV = 200             # most evaluations of the output-error cost per parameter

@@ -68,6 +68,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from experiments.analysis.catalog import COUPLINGS
 from phantom.servo import low_pass_coefficient
 
 __all__ = [
@@ -91,8 +92,6 @@ __all__ = [
     "mass_critical_stiffness",
 ]
 
-COUPLINGS = ("none", "rigid", "pad")
-"""How the limb meets the device: no limb, rigidly attached, or through a compliant pad."""
 
 #: rho above 1 by more than this counts as unstable (eigenvalues are good to ~1e-14 here).
 _RHO_TOLERANCE = 1e-12

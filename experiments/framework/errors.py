@@ -19,10 +19,8 @@ import os
 import sys
 from collections.abc import Callable
 
-import numpy as np
-
 __all__ = ["BadInput", "Busy", "EnvironmentProblem", "EXIT_USAGE", "EXIT_ENVIRONMENT",
-           "NUMERICAL_FAILURES", "numerical_failure_summary",
+           "numerical_failures", "numerical_failure_summary",
            "guarded", "describe", "one_line"]
 
 EXIT_USAGE = 2
@@ -43,10 +41,13 @@ def one_line(text: str, limit: int = 400) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
-#: What extreme but valid parameters make the analysis after a simulation raise (an overflow,
-#: an SVD or eigen-solver that does not converge on non-finite data).
-NUMERICAL_FAILURES = (ArithmeticError, np.linalg.LinAlgError)
-_NUMERICAL = NUMERICAL_FAILURES
+def numerical_failures() -> tuple[type[BaseException], ...]:
+    """What extreme but valid parameters make the analysis after a simulation raise (an
+    overflow, an SVD or eigen-solver that does not converge on non-finite data). numpy is
+    imported only when this is asked for, so that the command line starts without it."""
+    import numpy as np
+
+    return (ArithmeticError, np.linalg.LinAlgError)
 
 
 def numerical_failure_summary(exc: BaseException) -> dict:
@@ -83,7 +84,7 @@ def describe(exc: BaseException) -> tuple[int, str]:
     if isinstance(exc, Busy | EnvironmentProblem):
         return EXIT_ENVIRONMENT, one_line(exc)
     module = type(exc).__module__ or ""
-    if isinstance(exc, _NUMERICAL):
+    if isinstance(exc, numerical_failures()):
         return EXIT_ENVIRONMENT, one_line(f"numerical failure ({type(exc).__name__}: {exc}); "
                                           "the parameters are valid but the computation "
                                           "overflowed")

@@ -8,22 +8,14 @@ import time
 from pathlib import Path
 
 from experiments.framework.config import config_to_toml
-from experiments.framework.errors import NUMERICAL_FAILURES, numerical_failure_summary
+from experiments.framework.errors import numerical_failure_summary, numerical_failures
 from experiments.framework.mjlog import warnings_to
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.sweep import checkpoint_folder
+from experiments.framework.version import testbed_version
 from experiments.registry import Experiment
 
 __all__ = ["Experiment", "is_resumable", "run_experiment", "testbed_version"]
-
-
-def testbed_version() -> str:
-    """The installed package's version (``"unknown"`` when it is not installed)."""
-    from importlib.metadata import PackageNotFoundError, version
-    try:
-        return version("haptic-testbed")
-    except PackageNotFoundError:
-        return "unknown"
 
 
 def is_resumable(experiment: Experiment) -> bool:
@@ -49,7 +41,7 @@ def run_experiment(experiment: Experiment, config, out: Path, *, spawn: bool = F
         with warnings_to(tmp / "mujoco.log") as warnings:
             try:
                 summary = experiment.run(config, tmp, spawn=spawn, **extra)
-            except NUMERICAL_FAILURES as exc:  # extreme but valid physics: a result
+            except numerical_failures() as exc:  # extreme but valid physics: a result
                 summary = numerical_failure_summary(exc)
         summary = {"experiment": experiment.name, "testbed_version": testbed_version(),
                    **summary, "mujoco_warnings": warnings[0],

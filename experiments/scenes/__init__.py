@@ -1,2 +1,3 @@
 """Running a MuJoCo scene: the step loop with the muscle callbacks, the settled operating
-point and its one-step linearisation, and the dm_control environment of the coupled scene."""
+point and its one-step linearisation, the 1-DOF device of the virtual-wall experiment, and the
+dm_control environment of the coupled scene."""

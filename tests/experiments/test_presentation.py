@@ -17,7 +17,7 @@ from experiments.framework.headline import format_table, status_with
 from experiments.framework.trace import Trace
 from experiments.registry import EXPERIMENTS
 
-HEAVY = ("mujoco", "numba", "scipy", "control", "matplotlib", "rerun")
+HEAVY = ("mujoco", "numba", "scipy", "control", "matplotlib", "rerun", "numpy")
 
 _PROBE = """
 import sys
@@ -30,7 +30,9 @@ print("HEAVY:" + ",".join(m for m in {heavy!r} if m in sys.modules))
 """
 
 
-@pytest.mark.parametrize("argv", [["list"], ["--help"], ["--version"], ["run", "--help"]])
+@pytest.mark.parametrize("argv", [["list"], ["--help"], ["--version"], ["run", "--help"],
+                                  *(["run", name, "--help"] for name in EXPERIMENTS)],
+                         ids=" ".join)
 def test_start_up_commands_import_no_heavy_module(argv):
     code = _PROBE.format(argv=argv, heavy=HEAVY)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

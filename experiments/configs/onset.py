@@ -1,0 +1,86 @@
+"""Parameters of the onset experiment (:mod:`experiments.studies.onset`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from experiments.framework.config import Size, param, run_sizes
+from humanarm.catalog import INTEGRATORS
+from phantom.catalog import DEFAULT_PAD_MASS_KG, available_limbs, default_limb, substeps_per_period
+
+if TYPE_CHECKING:
+    import mujoco
+
+__all__ = ["CONTROLLERS", "OnsetConfig"]
+
+CONTROLLERS = ("spring", "wall")
+
+
+@dataclass(frozen=True)
+class OnsetConfig:
+    """Every parameter of the onset experiment (SI units; module docstring)."""
+
+    limb: str = param(default_limb(), "limb splinted to the thimble",
+                      choices=available_limbs())
+    controller: str = param("spring", "virtual spring-damper or unilateral wall on q1",
+                            choices=CONTROLLERS)
+    stiffness_nm_rad: float = param(17.0, "controller stiffness K at q1", unit="N m/rad", gt=0)
+    damping_nms_rad: float = param(0.0, "controller damping B at q1, on the estimated "
+                                   "velocity", unit="N m s/rad")
+    period_s: float = param(1e-3, "servo period T", unit="s", gt=0, le=0.01)
+    delay_samples: int = param(1, "computation delay d in servo periods", ge=0, le=20)
+    pad_stiffness_n_m: float | None = param(200.0, "pad stiffness between thimble and limb "
+                                            "(none: a stiff weld)", unit="N/m", gt=0)
+    pad_damping_ns_m: float = param(0.5, "pad damping", unit="N s/m", ge=0)
+    pad_mass_kg: float = param(DEFAULT_PAD_MASS_KG, "mass of the pad", unit="kg",
+                               gt=0)
+    device_friction_nm: float = param(0.0, "Coulomb friction of each device joint (0: the "
+                                      "linear limit)", unit="N m", ge=0)
+    timestep_s: float = param(1e-3, "physics timestep (divides period_s); the default is "
+                              "converged with rk4 (module docstring)", unit="s", gt=0, le=0.001)
+    integrator: str = param("rk4", "MuJoCo integrator", choices=INTEGRATORS)
+    points: int = param(11, "levels of the coarse sweep over [0, 1]", ge=2, le=201)
+    tolerance: float = param(0.01, "co-contraction bracket width at which both bisections "
+                             "stop", gt=0, lt=0.5)
+    settle_s: float = param(0.5, "settling of each level's operating point (no servo)",
+                            unit="s", ge=0, le=60)
+    duration_s: float = param(3.0, "length of each closed-loop run", unit="s", gt=0, le=600)
+    verdict_settle_s: float = param(1.0, "start of each run left out of the verdict",
+                                    unit="s", ge=0)
+    initial_offset_rad: float = param(0.002, "initial displacement of q1 from the operating "
+                                      "point (into the wall)", unit="rad", gt=0, le=0.2)
+    growth_rate_tolerance_per_s: float = param(0.001, "largest |growth rate| of an oscillation "
+                                               "still counted as sustained (0.001 1/s: a "
+                                               "spectral radius within 1e-6 of 1 per 1 ms "
+                                               "tick)", unit="1/s", gt=0)
+    min_amplitude_rad: float = param(1e-6, "smallest oscillation counted as motion",
+                                     unit="rad", gt=0)
+    workers: int = param(2, "parallel processes of the coarse sweep", ge=1, le=64)
+    scene_rate_hz: float = param(30.0, "frame rate of the 3D scene in the recording",
+                                 unit="Hz", gt=0)
+
+    def __post_init__(self):
+        substeps_per_period(self.period_s, self.timestep_s)
+        if self.verdict_settle_s >= self.duration_s:
+            raise ValueError(f"verdict_settle_s={self.verdict_settle_s}: must be < "
+                             f"duration_s={self.duration_s}")
+
+    def sizes(self) -> list[Size]:
+        """Steps, runs (coarse sweep and both bisections) and memory (:func:`check_sizes`)."""
+        steps = (self.settle_s + self.duration_s) / self.timestep_s
+        runs = self.points + 2 * math.ceil(math.log2(max(2.0, 1.0 / self.tolerance)))
+        return [*run_sizes(steps, steps, runs, ("settle_s", "duration_s", "timestep_s"),
+                           workers=self.workers, point_keys=("points", "tolerance")),
+                Size("samples", self.duration_s * self.scene_rate_hz,
+                     ("duration_s", "scene_rate_hz"), "3D scene frames")]
+
+    def model(self) -> mujoco.MjModel:
+        from phantom import coupling
+
+        return coupling.coupled_model(
+            self.limb, pad_stiffness_n_m=self.pad_stiffness_n_m,
+            pad_damping_ns_m=self.pad_damping_ns_m, pad_mass_kg=self.pad_mass_kg,
+            integrator=self.integrator, timestep_s=self.timestep_s,
+            device_friction_nm=self.device_friction_nm)
