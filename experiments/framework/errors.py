@@ -107,24 +107,50 @@ def _silence_stdout() -> None:
         pass
 
 
+def _flush_stdout() -> None:
+    if sys.stdout is not None:
+        sys.stdout.flush()
+
+
+def _reader_gone() -> bool:
+    """Whether standard output is a pipe whose reader has closed it (poll flags an error)."""
+    try:
+        import select
+
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & select.POLLERR for _, events in poller.poll(0))
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
 def guarded(fn: Callable[[], int], debug: bool = False) -> int:
     """``fn()``'s exit code, or the exit code of its failure after one line on stderr.
 
-    Standard output is flushed here, so a full disk or a closed pipe on it is reported too.
+    Standard output is flushed here (also when argparse leaves through ``SystemExit``), so a
+    full disk on it is reported too. A reader that closed it before the output was written
+    (``testbed list | true``) chose to: exit code 1, as for any broken pipe, but no line
+    (argparse's own ``--help`` ignores a failed write and exits 0).
     """
     try:
-        code = fn()
-        if sys.stdout is not None:
-            sys.stdout.flush()
+        try:
+            code = fn()
+        except SystemExit:
+            _flush_stdout()
+            raise
+        _flush_stdout()
         return code
     except SystemExit:
         raise
     except BaseException as exc:
         if debug:
             raise
+        quiet = isinstance(exc, BrokenPipeError) and _reader_gone()
         if isinstance(exc, OSError) and sys.stdout is not None:
             _silence_stdout()
         code, message = describe(exc)
+        if quiet:
+            return code
         try:
             print(f"testbed: error: {message}", file=sys.stderr, flush=True)
         except (OSError, AttributeError, ValueError):

@@ -254,6 +254,16 @@ def test_a_full_disk_on_stdout_is_one_line():
     assert "No space left on device" in _one_line(proc, 1)
 
 
+@pytest.mark.parametrize("args", ["list", "--help", "--version", "run --help",
+                                  "run onset --help"])
+def test_a_reader_closing_stdout_early_gets_no_line(args):
+    # the reader closes the pipe before testbed writes (the subshell exits at once)
+    proc = subprocess.run(f"{sys.executable} -m experiments.cli {args} | (exec 0<&-)",
+                          shell=True, capture_output=True, text=True, timeout=300,
+                          executable="/bin/bash")
+    assert proc.stderr == ""
+
+
 def test_a_broken_pipe_and_a_closed_stdin_are_handled():
     proc = subprocess.run(f"{sys.executable} -m experiments.cli list | true", shell=True,
                           capture_output=True, text=True, timeout=300)
@@ -265,10 +275,11 @@ def test_a_broken_pipe_and_a_closed_stdin_are_handled():
     assert proc.returncode == 0 and "Traceback" not in proc.stderr
 
 
-def test_bad_mujoco_gl_is_one_line():
-    # `list` imports no MuJoCo (it answers with any MUJOCO_GL); an experiment's help does
+def test_bad_mujoco_gl_is_one_line(tmp_path):
+    # `list` and every `--help` import no MuJoCo (they answer with any MUJOCO_GL); a run does
+    argv = ["run", "virtual-wall", "--out", str(tmp_path / "run")]
     proc = subprocess.run([sys.executable, "-c", "import sys; from experiments.console import "
-                           "entry; sys.argv[1:] = ['run', 'virtual-wall', '--help']; entry()"],
+                           f"entry; sys.argv[1:] = {argv!r}; entry()"],
                           capture_output=True, text=True, timeout=300,
                           env={**os.environ, "MUJOCO_GL": "bogus"})
     assert "MUJOCO_GL" in _one_line(proc, 1)
