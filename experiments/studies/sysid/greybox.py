@@ -18,37 +18,9 @@ Data (per trial, the same the ARX fits use)
     first ``trials`` usable trials of the condition, ``duration_s`` of each from its start, are
     fitted together.
 
-Unknowns (about the studied hinge; the preset's own parameters, in its units)
-    ``stiffness`` (N m/rad) and ``damping`` (N m s/rad): the joint's ``stiffness`` and
-    ``damping`` attributes. ``inertia`` (kg m^2): the moving segment's inertia about the hinge,
-    applied by scaling the segment's mass and inertia about its centre of mass together (a
-    uniform density change, centre of mass kept). Why not the segment's inertia about its
-    centre of mass alone, as the preset writes it, or an ``armature`` term: the hinge inertia
-    is ``I_com + m d^2`` and for the wrist ``m d^2`` (2.1e-3) is 61 % of it, so with the mass
-    fixed a start at half the true inertia cannot even be compiled; an armature only adds
-    (``>= 0``) and cannot start below the body's own inertia either. The segment only turns
-    about the hinge (the limb is splinted and the hinge is vertical, so gravity exerts no
-    torque about it), so q1 sees the segment through this one number: mass and centre of mass
-    are not separately identifiable, and density scaling is the one-parameter family through
-    the truth that reaches every positive inertia.
-
-Model structures (``structure``)
-    ``passive``: the limb's muscles are left out of the model (their actuators deleted; the
-    hinge's spring reference set to the settled angle), so it needs no callbacks and runs at
-    native speed (6.5 us against 29 us a step for the wrist). For a relaxed limb this *is* the
-    true scene: the testbed muscle's force is ``a G`` and at zero excitation the activation
-    ``a`` stays 0, so relaxed muscles exert exactly nothing (the fit from the unquantised q1
-    recovers the preset to 1e-9). Under co-contraction the three unknowns absorb the muscles.
-    ``muscles``: the muscles are kept and driven by the recorded excitations from the recorded
-    act state; the unknowns are then the passive joint's again, at any co-contraction. The
-    muscles are Python callbacks (:class:`humanarm.callbacks.HillMuscleCallbacks`): every
-    rollout runs inside the callback block and every model is compiled outside it (MuJoCo 4
-    cannot compile a model with user actuators while a Python act callback is installed;
-    ``mujoco.sysid`` compiles in its ``build_model`` step before it rolls out, so the
-    callbacks are installed by a ``custom_rollout`` around ``sysid_rollout``). ``mujoco.sysid``
-    rolls out on ``os.cpu_count()`` threads by default; with Python callbacks the threads only
-    fight for the GIL (measured on the coupled wrist: 226 us a step on 4 threads against 29 on
-    one), so every rollout here uses one thread (``n_threads=1``).
+Model
+    The coupled scene with three unknowns about the studied hinge, in one of two structures
+    (``passive``, ``muscles``): :mod:`experiments.studies.sysid.greybox_model`.
 
 Fit
     ``mujoco.sysid.optimize`` with MuJoCo's own bounded Levenberg-Marquardt (``"mujoco"``),
@@ -73,33 +45,11 @@ Uncertainty
     errors up to 1.2 / 0.9 / 1.6 % for K / B / J, half-widths 0.06-0.09 %). They are reported
     as the toolbox computes them; read them as a lower bound.
 
-Measured accuracy (relaxed, default scene: rigid weld, device friction 0.01 N m, std 0.0075 N m,
-``passive`` structure, 1 s trials; worst of 6 single-trial fits, and of 4 three-trial fits)
-    Wrist: K 1.2 / 0.3 %, B 0.9 / 0.2 %, J 1.6 / 0.4 %. Finger: K 0.5 / 0.3 %, B 0.4 / 0.1 %,
-    J 21 / 11 %: the finger's inertia is 6 % of what the motor moves at q1 (2.6e-4 of 4.6e-3
-    kg m^2), and its error is quantisation-limited (1 / amplitude: 5 % at std 0.03 N m). From
-    the unquantised q1 every value is recovered to 1e-8: the model is the scene. Each fit takes
-    0.5-1.5 s (1-3 trials).
 
-Tensed (co-contraction 1, 2 trials)
-    ``passive`` structure, wrist: the fit absorbs the muscles into a stiffness of 4.7-6.4 N
-    m/rad (preset 1), a damping of 0.92-1.04 N m s/rad (preset 0.03) and an inertia 2 % of
-    the preset's; the starts disagree (36 % in K) and the residual is 100 times the relaxed
-    fit's. The muscles (tendons in series with Hill dampers, 44 N m/rad and 2.2 N m s/rad
-    about the wrist) are a Maxwell element, whose low-frequency expansion
-    ``b s - (b^2/k) s^2`` asks for a negative inertia that a mass cannot give. The linearised
-    limb's effective stiffness climbs from 1.0 N m/rad at low frequency through 4.5 at 5 rad/s
-    and 11.5 at 10 to 30 at 88 rad/s (the tensed resonance with the device), its damping falls
-    from 2.18 through 1.93 and 1.42 to 0.016 N m s/rad: the fit's K is the limb's at about
-    5 rad/s and its B the limb's at about 13 rad/s. The lumped model follows the slow part of
-    the response, which the 0.1 s steps excite most (their power spectrum is a sinc^2 with its
-    first null at 63 rad/s), and misses the resonance (its poles are real). Finger: 2.53 N m/rad
-    (preset 2; the linearised limb has it at about 15 rad/s: 2.0 at low frequency, 3.9 at
-    88 rad/s), 0.068 N m s/rad (preset 0.032; linearised 0.127 falling to 0.030), inertia 9 %
-    of the preset's. ``muscles`` structure, wrist, one trial: J within 2.3 %, B within 1.9 %,
-    K 42 % high: the passive stiffness is 3 % of the co-contracted joint's (about 31 N m/rad),
-    so its error is 1.4 % of the total; the fitted scene's poles are within 0.3 % of the
-    truth.
+Accuracy, relaxed and tensed
+    As measured when the fit was written: docs/design.md section 6; the run's own numbers are
+    in its ``summary.json`` and in docs/results.md.
+
 
 Comparisons written beside each fit
     ``truth``: the preset's passive joint, which the fit should find when ``truth_applies``
@@ -121,7 +71,6 @@ Examples
 >>> fit.best.relative_error                                             # doctest: +SKIP
 {'stiffness': 0.003, 'damping': -0.004, 'inertia': 0.004}
 """
-
 from __future__ import annotations
 
 import contextlib
@@ -138,26 +87,26 @@ import numpy as np
 from experiments.analysis.modes import complex_poles, dominant_modes, pole_relative_error
 from experiments.analysis.mujoco_sysid import SysidUnavailable, require_sysid
 from experiments.scenes.operating_point import STATE, linearise
-from experiments.studies.sysid.trials import (
-    GREYBOX_STRUCTURES,
-    ConditionResult,
-    SysidConfig,
-    limb_alone_linearised,
+from experiments.studies.sysid.greybox_model import (
+    LOW_FREQUENCY_RAD_S,
+    PARAMETERS,
+    STRUCTURES,
+    UNITS,
+    check_structure,
+    fit_spec,
+    hinge_names,
+    limb_impedance,
+    parameter_modifiers,
+    preset_values,
 )
+from experiments.studies.sysid.trials import ConditionResult, SysidConfig
 from humanarm.callbacks import HillMuscleCallbacks
-from humanarm.limbs import LIMBS, default_preset
-from phantom import coupling, device
+from phantom import device
 
-__all__ = ["PARAMETERS", "UNITS", "STRUCTURES", "SysidUnavailable", "require_sysid",
-           "preset_values", "fit_spec", "GreyboxFit", "GreyboxResult", "fit_greybox",
-           "fit_condition", "limb_impedance"]
+__all__ = ["GreyboxFit", "GreyboxResult", "fit_greybox", "fit_condition"]
 
-PARAMETERS = ("stiffness", "damping", "inertia")
-UNITS = {"stiffness": "N m/rad", "damping": "N m s/rad", "inertia": "kg m^2"}
-STRUCTURES = GREYBOX_STRUCTURES
 _BOUND_FACTOR = 100.0
 _AT_BOUND = 1e-3                 # relative distance (in log) from a bound counted as on it
-_LOW_FREQUENCY_RAD_S = 1e-2
 # Levenberg-Marquardt regulariser growth per rejected step. mujoco.minimize's default 10^0.1
 # needs ~40 rejections (a rollout each) to climb out of a noise-level step at the optimum;
 # measured on the relaxed wrist (2 trials of 1 s): 76/166 evaluations from x0.5/x2 at 10^0.1,
@@ -165,109 +114,6 @@ _LOW_FREQUENCY_RAD_S = 1e-2
 _MU_FACTOR = 10.0
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _GRID_RAD_S = (1.0, 3.0, 10.0, 30.0, 100.0)   # where linearised_limb is also read
-def preset_values(limb: str) -> dict[str, float]:
-    """The limb preset's passive joint: the truth for a relaxed limb."""
-    preset = default_preset(limb)
-    return {"stiffness": float(preset.stiffness_nm_rad),
-            "damping": float(preset.damping_nms_rad),
-            "inertia": float(preset.inertia_kg_m2)}
-
-
-def _names(limb: str) -> tuple[str, str, tuple[str, ...]]:
-    joint = coupling.LIMB_PREFIX + coupling.STUDIED_JOINTS[limb]
-    body = coupling.LIMB_PREFIX + LIMBS[limb].segment_body
-    muscles = tuple(coupling.LIMB_PREFIX + m for m in coupling.MUSCLES)
-    return joint, body, muscles
-
-
-def fit_spec(config: SysidConfig, structure: str = "passive", *,
-             springref_rad: float = 0.0) -> mujoco.MjSpec:
-    """The coupled scene of ``config`` as the grey-box model's ``MjSpec``.
-
-    The same scene as :meth:`SysidConfig.coupled_model` (limb, pad or weld, integrator, time
-    step, device friction); ``passive`` deletes the limb's muscle actuators and puts the
-    studied hinge's spring reference at ``springref_rad``. Keyframes are dropped.
-    """
-    _check_structure(structure)
-    spec = coupling.coupled_spec(
-        config.limb, pad_stiffness_n_m=config.pad_stiffness_n_m,
-        pad_damping_ns_m=config.pad_damping_ns_m, pad_mass_kg=config.pad_mass_kg,
-        integrator=config.integrator, timestep_s=config.timestep_s,
-        device_friction_nm=config.device_friction_nm)
-    for key in list(spec.keys):
-        spec.delete(key)
-    joint, _, muscles = _names(config.limb)
-    if structure == "passive":
-        for actuator in list(spec.actuators):
-            if actuator.name in muscles:
-                spec.delete(actuator)
-        spec.joint(joint).springref = float(springref_rad)
-    return spec
-
-
-def _check_structure(structure: str) -> None:
-    if structure not in STRUCTURES:
-        raise ValueError(f"structure={structure!r}: must be one of {', '.join(STRUCTURES)}")
-
-
-def _hinge_inertia(model: mujoco.MjModel, joint: str) -> float:
-    """``M[dof, dof]`` of the studied hinge, armature excluded, at ``qpos0``."""
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    full = np.zeros((model.nv, model.nv))
-    mujoco.mj_fullM(model, data, full)
-    dof = int(model.joint(joint).dofadr[0])
-    return float(full[dof, dof] - model.dof_armature[dof])
-
-
-def _modifiers(spec: mujoco.MjSpec, limb: str) -> dict:
-    """``Parameter`` modifiers writing each unknown into ``spec`` (absolute, so repeatable)."""
-    joint, body, _ = _names(limb)
-    segment = spec.body(body)
-    mass0 = float(segment.mass)
-    inertia0 = np.array(segment.inertia, dtype=float)
-    j0 = _hinge_inertia(spec.compile(), joint)
-
-    def stiffness(s, p):
-        s.joint(joint).stiffness[0] = float(p.value[0])
-
-    def damping(s, p):
-        s.joint(joint).damping[0] = float(p.value[0])
-
-    def inertia(s, p):
-        scale = float(p.value[0]) / j0
-        b = s.body(body)
-        b.mass = mass0 * scale
-        b.inertia = inertia0 * scale
-
-    return {"stiffness": stiffness, "damping": damping, "inertia": inertia}
-
-
-def limb_impedance(config: SysidConfig, level: float, frequencies_rad_s: Sequence[float]
-                   ) -> list[dict]:
-    """Effective stiffness and damping of the limb alone, linearised at co-contraction ``level``.
-
-    The limb model (no device), settled as :mod:`experiments.studies.sysid.trials` settles it,
-    linearised by ``mjd_transitionFD``; ``G(z)`` its applied-torque-to-hinge-angle transfer function
-    and ``Z = 1 / G(e^{jwh})``. Per frequency ``w``: ``stiffness = Re Z + J w^2``, ``damping =
-    Im Z / w`` (``J`` the preset's inertia), the passive joint's own values for a relaxed limb.
-    """
-    model, ids, a, b = limb_alone_linearised(config, level)
-    gear = float(model.actuator_gear[ids["torque"], 0])
-    bq = b[:, ids["torque"]] / gear
-    c = np.zeros(a.shape[0])
-    c[ids["dof"]] = 1.0
-    h = model.opt.timestep
-    inertia = preset_values(config.limb)["inertia"]
-    out = []
-    for w in frequencies_rad_s:
-        w = max(float(w), _LOW_FREQUENCY_RAD_S)
-        z = np.exp(1j * w * h)
-        g = c @ np.linalg.solve(z * np.eye(a.shape[0]) - a, bq)
-        imp = 1.0 / g
-        out.append({"frequency_rad_s": w, "stiffness": float(imp.real + inertia * w**2),
-                    "damping": float(imp.imag / w)})
-    return out
 
 
 @dataclass
@@ -534,7 +380,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
         start or a start that is not positive, ``max_iters < 1``, or a condition without its
         settled state; :class:`SysidUnavailable` when ``mujoco.sysid`` is missing.
     """
-    _check_structure(structure)
+    check_structure(structure)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ValueError(f"trials={trials!r}: must be an integer >= 1")
     if not (isinstance(duration_s, int | float) and math.isfinite(duration_s)
@@ -556,7 +402,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
     t_start = time.perf_counter()
     model = model if model is not None else config.coupled_model()
     truth = preset_values(config.limb)
-    joint, _, _ = _names(config.limb)
+    joint, _, _ = hinge_names(config.limb)
     true_data = mujoco.MjData(model)
     mujoco.mj_setState(model, true_data, condition.state, STATE)
     springref = float(true_data.qpos[int(model.joint(joint).qposadr[0])])
@@ -575,7 +421,7 @@ def fit_greybox(config: SysidConfig, condition: ConditionResult, *,
         result.wall_time_s = time.perf_counter() - t_start
         return result
     result.trials_used, result.samples = used, n_samples * len(used)
-    modifiers = _modifiers(spec, config.limb)
+    modifiers = parameter_modifiers(spec, config.limb)
     obs = [(device.MOTOR_JOINTS[0], sysid.SignalType.MjStateQPos)]
     warnings: list[str] = []
     with _quiet_absl(), _collect_mujoco_warnings(warnings):
@@ -660,7 +506,7 @@ def _compare(config, condition, result, spec, fit_model, modifiers, initial, sys
     pair = complex_poles(modes["dominant"])
     w_fit = float(np.sqrt(np.abs(pair[0] * pair[1])))
     result.linearised_limb = limb_impedance(config, condition.level,
-                                            (_LOW_FREQUENCY_RAD_S, w_fit, *_GRID_RAD_S))
+                                            (LOW_FREQUENCY_RAD_S, w_fit, *_GRID_RAD_S))
     result.linearised_limb[0]["at"] = "low frequency"
     result.linearised_limb[1]["at"] = ("the fitted scene's natural frequency, sqrt(s1 s2) of "
                                        "its dominant pair")

@@ -36,14 +36,9 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.studies.sysid.greybox import (
-    PARAMETERS,
-    SysidUnavailable,
-    fit_greybox,
-    fit_spec,
-    preset_values,
-    require_sysid,
-)
+from experiments.analysis.mujoco_sysid import SysidUnavailable, require_sysid
+from experiments.studies.sysid.greybox import fit_greybox
+from experiments.studies.sysid.greybox_model import PARAMETERS, fit_spec, preset_values
 from experiments.studies.sysid.run import simulate_sysid
 from experiments.studies.sysid.trials import SysidConfig
 
