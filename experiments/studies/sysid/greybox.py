@@ -39,17 +39,9 @@ Fit
 
 Uncertainty
     ``calculate_intervals`` (95 %, from the Jacobian of the last iteration and the residual
-    variance) assumes white residuals. The encoder's quantisation error is not white (it is a
-    deterministic function of a slowly moving angle): for the relaxed wrist the actual errors
-    against the preset are 2 to 18 times the stated half-widths (6 fits of one trial each:
-    errors up to 1.2 / 0.9 / 1.6 % for K / B / J, half-widths 0.06-0.09 %). They are reported
-    as the toolbox computes them; read them as a lower bound.
-
-
-Accuracy, relaxed and tensed
-    As measured when the fit was written: docs/design.md section 6; the run's own numbers are
-    in its ``summary.json`` and in docs/results.md.
-
+    variance) assumes white residuals; the encoder's quantisation error is not white, so the
+    half-widths are a lower bound (docs/design.md section 6 gives the measured ratio, and the
+    relaxed and tensed accuracies measured when the fit was written).
 
 Comparisons written beside each fit
     ``truth``: the preset's passive joint, which the fit should find when ``truth_applies``
@@ -60,17 +52,8 @@ Comparisons written beside each fit
     ``Re Z(jw) + J w^2`` and damping ``Im Z(jw) / w`` (``J`` the preset's inertia: muscles are
     massless), at low frequency, at the fitted scene's natural frequency and on a grid (1, 3,
     10, 30, 100 rad/s): what the ``passive`` fit of a tensed limb is absorbing.
-
-Examples
---------
->>> from experiments.studies.sysid.run import simulate_sysid
->>> from experiments.studies.sysid.trials import SysidConfig
->>> cfg = SysidConfig(limb="wrist", cocontraction=(0.0,), trials=1, window_s=(1.0,),
-...                   duration_s=1.0)
->>> fit = fit_greybox(cfg, simulate_sysid(cfg).conditions[0], trials=1)   # doctest: +SKIP
->>> fit.best.relative_error                                             # doctest: +SKIP
-{'stiffness': 0.003, 'damping': -0.004, 'inertia': 0.004}
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -85,12 +68,11 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.modes import complex_poles, dominant_modes, pole_relative_error
-from experiments.analysis.mujoco_sysid import SysidUnavailable, require_sysid
+from experiments.analysis.mujoco_sysid import require_sysid
 from experiments.scenes.operating_point import STATE, linearise
 from experiments.studies.sysid.greybox_model import (
     LOW_FREQUENCY_RAD_S,
     PARAMETERS,
-    STRUCTURES,
     UNITS,
     check_structure,
     fit_spec,
