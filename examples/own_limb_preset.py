@@ -41,7 +41,7 @@ def model_of(config: onset.OnsetConfig, preset):
         config.limb, limb_preset=preset, pad_stiffness_n_m=config.pad_stiffness_n_m,
         pad_damping_ns_m=config.pad_damping_ns_m, pad_mass_kg=config.pad_mass_kg,
         integrator=config.integrator, timestep_s=config.timestep_s,
-        device_friction_nm=config.device_friction_nm)
+        device_friction_nm=config.friction_nm)
 
 
 def main(argv=None) -> None:

@@ -37,7 +37,7 @@ import control
 import numpy as np
 
 from experiments.analysis import describing as dfm
-from experiments.analysis.describing import crossing_frequency, envelope
+from experiments.analysis.device_describing import crossing_frequency, envelope
 from experiments.framework.config import build_config
 from experiments.references.phantom import LoopModel
 from experiments.studies.onset import OnsetConfig, operating_point, start_closed_loop

@@ -10,7 +10,7 @@ simulated
 describing functions
     the device's nonlinearities (friction, encoder, motor limit) by their describing functions
     on the independent loop: whether the start's oscillation lasts (``df_unstable``,
-    :func:`experiments.analysis.describing.start_oscillates`);
+    :func:`experiments.analysis.device_describing.start_oscillates`);
 predicted
     the spectral radius of the linearised sampled loop at the same operating point
     (:func:`experiments.studies.onset.spectral_radius`; unstable above 1), and the *critical
@@ -30,17 +30,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from experiments.analysis.describing import start_oscillates
-from experiments.studies.onset import (
-    OnsetConfig,
-    OperatingPoint,
-    device_of,
-    loop_model,
-    nonlinearities,
-    operating_point,
-    simulate_level,
-)
+from experiments.analysis.device_describing import start_oscillates
+from experiments.studies.onset import OnsetConfig, OperatingPoint, operating_point, simulate_level
 from experiments.studies.onset import spectral_radius as loop_spectral_radius
+from experiments.studies.onset_device import device_of, loop_model, nonlinearities
 
 __all__ = ["SCENE_PARAMS", "operating_point_job", "point_from_record", "critical_stiffness",
            "point_job"]

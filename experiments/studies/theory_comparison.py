@@ -22,7 +22,8 @@ import json
 from experiments.framework.config import build_config
 from experiments.references.phantom import independent_onset
 from experiments.regress import BASELINES, SCENARIOS
-from experiments.studies.onset import OnsetConfig, loop_model, theory_at
+from experiments.studies.onset import OnsetConfig, theory_at
+from experiments.studies.onset_device import loop_model
 
 __all__ = ["mujoco_onset", "compare", "main"]
 
