@@ -2,7 +2,7 @@
 
 :class:`phantom.servo.ServoLoop` ticks in Python once per servo period and then lets MuJoCo
 take the period's physics steps. :class:`CompiledServo` runs the same tick (the laws of
-:mod:`phantom.laws`: encoder quantisation, backward-difference velocity with optional
+:mod:`phantom.laws`: encoder zero and quantisation, backward-difference velocity with optional
 low-pass, a delay of whole samples, saturation, zero-order hold; and the controller's own
 :class:`phantom.control_law.ControlLaw`) inside a numba ``cfunc`` installed as
 ``mjcb_control``, so that one ``mj_step(model, data, nstep)`` call runs thousands of ticks,
@@ -61,9 +61,9 @@ _TAG = 7301.5      # buffer[0]
 
 # buffer layout: the header (servo parameters and state), the law's parameters and state,
 # the delay line, the log
-(_H_TAG, _H_NPARAMS, _H_NSTATE, _H_T, _H_T0, _H_RES, _H_ALPHA, _H_LO, _H_HI, _H_QADR,
- _H_CALLS_PER_TICK, _H_CTRL, _H_DELAY, _H_CAP, _H_NQ, _H_NV, _S_TICKS, _S_CALLS, _S_XPREV,
- _S_VPREV, _S_APPLIED, _S_HEAD, _S_LOGGED, _HEADER) = range(24)
+(_H_TAG, _H_NPARAMS, _H_NSTATE, _H_T, _H_T0, _H_RES, _H_ZERO, _H_ALPHA, _H_LO, _H_HI,
+ _H_QADR, _H_CALLS_PER_TICK, _H_CTRL, _H_DELAY, _H_CAP, _H_NQ, _H_NV, _S_TICKS, _S_CALLS,
+ _S_XPREV, _S_VPREV, _S_APPLIED, _S_HEAD, _S_LOGGED, _HEADER) = range(25)
 _FIXED_COLUMNS = 6  # time, position, measured, velocity, command, applied; then qpos, qvel
 
 try:
@@ -118,7 +118,7 @@ def _build(law, stamp: int):
     nuserdata_at, userdata_at = o["m_nuserdata"], o["d_userdata"]
     time_at = o["d_time"]
     qpos_at, qvel_at, ctrl_at = o["d_qpos"], o["d_qvel"], o["d_ctrl"]
-    quantise, velocity_estimate = laws.quantise, laws.velocity_estimate
+    encoder, velocity_estimate = laws.encoder, laws.velocity_estimate
     delay_push, saturate = laws.delay_push, laws.saturate
 
     @numba.cfunc(types.void(types.int64, types.int64), cache=True, error_model="numpy")
@@ -152,7 +152,7 @@ def _build(law, stamp: int):
             qvel = read_array(d, qvel_at, nv, np.float64)
             x_true = qpos[int(buf[_H_QADR])]
             # the tick of DiscreteServo.tick, on one joint
-            x = quantise(x_true, buf[_H_RES])
+            x = encoder(x_true, buf[_H_ZERO], buf[_H_RES])
             first = buf[_S_TICKS] == 0.0
             x_previous = x if first else buf[_S_XPREV]
             v_previous = 0.0 if first else buf[_S_VPREV]
@@ -193,6 +193,8 @@ class CompiledServo:
         The slide or hinge joint the encoder reads; the actuator the command goes to.
     period_s, delay_samples, encoder_resolution, velocity_cutoff_hz, force_limits
         As in :class:`phantom.servo.ServoLoop`.
+    encoder_offset : float
+        The joint position at which the encoder reads 0 (:func:`phantom.laws.encoder`).
     log_ticks : int
         Ticks between two drains of the log by :meth:`run` (the buffer holds that many rows).
 
@@ -216,7 +218,8 @@ class CompiledServo:
     def __init__(self, model: mujoco.MjModel, controller: ControlLaw, *, joint, actuator,
                  period_s: float = 1e-3, delay_samples: int = 0,
                  encoder_resolution: float = 0.0, velocity_cutoff_hz: float | None = None,
-                 force_limits: tuple[float, float] | None = None, log_ticks: int = 1000):
+                 force_limits: tuple[float, float] | None = None, log_ticks: int = 1000,
+                 encoder_offset: float = 0.0):
         if not isinstance(controller, ControlLaw):
             raise ValueError(f"controller {type(controller).__name__}: the compiled servo runs "
                              f"a ControlLaw (phantom.control_law); use ServoLoop for others")
@@ -229,6 +232,9 @@ class CompiledServo:
         if isinstance(log_ticks, bool) or int(log_ticks) != log_ticks or log_ticks < 1:
             raise ValueError(f"log_ticks={log_ticks!r}: must be a whole number >= 1")
         quantise_position(0.0, encoder_resolution)  # validates the resolution
+        if not math.isfinite(encoder_offset):
+            raise ValueError(f"encoder_offset={encoder_offset!r}: must be finite")
+        self.encoder_offset = float(encoder_offset)
         self.model = model
         self.controller = controller
         self.period_s = float(period_s)
@@ -285,7 +291,8 @@ class CompiledServo:
         b[:] = 0.0
         b[_H_TAG], b[_H_NPARAMS], b[_H_NSTATE] = _TAG, c.params.size, c.initial_state.size
         b[_H_T], b[_H_T0] = self.period_s, float(data.time)
-        b[_H_RES], b[_H_ALPHA] = self.encoder_resolution, self.alpha
+        b[_H_RES], b[_H_ZERO], b[_H_ALPHA] = (self.encoder_resolution, self.encoder_offset,
+                                              self.alpha)
         b[_H_CALLS_PER_TICK] = self.substeps * self.calls_per_step
         b[_H_LO], b[_H_HI] = self.force_lower, self.force_upper
         b[_H_QADR] = self.model.jnt_qposadr[self.joint_id]
@@ -384,7 +391,8 @@ def make_servo(model: mujoco.MjModel, controller, *, joint, actuator, **servo):
     ``controller`` is a :class:`~phantom.control_law.ControlLaw` (compiled, when numba is
     there and the model reserves ``nuserdata``) or any object with ``reset()`` and
     ``__call__(t, x, v)`` (Python). ``servo`` takes the keywords both share (``period_s``,
-    ``delay_samples``, ``encoder_resolution``, ``velocity_cutoff_hz``, ``force_limits``).
+    ``delay_samples``, ``encoder_resolution``, ``encoder_offset``, ``velocity_cutoff_hz``,
+    ``force_limits``).
     """
     from phantom.servo import ServoLoop
 

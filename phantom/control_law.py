@@ -36,8 +36,10 @@ from __future__ import annotations
 import hashlib
 import importlib
 import inspect
+import math
 import os
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from phantom.laws import jitable
 
-__all__ = ["ControlLaw", "load_controller", "compilable", "law_stamp"]
+__all__ = ["ControlLaw", "load_controller", "compilable", "law_stamp", "Linearisation",
+           "linearise_controller"]
 
 
 class ControlLaw:
@@ -113,10 +116,14 @@ def compilable(law):
 
 
 def law_stamp(controller: ControlLaw) -> int:
-    """A hash of the files the law's source lives in (its module and ``sources``); the
-    compiled callback closes over it, so numba's on-disk cache follows edits of the law."""
+    """A hash of the files the law's source lives in (its module and ``sources``) and of the
+    servo's own laws (:mod:`phantom.laws`, compiled into the same callback); the compiled
+    callback closes over it, so numba's on-disk cache follows edits of either (numba's cache
+    watches only the file a function is defined in)."""
+    from phantom import laws
+
     digest = hashlib.sha256()
-    files = [inspect.getsourcefile(controller.law) or "", *controller.sources]
+    files = [inspect.getsourcefile(controller.law) or "", *controller.sources, laws.__file__]
     for name in files:
         path = Path(name)
         digest.update(path.read_bytes() if path.is_file() else name.encode())
@@ -150,6 +157,9 @@ def load_controller(spec: str, **kwargs):
     except ModuleNotFoundError as error:
         raise ValueError(f"controller {spec!r}: no module {error.name!r} in {cwd} or the "
                          f"installed environment") from None
+    except Exception as error:  # the user's module failed on import: say where, in one line
+        raise ValueError(f"controller {spec!r}: importing {module_name!r} failed: "
+                         f"{type(error).__name__}: {_first_line(error)}") from None
     finally:
         if added:
             sys.path.remove(cwd)
@@ -168,8 +178,90 @@ def load_controller(spec: str, **kwargs):
                          f"{', '.join(sorted(kwargs)) or 'no parameters'})") from None
     except ValueError:  # no signature to check (a builtin); the call below will tell
         pass
-    controller = target(**kwargs)
+    try:
+        controller = target(**kwargs)
+    except Exception as error:  # the constructor refused its arguments
+        raise ValueError(f"controller {spec!r}: {attribute}({_shown_kwargs(kwargs)}) failed: "
+                         f"{type(error).__name__}: {_first_line(error)}") from None
     if not (callable(controller) and callable(getattr(controller, "reset", None))):
         raise ValueError(f"controller {spec!r}: {type(controller).__name__} has no reset() "
                          f"and __call__(t, position, velocity)")
     return controller
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else ""
+
+
+def _shown_kwargs(kwargs: dict) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in sorted(kwargs.items()))
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """A controller's law linearised at ``x = 0, v = 0`` (:func:`linearise_controller`).
+
+    ``force`` is ``F(0, 0)`` and ``dforce_dx``, ``dforce_dv`` its slopes, all in the
+    controller's units (actuator ctrl units per joint unit); ``stateful``: the law's state
+    changed under the probe, so the slopes are its instantaneous response from its initial
+    state only, not its state's dynamics (an integrator, a filter, a passivity observer).
+    """
+
+    force: float
+    dforce_dx: float
+    dforce_dv: float
+    stateful: bool
+
+
+def linearise_controller(controller, *, t: float = 0.0, x_step: float = 1e-6,
+                         v_step: float = 1e-4) -> Linearisation:
+    """The slopes of ``controller``'s force at ``x = 0, v = 0`` by central differences.
+
+    ``dF/dx = (F(h, 0) - F(-h, 0)) / 2h`` and ``dF/dv = (F(0, g) - F(0, -g)) / 2g``
+    (``h = x_step``, ``g = v_step``; exact for a linear law up to rounding, ``O(h^2)`` for a
+    smooth one; at a kink such as a wall's surface at 0 it is the mean of the two sides). Each
+    probe starts from the controller's initial state: a :class:`ControlLaw`'s law is called
+    on a copy of :attr:`ControlLaw.initial_state` (``stateful`` if the law changed it); any
+    other controller is ``reset()`` and called twice with the same input (``stateful`` if the
+    two forces differ), and ``reset()`` again after.
+
+    Raises
+    ------
+    ValueError
+        When the law's force is not a finite number.
+
+    Examples
+    --------
+    >>> lin = linearise_controller(ControlLaw(lambda t, x, v, s, p: -p[0] * x - p[1] * v,
+    ...                                       params=(900.0, 2.0)))
+    >>> round(lin.dforce_dx, 9), round(lin.dforce_dv, 9), lin.stateful
+    (-900.0, -2.0, False)
+    """
+    changed = False
+
+    def force(x: float, v: float) -> float:
+        nonlocal changed
+        if isinstance(controller, ControlLaw):
+            state = controller.initial_state.copy()
+            out = controller.law(float(t), float(x), float(v), state, controller.params)
+            changed |= not np.array_equal(state, controller.initial_state)
+        else:
+            controller.reset()
+            out = _first(controller(float(t), np.array([x]), np.array([v])))
+            changed |= _first(controller(float(t), np.array([x]), np.array([v]))) != out
+            controller.reset()
+        value = float(_first(out))
+        if not math.isfinite(value):
+            raise ValueError(f"controller {type(controller).__name__}: force {value} at "
+                             f"x={x:g}, v={v:g}: not a finite number")
+        return value
+
+    f0 = force(0.0, 0.0)
+    dx = (force(x_step, 0.0) - force(-x_step, 0.0)) / (2.0 * x_step)
+    dv = (force(0.0, v_step) - force(0.0, -v_step)) / (2.0 * v_step)
+    return Linearisation(f0, dx, dv, changed)
+
+
+def _first(value) -> float:
+    return float(np.asarray(value, dtype=float).reshape(-1)[0])

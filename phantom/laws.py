@@ -2,7 +2,7 @@
 
 One tick ``k`` of the sampled-data servo (docs/design.md, "the servo loop")::
 
-    x_k = floor(q_k / D) D                       encoder of resolution D (D = 0: off)
+    x_k = floor((q_k - q_z) / D) D               encoder zeroed at q_z, resolution D (0: off)
     v_k = a v_{k-1} + (1 - a) (x_k - x_{k-1}) / T   backward difference, first-order low-pass
     c_k = law(t_k, x_k, v_k, state, params)       the controller (phantom.control_law)
     u_k = clip(c_{k-d}, lo, hi)                  d samples of delay, motor saturation
@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["jitable", "quantise", "velocity_estimate", "low_pass", "delay_push", "saturate"]
+__all__ = ["jitable", "quantise", "encoder", "velocity_estimate", "low_pass", "delay_push",
+           "saturate"]
 
 try:
     from numba.extending import register_jitable as jitable
@@ -47,6 +48,25 @@ def quantise(x, resolution):
     if resolution > 0.0:
         return np.floor(x / resolution) * resolution
     return x
+
+
+@jitable
+def encoder(q, zero, resolution):
+    """Encoder reading ``floor((q - q_z) / D) D`` of the joint at ``q``, zeroed at ``q_z``.
+
+    The PHANToM's encoders are incremental: they count from wherever they were reset, and a
+    PHANToM Premium is calibrated by resetting them with the arm held at a known pose
+    (OpenHaptics' ``HD_CALIBRATION_ENCODER_RESET``). ``q_z`` is that pose in the model's joint
+    coordinate, so a controller sees its joint's position from the calibration point.
+    ``q_z = 0`` reads ``q`` itself (``q - 0.0`` is ``q`` to the bit), which is what the
+    built-in controllers use.
+
+    Examples
+    --------
+    >>> float(encoder(0.25, 0.25, 0.0)), float(encoder(0.3, 0.25, 0.02))
+    (0.0, 0.04)
+    """
+    return quantise(q - zero, resolution)
 
 
 @jitable

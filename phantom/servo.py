@@ -8,7 +8,7 @@ unstable (Colgate and Schenkel 1997; docs/design.md section 5;
 :mod:`experiments.analysis.sampled_theory` is the exact linear theory of this loop). One tick
 ``k`` at ``t_k = t_0 + k T``::
 
-    x_k   = floor(q(t_k) / D) D                       encoder, resolution D (0: off)
+    x_k   = floor((q(t_k) - q_z) / D) D               encoder zeroed at q_z, resolution D
     r_k   = (x_k - x_{k-1}) / T                       backward difference (r_0 = 0)
     v_k   = a v_{k-1} + (1 - a) r_k,  a = exp(-2 pi f_c T)   optional first-order low-pass
     c_k   = controller(t_k, x_k, v_k)
@@ -268,6 +268,10 @@ class DiscreteServo:
         Computation delay ``d``: the command computed at tick ``k`` is applied at ``k + d``.
     encoder_resolution : float
         Position quantum ``D`` (joint units, m or rad); 0: no quantisation.
+    encoder_offset : array_like
+        The joint position ``q_z`` at which the encoder reads 0 (joint units; per joint or one
+        for all, :func:`phantom.laws.encoder`): the controller sees ``q - q_z``. 0: the model's
+        own zero.
     velocity_cutoff_hz : float, optional
         Cut-off of the first-order low-pass on the backward difference; ``None``: unfiltered.
     force_lower, force_upper : array_like
@@ -285,6 +289,7 @@ class DiscreteServo:
     delay_samples: int = 0
     encoder_resolution: float = 0.0
     velocity_cutoff_hz: float | None = None
+    encoder_offset: ArrayLike = 0.0
     force_lower: ArrayLike = -np.inf
     force_upper: ArrayLike = np.inf
     position: NDArray = field(init=False, repr=False)
@@ -296,6 +301,8 @@ class DiscreteServo:
         if not (self.period_s > 0.0 and math.isfinite(self.period_s)):
             raise ValueError(f"period_s={self.period_s!r}: must be finite and > 0")
         quantise_position(0.0, self.encoder_resolution)  # validates the resolution
+        if not np.all(np.isfinite(np.asarray(self.encoder_offset, dtype=float))):
+            raise ValueError(f"encoder_offset={self.encoder_offset!r}: must be finite")
         self.estimator = VelocityEstimator(self.period_s, self.velocity_cutoff_hz)
         self.delay = DelayLine(self.delay_samples)
         if np.any(np.asarray(self.force_lower) > np.asarray(self.force_upper)):
@@ -316,8 +323,9 @@ class DiscreteServo:
 
     def tick(self, t: float, position: ArrayLike) -> NDArray:
         """One servo tick at time ``t`` with the true positions; the command to hold."""
-        x = quantise_position(np.atleast_1d(np.asarray(position, dtype=float)),
-                              self.encoder_resolution)
+        x = np.atleast_1d(np.array(laws.encoder(np.asarray(position, dtype=float),
+                                                np.asarray(self.encoder_offset, dtype=float),
+                                                self.encoder_resolution), dtype=float))
         v = self.estimator(x)
         c = np.atleast_1d(np.asarray(self.controller(t, x, v), dtype=float))
         u = np.atleast_1d(saturate(self.delay.push(c), self.force_lower, self.force_upper))
@@ -398,7 +406,7 @@ class ServoLoop:
         1-DOF joints (slide or hinge) whose ``qpos`` the encoder reads.
     actuators : sequence of str or int
         Actuators whose ``ctrl`` receives the commands (one per command).
-    period_s, delay_samples, encoder_resolution, velocity_cutoff_hz
+    period_s, delay_samples, encoder_resolution, velocity_cutoff_hz, encoder_offset
         As in :class:`DiscreteServo`.
     force_limits : (array_like, array_like), optional
         Motor limits ``(lower, upper)``; default: each actuator's ``ctrlrange`` if it is
@@ -435,7 +443,8 @@ class ServoLoop:
     def __init__(self, model: mujoco.MjModel, controller, *, joints: Sequence, actuators:
                  Sequence, period_s: float = 1e-3, delay_samples: int = 0,
                  encoder_resolution: float = 0.0, velocity_cutoff_hz: float | None = None,
-                 force_limits: tuple[ArrayLike, ArrayLike] | None = None):
+                 force_limits: tuple[ArrayLike, ArrayLike] | None = None,
+                 encoder_offset: ArrayLike = 0.0):
         self.model = model
         self.substeps = substeps_per_period(period_s, model.opt.timestep)
         self.joint_ids = object_ids(model, mujoco.mjtObj.mjOBJ_JOINT, joints, "joint")
@@ -455,6 +464,7 @@ class ServoLoop:
         self.servo = DiscreteServo(controller, period_s=period_s, delay_samples=delay_samples,
                                    encoder_resolution=encoder_resolution,
                                    velocity_cutoff_hz=velocity_cutoff_hz,
+                                   encoder_offset=encoder_offset,
                                    force_lower=force_limits[0], force_upper=force_limits[1])
         self._substep = 0
         self.t0 = 0.0

@@ -8,12 +8,31 @@ raises :class:`ConfigError` with one line naming the key, the value and what is 
     cocontraction=1.5: each value must be in [0, 1]
 
 The resolved configuration is written back as TOML by :func:`config_to_toml`.
+
+A controller key (:func:`controller_param`) takes a built-in controller's name or a user's
+controller by name, ``package.module:Name``, and that controller's constructor arguments::
+
+    --set controller=my_controllers:MyPD --set controller.stiffness=0.9 --set controller.gains=[1,2]
+
+or, in a TOML file (``[controller]`` cannot sit beside a ``controller = "..."`` string, so the
+table names the controller under ``class``, which no Python keyword argument can be called)::
+
+    [controller]
+    class = "my_controllers:MyPD"
+    stiffness = 0.9
+
+Each value is a TOML value (a number, ``true``/``false``, a quoted string, an array); a bare
+word that is not TOML is taken as a string. :func:`build_config` then imports the controller
+and binds the arguments to its constructor (:func:`phantom.control_law.load_controller`), so a
+missing module, a misspelt name or an argument its constructor does not take is a one-line
+error before anything runs; ``controller.KEY`` with a built-in controller is refused.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 import types
 import typing
@@ -26,7 +45,8 @@ from experiments.framework.errors import BadInput
 
 __all__ = ["ConfigError", "Size", "BUDGETS", "param", "build_config", "check_sizes", "run_sizes",
            "config_to_dict", "config_to_toml", "field_kind", "describe_config", "parse_value",
-           "used_keys", "validate_value"]
+           "used_keys", "validate_value", "controller_param", "controller_params_field",
+           "is_controller_spec", "check_controller", "CONTROLLER_CLASS_KEY"]
 
 
 class ConfigError(BadInput):
@@ -110,17 +130,110 @@ def _shown(value) -> str:
 
 
 def param(default, help: str, *, unit: str = "", choices=None, ge=None, gt=None, le=None,
-          lt=None, min_len: int = 1, alias_of: str | None = None):
+          lt=None, min_len: int = 1, alias_of: str | None = None, spec: bool = False):
     """A dataclass field with its rules. Bounds apply to numbers and to each item of a tuple.
 
     ``alias_of``: the field is another name for that one; accepted, but not listed by
-    :func:`describe_config`.
+    :func:`describe_config`. ``spec``: a string field that also takes ``package.module:Name``
+    besides its ``choices`` (:func:`controller_param`).
     """
     meta = dict(help=help, unit=unit, choices=tuple(choices) if choices is not None else None,
-                ge=ge, gt=gt, le=le, lt=lt, min_len=min_len, alias_of=alias_of)
+                ge=ge, gt=gt, le=le, lt=lt, min_len=min_len, alias_of=alias_of, spec=spec)
     if isinstance(default, list):
         raise TypeError("use a tuple default for sequence parameters")
     return dataclasses.field(default=default, metadata=meta)
+
+
+#: The key of a ``[controller]`` TOML table that names the controller (module docstring).
+CONTROLLER_CLASS_KEY = "class"
+
+_SPEC = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*"
+                   r":[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def is_controller_spec(value) -> bool:
+    """Whether ``value`` names a controller as ``package.module:Name``."""
+    return isinstance(value, str) and _SPEC.fullmatch(value) is not None
+
+
+def controller_param(default: str, builtins, help: str):
+    """The ``controller`` field of an experiment: one of ``builtins`` or a user's controller
+    ``package.module:Name``, with its constructor's arguments in the field
+    :func:`controller_params_field` beside it (module docstring)."""
+    return param(default, f"{help}; or package.module:Name, your own controller (a "
+                 f"ControlLaw or any object with reset() and __call__(t, x, v); its "
+                 f"constructor's keyword arguments from controller.KEY=VALUE or a "
+                 f"[controller] table; docs/extending.md)", choices=builtins, spec=True)
+
+
+def controller_params_field(of: str = "controller"):
+    """The constructor arguments of the controller field ``of``: ``((key, value), ...)``
+    sorted by key, set as ``--set controller.KEY=VALUE`` or a ``[controller]`` table; not a
+    key of its own."""
+    return dataclasses.field(default=(), metadata=dict(
+        help=f"keyword arguments of a package.module:Name {of}'s constructor (TOML values)",
+        unit="", choices=None, ge=None, gt=None, le=None, lt=None, min_len=0, alias_of=None,
+        spec=False, table_of=of))
+
+
+def _tables(cls) -> dict[str, str]:
+    """Controller field name -> the name of its arguments' field."""
+    return {f.metadata["table_of"]: f.name for f in dataclasses.fields(cls)
+            if f.metadata.get("table_of")}
+
+
+def _toml_value(text: str):
+    """``--set controller.KEY=text`` as a TOML value; a bare word that is not TOML is a
+    string."""
+    try:
+        return tomllib.loads(f"v = {text.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip()
+
+
+def _argument(key: str, value, shown):
+    """A controller's constructor argument: TOML scalars and arrays, arrays as tuples."""
+    if isinstance(value, list | tuple):
+        return tuple(_argument(key, v, shown) for v in value)
+    if isinstance(value, bool | int | float | str):
+        return value
+    raise ConfigError(f"controller.{key}={shown}: must be a number, true/false, a string or "
+                      f"an array of those")
+
+
+def check_controller(config) -> None:
+    """Refuse a config whose controller cannot be built, before anything runs: a user's
+    controller is imported and constructed with its arguments (the config's
+    ``controller_arguments()`` if it has one, which may add the experiment's own, else its
+    ``controller.KEY`` values); ``controller.KEY`` with a built-in controller is refused.
+
+    Raises
+    ------
+    ConfigError
+        One line from :func:`phantom.control_law.load_controller`, or naming the key.
+    """
+    for name, table in _tables(type(config)).items():
+        spec, params = getattr(config, name), dict(getattr(config, table))
+        if not is_controller_spec(spec):
+            if params:
+                key, value = next(iter(params.items()))
+                raise ConfigError(f"{name}.{key}={value!r}: constructor arguments are for a "
+                                  f"{name}=package.module:Name; the built-in {name} {spec!r} "
+                                  f"takes its parameters from this experiment's own keys "
+                                  f"(see --help)")
+            continue
+        from phantom.control_law import load_controller
+
+        method = getattr(config, "controller_arguments", None)
+        try:
+            for kwargs in _as_list(method() if method is not None else params):
+                load_controller(spec, **kwargs)
+        except ValueError as exc:
+            raise ConfigError(str(exc).splitlines()[0]) from None
+
+
+def _as_list(arguments) -> list[dict]:
+    return arguments if isinstance(arguments, list) else [arguments]
 
 
 def field_kind(tp):
@@ -152,7 +265,8 @@ def used_keys(cls) -> list[str]:
     inherits but ignores (the class attribute ``UNUSED_KEYS``) and aliases (``alias_of``)."""
     unused = set(getattr(cls, "UNUSED_KEYS", ()))
     return [f.name for f in dataclasses.fields(cls)
-            if f.name not in unused and not f.metadata.get("alias_of")]
+            if f.name not in unused and not f.metadata.get("alias_of")
+            and not f.metadata.get("table_of")]
 
 
 def _check_key(cls, fields, key: str, shown: str) -> None:
@@ -163,6 +277,8 @@ def _check_key(cls, fields, key: str, shown: str) -> None:
 
 
 def _allowed(meta) -> str:
+    if meta["choices"] and meta.get("spec"):
+        return "one of " + ", ".join(map(str, meta["choices"])) + " or package.module:Name"
     if meta["choices"]:
         return "one of " + ", ".join(map(str, meta["choices"]))
     lo = f"[{meta['ge']}" if meta["ge"] is not None else (
@@ -245,7 +361,8 @@ def validate_value(field: dataclasses.Field, value, shown):
     if kind is str:
         if not isinstance(value, str):
             raise ConfigError(f"{name}={shown}: must be a string, {_allowed(meta)}")
-        if meta["choices"] and value not in meta["choices"]:
+        if meta["choices"] and value not in meta["choices"] and not (
+                meta.get("spec") and is_controller_spec(value)):
             raise ConfigError(f"{name}={shown}: must be {_allowed(meta)}")
         return value
     if kind is tuple:
@@ -286,7 +403,16 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
         One line naming the key, the value and what is allowed.
     """
     fields = _fields(cls)
+    tables = _tables(cls)
     values: dict[str, Any] = {}
+    arguments: dict[str, dict[str, Any]] = {name: {} for name in tables}
+
+    def set_argument(name: str, key: str, value, shown) -> None:
+        if key == CONTROLLER_CLASS_KEY:
+            values[name] = validate_value(fields[name], value, shown)
+        else:
+            arguments[name][key] = _argument(key, value, shown)
+
     if file is not None:
         path = Path(file)
         if not path.is_file():
@@ -298,19 +424,34 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
         data.pop("experiment", None)
         for key, value in data.items():
             _check_key(cls, fields, key, f"{key} (in {file})")
+            if key in tables and isinstance(value, dict):
+                if CONTROLLER_CLASS_KEY not in value:
+                    raise ConfigError(f"[{key}] (in {file}): needs {CONTROLLER_CLASS_KEY} = "
+                                      f"\"package.module:Name\", the controller its other "
+                                      f"keys are arguments of")
+                for k, v in value.items():
+                    set_argument(key, k, v, repr(v))
+                continue
             values[key] = validate_value(fields[key], value, repr(value))
     for item in sets:
         if "=" not in item:
             raise ConfigError(f"--set {item}: expected key=value")
         key, text = item.split("=", 1)
         key = key.strip()
+        name, dot, sub = key.partition(".")
+        if dot and name in tables and sub:
+            set_argument(name, sub, _toml_value(text), text)
+            continue
         _check_key(cls, fields, key, f"{key}={text}")
         values[key] = validate_value(fields[key], parse_value(fields[key], text), text)
+    for name, table in tables.items():
+        values[table] = tuple(sorted(arguments[name].items()))
     try:
         config = cls(**values)
         check_sizes(config)
         if hasattr(config, "resolved"):  # derived values (auto fields, model files) now, too
             check_sizes(config.resolved())
+        check_controller(config)
     except ConfigError:
         raise
     except (ValueError, ArithmeticError) as exc:  # __post_init__'s checks, derived values
@@ -323,22 +464,36 @@ def build_config(cls, *, sets: list[str] | tuple[str, ...] = (), file: str | Pat
 
 
 def config_to_dict(config) -> dict[str, Any]:
-    """Plain dict of a config (tuples as lists, ``None`` dropped)."""
+    """Plain dict of a config (tuples as lists, ``None`` dropped; a controller's arguments
+    as a dict)."""
     out = {}
     for f in dataclasses.fields(config):
         value = getattr(config, f.name)
         if value is None:
             continue
-        out[f.name] = list(value) if isinstance(value, tuple) else value
+        if f.metadata.get("table_of"):
+            out[f.name] = {k: _plain(v) for k, v in value}
+            continue
+        out[f.name] = _plain(value)
     return out
+
+
+def _plain(value):
+    return [_plain(v) for v in value] if isinstance(value, tuple) else value
 
 
 def config_to_toml(config, experiment: str) -> str:
     """TOML text of a resolved config, loadable again with ``--config``: the keys the
     experiment uses (:func:`used_keys`), since a file naming any other key is refused."""
     used = set(used_keys(type(config)))
-    values = {k: v for k, v in config_to_dict(config).items() if k in used}
-    return tomli_w.dumps({"experiment": experiment, **values})
+    data = config_to_dict(config)
+    values = {k: v for k, v in data.items() if k in used}
+    for name, table in _tables(type(config)).items():
+        if name in values and data[table]:  # [controller] with class = and its arguments
+            values[name] = {CONTROLLER_CLASS_KEY: values[name], **data[table]}
+    scalars = {k: v for k, v in values.items() if not isinstance(v, dict)}
+    return tomli_w.dumps({"experiment": experiment, **scalars,
+                          **{k: v for k, v in values.items() if isinstance(v, dict)}})
 
 
 def describe_config(cls) -> list[tuple[str, str, str]]:
@@ -346,6 +501,7 @@ def describe_config(cls) -> list[tuple[str, str, str]]:
     for ``--help`` and the README."""
     rows = []
     fields = _fields(cls)
+    tables = _tables(cls)
     for f in (fields[k] for k in used_keys(cls)):
         meta = f.metadata
         unit = f" [{meta['unit']}]" if meta.get("unit") else ""
@@ -356,4 +512,6 @@ def describe_config(cls) -> list[tuple[str, str, str]]:
             default = ",".join(map(str, default))
         text = meta.get("help", "") + unit + (f"; {allowed}" if allowed else "")
         rows.append((f.name, "auto" if default is None else str(default), text))
+        if f.name in tables:
+            rows.append((f"{f.name}.KEY", "-", fields[tables[f.name]].metadata["help"]))
     return rows

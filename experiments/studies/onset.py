@@ -22,6 +22,25 @@ which runs it for the RK4 integrator), a controller on the base joint ``q1``:
     point the loop is engaged half of each cycle only, and it is not the theory's: the wall
     can stay stable where the engaged linear loop is unstable (``onset_theory`` is then an
     engaged-side bound, not a prediction).
+``controller=package.module:Name``
+    a controller of your own (:mod:`phantom.control_law`), built with the keyword arguments
+    ``--set controller.KEY=VALUE`` (or a ``[controller]`` table). It sees what the PHANToM's
+    servo sees: ``x``, the base joint's angle ``q1`` in rad read by an encoder *zeroed at the
+    operating point* (the settled ``q1_0``, where the device's incremental encoders would be
+    reset at calibration: :func:`phantom.laws.encoder`), and ``v``, the servo's estimated
+    velocity in rad/s; it returns the base motor's command in its ctrl units, the motor
+    torque in N m, which the capstan's yaw gear (13.3) multiplies at ``q1``: a law ``-k x``
+    renders ``K = 13.3 k`` N m/rad at the joint (the built-in spring divides ``K`` by the
+    gear for that reason). A :class:`~phantom.control_law.ControlLaw` is compiled into the
+    servo's callback; any other object with ``reset()`` and ``__call__(t, x, v)`` runs in
+    Python (:class:`phantom.servo.ServoLoop`). ``stiffness_nm_rad`` and ``damping_nms_rad``
+    are then not used: the theory closes the loop with the law's own slopes at ``x = 0, v =
+    0`` from its initial state (:func:`loop_gains`, :func:`phantom.control_law.
+    linearise_controller`: ``K_eff = -13.3 dF/dx``, ``B_eff = -13.3 dF/dv``); for a law with
+    state (an integrator, a filter, a passivity observer) that is its instantaneous part only,
+    and the summary says so. The summary records the controller, its arguments, its route
+    (compiled or python), ``K_eff``, ``B_eff`` and the real-time factor of its closed-loop
+    runs beside the compiled built-in spring's on the same scene (one short run of each).
 
 The person co-contracts at ``level`` in [0, 1] (``humanarm.limbs.cocontraction_ctrl``, torque
 balanced, so the posture does not change). Each level is settled without the servo
@@ -69,15 +88,25 @@ onsets, the spectral radius), ``trace.npz`` (the two runs bracketing the onset),
 from __future__ import annotations
 
 import math
+import statistics
 import time
-from dataclasses import dataclass
+import typing
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.framework.config import Size, config_to_dict, param, run_sizes
+from experiments.framework.config import (
+    Size,
+    config_to_dict,
+    controller_param,
+    controller_params_field,
+    is_controller_spec,
+    param,
+    run_sizes,
+)
 from experiments.framework.headline import Row
 from experiments.framework.plots import loop_figures, save_figure
 from experiments.framework.progress import progress as _progress
@@ -87,14 +116,14 @@ from experiments.scenes.operating_point import STATE, excitations, linearise, se
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.elbow import INTEGRATORS
 from phantom import coupling
-from phantom.compiled_servo import make_servo
+from phantom.compiled_servo import CompiledServo, make_servo
+from phantom.control_law import linearise_controller, load_controller
 from phantom.controllers import VirtualSpringDamper, VirtualWall
 from phantom.servo import substeps_per_period
 
 __all__ = ["CONTROLLERS", "OnsetConfig", "OperatingPoint", "operating_point", "closed_loop",
-           "spectral_radius", "open_loop", "theory_at", "start_closed_loop", "simulate_level",
-           "run_onset",
-           "headline"]
+           "loop_gains", "spectral_radius", "open_loop", "theory_at", "start_closed_loop",
+           "make_controller", "simulate_level", "run_onset", "headline"]
 
 CONTROLLERS = ("spring", "wall")
 
@@ -110,8 +139,10 @@ class OnsetConfig:
 
     limb: str = param(_default_limb(), "limb splinted to the thimble",
                       choices=coupling.available_limbs())
-    controller: str = param("spring", "virtual spring-damper or unilateral wall on q1",
-                            choices=CONTROLLERS)
+    controller: str = controller_param("spring", CONTROLLERS, "controller on q1: the "
+                                       "built-in virtual spring-damper or unilateral wall "
+                                       "(K and B from stiffness_nm_rad, damping_nms_rad)")
+    controller_params: tuple = controller_params_field()
     stiffness_nm_rad: float = param(17.0, "controller stiffness K at q1", unit="N m/rad", gt=0)
     damping_nms_rad: float = param(0.0, "controller damping B at q1, on the estimated "
                                    "velocity", unit="N m s/rad")
@@ -146,6 +177,25 @@ class OnsetConfig:
     workers: int = param(2, "parallel processes of the coarse sweep", ge=1, le=64)
     scene_rate_hz: float = param(30.0, "frame rate of the 3D scene in the recording",
                                  unit="Hz", gt=0)
+    controller_stiffness_key: str | None = param(
+        None, "constructor keyword of a package.module:Name controller that receives "
+        "stiffness_nm_rad (the stability map's stiffness axis; none: not passed)")
+
+    #: set by the stability map only
+    UNUSED_KEYS: typing.ClassVar[tuple[str, ...]] = ("controller_stiffness_key",)
+
+    @property
+    def user_controller(self) -> bool:
+        """Whether the controller is a user's ``package.module:Name``."""
+        return is_controller_spec(self.controller)
+
+    def controller_arguments(self) -> dict:
+        """The keyword arguments a user's controller is built with: its ``controller.KEY``
+        values, and ``stiffness_nm_rad`` under ``controller_stiffness_key`` if that is set."""
+        kwargs = dict(self.controller_params)
+        if self.controller_stiffness_key is not None:
+            kwargs[self.controller_stiffness_key] = self.stiffness_nm_rad
+        return kwargs
 
     def __post_init__(self):
         substeps_per_period(self.period_s, self.timestep_s)
@@ -244,7 +294,8 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
 
     ``P``: the linearised scene over one servo period, from the held motor command (ctrl
     units) to ``q1`` (``Phi = A^n``, ``Gamma = sum A^i b``, ``n`` physics steps per period);
-    ``C(z) = z^-d (K + B (1 - z^-1) / T) / gear``, the controller with its delay. The closed
+    ``C(z) = z^-d (K + B (1 - z^-1) / T) / gear``, the controller with its delay (``K``, ``B``
+    of :func:`loop_gains`). The closed
     loop ``1 / (1 + L)`` is the map of :func:`closed_loop`.
     """
     import control
@@ -258,7 +309,8 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     c[0, layout.yaw_dof] = 1.0
     plant = control.ss(phi, gamma[:, None], c, [[0.0]], config.period_s)
     z = control.tf([1.0, 0.0], [1.0], config.period_s)
-    k, b_d, T = config.stiffness_nm_rad, config.damping_nms_rad, config.period_s
+    gains = loop_gains(config, model)
+    k, b_d, T = gains["stiffness_nm_rad"], gains["damping_nms_rad"], config.period_s
     controller = (k + b_d * (1 - z ** -1) / T) * z ** (-int(config.delay_samples)) / (
         layout.yaw_gear)
     # kept in state space: the product as one transfer function of this order (~30) has
@@ -266,15 +318,38 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     return control.ss(controller) * plant
 
 
+def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
+    """The stiffness ``K`` (N m/rad) and damping ``B`` (N m s/rad) at ``q1`` the linear theory
+    closes the loop with.
+
+    A built-in controller: ``stiffness_nm_rad`` and ``damping_nms_rad``. A user's: its law
+    linearised at ``x = 0, v = 0`` from its initial state
+    (:func:`phantom.control_law.linearise_controller`), ``K = -gear dF/dx`` and ``B = -gear
+    dF/dv`` with the yaw gear (the law's force is the motor's command); ``stateful`` says the
+    law's state moved under the probe (the theory then has its instantaneous part only) and
+    ``force_at_zero_nm`` is its motor command at the operating point (0 for a law that holds
+    it).
+    """
+    if not config.user_controller:
+        return {"stiffness_nm_rad": config.stiffness_nm_rad,
+                "damping_nms_rad": config.damping_nms_rad, "linearised": False}
+    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    lin = linearise_controller(load_controller(config.controller,
+                                               **config.controller_arguments()))
+    return {"stiffness_nm_rad": -gear * lin.dforce_dx, "damping_nms_rad": -gear * lin.dforce_dv,
+            "linearised": True, "stateful": lin.stateful, "force_at_zero_nm": lin.force}
+
+
 def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
                     ) -> tuple[float, float]:
     """Spectral radius of the closed sampled loop at ``point`` and the frequency (Hz) of its
-    largest eigenvalue."""
+    largest eigenvalue (the loop closed with :func:`loop_gains`)."""
     layout = coupling.CoupledLayout.from_model(model)
+    gains = loop_gains(config, model)
     m = closed_loop(point.a, point.b_q1, layout.yaw_dof,
                     substeps=substeps_per_period(config.period_s, model.opt.timestep),
-                    gear=layout.yaw_gear, stiffness=config.stiffness_nm_rad,
-                    damping=config.damping_nms_rad, period_s=config.period_s,
+                    gear=layout.yaw_gear, stiffness=gains["stiffness_nm_rad"],
+                    damping=gains["damping_nms_rad"], period_s=config.period_s,
                     delay_samples=config.delay_samples)
     eig = np.linalg.eigvals(m)
     z = eig[np.argmax(np.abs(eig))]
@@ -293,19 +368,24 @@ def theory_at(config: OnsetConfig, model: mujoco.MjModel, level: float) -> dict:
 # --- simulation ----------------------------------------------------------------------------
 
 
-def _controller(config: OnsetConfig, model, q1_0: float):
+def make_controller(config: OnsetConfig, model, q1_0: float):
+    """The controller of ``config`` and the encoder's zero for it: a built-in anchored at the
+    operating point ``q1_0`` on an encoder reading ``q1`` itself (zero 0, the numbers of the
+    regression baselines), or a user's on an encoder zeroed at ``q1_0`` (module docstring)."""
+    if config.user_controller:
+        return load_controller(config.controller, **config.controller_arguments()), q1_0
     gear = coupling.CoupledLayout.from_model(model).yaw_gear
     k, b = config.stiffness_nm_rad / gear, config.damping_nms_rad / gear
     if config.controller == "wall":
-        return VirtualWall(k, b, position=q1_0)
-    return VirtualSpringDamper(k, b, anchor=q1_0)
+        return VirtualWall(k, b, position=q1_0), 0.0
+    return VirtualSpringDamper(k, b, anchor=q1_0), 0.0
 
 
 def start_closed_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
                       ) -> tuple[mujoco.MjData, dict, object]:
     """Data at ``point`` with ``q1`` displaced by ``initial_offset_rad``; the servo's joint,
-    actuator, period and delay (keywords of :func:`phantom.compiled_servo.make_servo` and of
-    ``CompiledServo``); the controller."""
+    actuator, period, delay and encoder zero (keywords of
+    :func:`phantom.compiled_servo.make_servo` and of ``CompiledServo``); the controller."""
     layout = coupling.CoupledLayout.from_model(model)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, point.state, STATE)
@@ -314,21 +394,26 @@ def start_closed_loop(config: OnsetConfig, model: mujoco.MjModel, point: Operati
     mujoco.mj_forward(model, data)
     joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
                               int(model.dof_jntid[layout.yaw_dof]))
+    controller, zero = make_controller(config, model, point.q1_rad)
     servo = dict(joint=joint, actuator=layout.yaw_actuator, period_s=config.period_s,
-                 delay_samples=config.delay_samples)
-    return data, servo, _controller(config, model, point.q1_rad)
+                 delay_samples=config.delay_samples, encoder_offset=zero)
+    return data, servo, controller
 
 
 def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
-                   point: OperatingPoint | None = None) -> dict:
-    """One closed-loop run at ``level``: the verdict on ``q1`` and the record."""
+                   point: OperatingPoint | None = None, *,
+                   duration_s: float | None = None) -> dict:
+    """One closed-loop run at ``level`` (for ``duration_s``, default the config's): the
+    verdict on ``q1``, the record, the servo's route (``compiled`` or ``python``) and the
+    run's wall time and real-time factor."""
     point = point if point is not None else operating_point(config, model, level)
+    duration_s = config.duration_s if duration_s is None else float(duration_s)
     layout = coupling.CoupledLayout.from_model(model)
     data, servo, controller = start_closed_loop(config, model, point)
     loop = make_servo(model, controller, **servo)
     start = time.perf_counter()
     with HillMuscleCallbacks():
-        rec = loop.run(data, config.duration_s, max_abs_position=math.pi)
+        rec = loop.run(data, duration_s, max_abs_position=math.pi)
     wall = time.perf_counter() - start
     t = rec.time_s
     if rec.status != "ok" or t.size < 32 or config.verdict_settle_s >= t[-1]:
@@ -351,7 +436,10 @@ def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
             "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= model.
                                                     actuator_ctrlrange[layout.yaw_actuator, 1]
                                                     * (1 - 1e-9))),
-            "wall_time_s": wall, "record": rec, "q1_0": point.q1_rad}
+            "wall_time_s": wall, "real_time_factor": float(t[-1] - t[0] + config.period_s)
+            / wall if t.size and wall > 0 else math.nan,
+            "route": "compiled" if isinstance(loop, CompiledServo) else "python",
+            "record": rec, "q1_0": point.q1_rad}
 
 
 def _end_amplitude(rec, q1_0: float) -> float:
@@ -484,8 +572,9 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
                                                         operating_point(config, model, x))
                   for x in shown}, folder,
                  f"onset: sampled open loop L = C P at q1 ({config.controller}, "
-                 f"K = {config.stiffness_nm_rad:g} N m/rad)")
+                 f"K = {loop_gains(config, model)['stiffness_nm_rad']:.4g} N m/rad)")
     _log_recording(config, model, trace, above, folder / "recording.rrd", spawn=spawn)
+    controller = controller_summary(config, model, points + [below, above])
     onset_sim, onset_theory = sim["onset"], theory["onset"]
     both = onset_sim is not None and onset_theory is not None
     reasons = [r for r in (theory["reason"], sim["reason"]) if r]
@@ -496,6 +585,7 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
         "onset_difference": onset_sim - onset_theory if both else None,
         "reason": "; ".join(reasons) or None,
         "controller": config.controller,
+        "controller_run": controller,
         "limb": config.limb,
         "points": points,
         "theory": theory,
@@ -507,6 +597,41 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
                       "total": time.perf_counter() - start},
         "wall_time_s": time.perf_counter() - start,
     }
+
+
+#: length of each of the two timing runs of a user's controller (:func:`controller_summary`)
+TIMING_DURATION_S = 1.0
+
+
+def controller_summary(config: OnsetConfig, model: mujoco.MjModel, runs: list[dict]) -> dict:
+    """Which controller ran and how fast: its name, arguments, route, the ``K`` and ``B`` the
+    theory used (:func:`loop_gains`) and the real-time factor (simulated over wall-clock
+    time) of ``runs`` (median; the sweep's ran in parallel workers). For a user's controller
+    also one run of it and one of the compiled built-in spring (same ``K`` and ``B`` keys of
+    the config) of :data:`TIMING_DURATION_S` each, back to back in this process from the same
+    operating point (co-contraction 0): the two real-time factors side by side."""
+    gains = loop_gains(config, model)
+    factors = [r["real_time_factor"] for r in runs if math.isfinite(r["real_time_factor"])]
+    out = {"name": config.controller, "user": config.user_controller,
+           "arguments": config.controller_arguments() if config.user_controller else {},
+           "route": runs[0]["route"], **gains,
+           "real_time_factor_median": statistics.median(factors) if factors else None}
+    if gains.get("stateful"):
+        out["note"] = ("the law's state changed under the linearisation's probe: the linear "
+                       "theory closes the loop with its instantaneous response from its "
+                       "initial state only, not with its state's dynamics")
+    if config.user_controller:
+        duration = min(TIMING_DURATION_S, config.duration_s)
+        point = operating_point(config, model, 0.0)
+        builtin = replace(config, controller="spring", controller_params=(),
+                          controller_stiffness_key=None)
+        mine = simulate_level(config, model, 0.0, point, duration_s=duration)
+        spring = simulate_level(builtin, model, 0.0, point, duration_s=duration)
+        out["timing"] = {"duration_s": duration, "level": 0.0, "route": mine["route"],
+                         "real_time_factor": mine["real_time_factor"],
+                         "builtin_spring_real_time_factor": spring["real_time_factor"],
+                         "builtin_spring_route": spring["route"]}
+    return out
 
 
 def headline(summary: dict) -> list[Row]:
@@ -524,6 +649,18 @@ def headline(summary: dict) -> list[Row]:
     ]
     if summary.get("reason"):
         rows.append(("no onset", summary["reason"], ""))
+    run = summary.get("controller_run")
+    if run and run["user"]:
+        rows += [("controller route", run["route"], ""),
+                 ("theory's K, B (linearised law)",
+                  f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
+                  "N m/rad, N m s/rad")]
+        if run.get("stateful"):
+            rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
+        timing = run["timing"]
+        rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
+                 ("real-time factor, built-in spring (compiled)",
+                  timing["builtin_spring_real_time_factor"], "x")]
     return rows
 
 
@@ -592,8 +729,10 @@ def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dic
         ax2.legend(fontsize=8)
     pad = ("weld" if config.pad_stiffness_n_m is None
            else f"pad {config.pad_stiffness_n_m:g} N/m, {config.pad_damping_ns_m:g} N s/m")
-    fig.suptitle(f"{config.limb}, {pad}: {config.controller} K={config.stiffness_nm_rad:g} "
-                 f"N m/rad, B={config.damping_nms_rad:g}, T={config.period_s * 1e3:g} ms, "
+    gains = loop_gains(config, config.model()) if config.user_controller else {
+        "stiffness_nm_rad": config.stiffness_nm_rad, "damping_nms_rad": config.damping_nms_rad}
+    fig.suptitle(f"{config.limb}, {pad}: {config.controller} K={gains['stiffness_nm_rad']:.4g} "
+                 f"N m/rad, B={gains['damping_nms_rad']:.4g}, T={config.period_s * 1e3:g} ms, "
                  f"d={config.delay_samples}", fontsize=10)
     return save_figure(fig, path)
 

@@ -252,14 +252,17 @@ def _falling(integrator: str, timestep: float):
 def servo_cases(draw):
     """A law and servo drawn so that every mechanism acts: the slider falls (gravity along +x)
     from a few counts outside onto the law's point at a quantised position, so the encoder
-    reads the wall's surface exactly (``p == 0``) with a non-zero velocity estimate."""
+    reads the wall's surface exactly (``p == 0``) with a non-zero velocity estimate. The
+    encoder is zeroed at ``q_z`` (0 or not): the law's point is in the encoder's frame, at
+    ``q = point + q_z`` in the model's."""
     law = draw(st.sampled_from(sorted(_LAWS)))
     resolution = draw(st.sampled_from([0.0, 2.0**-12, 2.0**-10, 1e-4]))
     counts = draw(st.integers(-40, 40))
     point = counts * resolution if resolution > 0 else draw(st.floats(-0.01, 0.01))
     servo = {"delay_samples": draw(st.integers(0, 3)), "encoder_resolution": resolution,
              "period_s": draw(st.sampled_from([1e-3, 2e-3])),
-             "velocity_cutoff_hz": draw(st.sampled_from([None, 40.0, 150.0]))}
+             "velocity_cutoff_hz": draw(st.sampled_from([None, 40.0, 150.0])),
+             "encoder_offset": draw(st.sampled_from([0.0, 0.3, -1.234567, 7e-3]))}
     if draw(st.booleans()):
         lower = -draw(st.floats(0.2, 3.0))
         servo["force_limits"] = (lower, draw(st.floats(0.0, 2.0)))
@@ -278,7 +281,7 @@ def test_laws_bit_identical_over_random_parameters(case):
     model = _falling(integrator, timestep)
 
     def start(data):
-        data.qpos[0] = point - gap + 1e-9
+        data.qpos[0] = point + servo["encoder_offset"] - gap + 1e-9
 
     python, fast = _pair(model, lambda: _LAWS[law](k, b, point), start, duration=0.3, **servo)
     _assert_same(python, fast)
@@ -295,6 +298,8 @@ def test_laws_bit_identical_over_random_parameters(case):
         event("saturated")
     if servo["velocity_cutoff_hz"]:
         event("low-passed")
+    if servo["encoder_offset"]:
+        event("encoder zeroed off the model's zero")
     event(f"law {law}")
 
 
