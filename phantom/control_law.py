@@ -47,8 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from phantom.laws import jitable
 
-__all__ = ["ControlLaw", "load_controller", "compilable", "law_stamp", "Linearisation",
-           "linearise_controller"]
+__all__ = ["ControlLaw", "load_controller", "accepts_keyword", "compilable", "law_stamp",
+           "Linearisation", "linearise_controller"]
 
 
 class ControlLaw:
@@ -145,6 +145,28 @@ def load_controller(spec: str, **kwargs):
         exist, keyword arguments the constructor does not take, or an object that is not a
         controller.
     """
+    target = _resolve(spec)
+    try:
+        inspect.signature(target).bind(**kwargs)
+    except TypeError as error:
+        raise ValueError(f"controller {spec!r}: {error} (given: "
+                         f"{', '.join(sorted(kwargs)) or 'no parameters'})") from None
+    except ValueError:  # no signature to check (a builtin); the call below will tell
+        pass
+    try:
+        controller = target(**kwargs)
+    except Exception as error:  # the constructor refused its arguments
+        raise ValueError(f"controller {spec!r}: {spec.partition(':')[2]}"
+                         f"({_shown_kwargs(kwargs)}) failed: "
+                         f"{type(error).__name__}: {_first_line(error)}") from None
+    if not (callable(controller) and callable(getattr(controller, "reset", None))):
+        raise ValueError(f"controller {spec!r}: {type(controller).__name__} has no reset() "
+                         f"and __call__(t, position, velocity)")
+    return controller
+
+
+def _resolve(spec: str):
+    """The class or factory ``spec`` names (:func:`load_controller`'s look-up)."""
     module_name, sep, attribute = spec.partition(":")
     if not (sep and module_name and attribute):
         raise ValueError(f"controller {spec!r}: expected 'package.module:Name'")
@@ -171,22 +193,20 @@ def load_controller(spec: str, **kwargs):
         target = getattr(target, part)
     if not callable(target):
         raise ValueError(f"controller {spec!r}: {attribute!r} is not a class or function")
+    return target
+
+
+def accepts_keyword(spec: str, name: str) -> bool:
+    """Whether the constructor ``spec`` names takes the keyword argument ``name`` (by name, or
+    through ``**kwargs``); ``ValueError`` as :func:`load_controller` if ``spec`` does not
+    resolve."""
+    target = _resolve(spec)
     try:
-        inspect.signature(target).bind(**kwargs)
-    except TypeError as error:
-        raise ValueError(f"controller {spec!r}: {error} (given: "
-                         f"{', '.join(sorted(kwargs)) or 'no parameters'})") from None
-    except ValueError:  # no signature to check (a builtin); the call below will tell
-        pass
-    try:
-        controller = target(**kwargs)
-    except Exception as error:  # the constructor refused its arguments
-        raise ValueError(f"controller {spec!r}: {attribute}({_shown_kwargs(kwargs)}) failed: "
-                         f"{type(error).__name__}: {_first_line(error)}") from None
-    if not (callable(controller) and callable(getattr(controller, "reset", None))):
-        raise ValueError(f"controller {spec!r}: {type(controller).__name__} has no reset() "
-                         f"and __call__(t, position, velocity)")
-    return controller
+        parameters = inspect.signature(target).parameters.values()
+    except (TypeError, ValueError):
+        return True  # no signature to read: the constructor will tell
+    return any(p.kind is p.VAR_KEYWORD or (p.name == name and p.kind in (
+        p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)) for p in parameters)
 
 
 def _first_line(error: BaseException) -> str:

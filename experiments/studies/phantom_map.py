@@ -11,7 +11,11 @@ predicted
     the spectral radius of the linearised sampled loop at the same operating point
     (:func:`experiments.studies.onset.spectral_radius`; unstable above 1), and the *critical
     stiffness* there: the smallest controller stiffness ``K`` at which that radius reaches 1
-    (:func:`critical_stiffness`, a scan over ``K`` then bisection).
+    (:func:`critical_stiffness`, a scan over ``K`` then bisection). With a user's controller
+    ``K`` is the value of its constructor keyword ``controller_stiffness_key`` (in the
+    controller's own units) and the radius is that of its law linearised at each ``K``
+    (:func:`experiments.studies.onset.loop_gains`); without that keyword there is no ``K`` to
+    scan and the critical stiffness is NaN.
 
 Settling a level (:func:`experiments.studies.onset.operating_point`) is the costly part of the
 theory, and it does not depend on the controller: :func:`operating_point_job` settles each
@@ -111,7 +115,12 @@ def point_job(job) -> tuple[dict, None]:
     run = simulate_level(config, model, point.level, point)
     run.pop("record")
     rho, freq = loop_spectral_radius(config, model, point)
-    crit = critical_stiffness(config, model, point)
+    if config.user_controller and config.controller_stiffness_key is None:
+        # no stiffness to scan: the user's controller is fixed by its own arguments
+        crit = {"stiffness_nm_rad": math.nan, "frequency_hz": math.nan, "crossings": [],
+                "unstable_at_scan_start": False}
+    else:
+        crit = critical_stiffness(config, model, point)
     k, k_crit = config.stiffness_nm_rad, crit["stiffness_nm_rad"]
     if math.isfinite(k_crit):
         margin = k / k_crit
@@ -139,4 +148,5 @@ def point_job(job) -> tuple[dict, None]:
             "stiffness_over_nearest_crossing": (k / nearest if math.isfinite(nearest)
                                                 else margin),
             "settle_status": point.info.get("status"),
-            "wall_time_s": run["wall_time_s"]}, None
+            "wall_time_s": run["wall_time_s"], "real_time_factor": run["real_time_factor"],
+            "route": run["route"]}, None

@@ -29,6 +29,16 @@ closed loop and compares its verdict with the linear theory at the same point. T
     The wall (``controller=wall``) has its surface at the operating point and is engaged half
     of each cycle, which the theory does not describe: its map is the simulation's alone.
 
+    A controller of your own (``controller=package.module:Name``, its arguments from
+    ``controller.KEY``) runs as in the onset experiment (:mod:`experiments.studies.onset`: the
+    encoder zeroed at the operating point, the law's force the motor's command in N m, the
+    theory closed with its slopes at ``x = 0, v = 0``). With ``stiffness_nm_rad`` on an axis,
+    its values go to the constructor keyword ``controller_stiffness_key`` (default
+    ``stiffness``), in the controller's own units, refused in one line if the constructor does
+    not take it (or if ``controller.<that key>`` is set too); the theory's boundary is then
+    the critical value of that keyword. The summary's ``controller_run`` names the controller,
+    its route and the real-time factors (its own and the compiled built-in spring's).
+
 ``1dof``
     The 1-DOF virtual-wall model (:class:`experiments.studies.virtual_wall.VirtualWallConfig`), by
     default the limb's stiffness (log) against the wall's stiffness (log) behind the compliant
@@ -74,7 +84,9 @@ from experiments.analysis.sampled_theory import critical_stiffness, spectral_rad
 from experiments.framework.config import (
     Size,
     config_to_dict,
+    controller_params_field,
     field_kind,
+    is_controller_spec,
     param,
     run_sizes,
     validate_value,
@@ -148,9 +160,10 @@ PHANTOM_MAP_PARAMS = tuple(_PHANTOM_AXES)
 the onset experiment's scene and controller."""
 
 #: parameters of the PHANToM scene that the 1-DOF scene does not have, named as in OnsetConfig
-_PHANTOM_ONLY = ("limb", "controller", PHANTOM_K, "damping_nms_rad", "pad_mass_kg",
-                 "device_friction_nm", "initial_offset_rad", "min_amplitude_rad",
-                 "cocontraction", "operating_point_settle_s")
+_PHANTOM_ONLY = ("limb", "controller", "controller_params", PHANTOM_K, "damping_nms_rad",
+                 "pad_mass_kg", "device_friction_nm", "initial_offset_rad",
+                 "min_amplitude_rad", "cocontraction", "operating_point_settle_s",
+                 "controller_stiffness_key")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
            "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
@@ -197,7 +210,7 @@ def _from_onset(name: str, help: str | None = None):
     m = _ONSET_FIELDS[name].metadata
     return param(_ONSET_FIELDS[name].default, (help or m["help"]) + " (scene=phantom)",
                  unit=m["unit"], choices=m["choices"], ge=m["ge"], gt=m["gt"], le=m["le"],
-                 lt=m["lt"])
+                 lt=m["lt"], spec=m.get("spec", False))
 
 
 @dataclass(frozen=True)
@@ -253,7 +266,15 @@ class StabilityMapConfig(VirtualWallConfig):
 
     limb: str = _from_onset("limb")
     controller: str = _from_onset("controller", "controller on q1: the virtual spring (default, "
-                                  "the loop the theory describes) or the unilateral wall")
+                                  "the loop the theory describes) or the unilateral wall; or "
+                                  "package.module:Name, your own (a ControlLaw or any object "
+                                  "with reset() and __call__(t, x, v); its constructor's "
+                                  "keyword arguments from controller.KEY=VALUE or a "
+                                  "[controller] table; docs/extending.md)")
+    controller_params: tuple = controller_params_field()
+    controller_stiffness_key: str = param(
+        "stiffness", "constructor keyword of a package.module:Name controller that the "
+        "stiffness_nm_rad axis sets (in the controller's own units; scene=phantom)")
     stiffness_nm_rad: float = _from_onset(PHANTOM_K)
     damping_nms_rad: float = _from_onset("damping_nms_rad")
     pad_mass_kg: float = _from_onset("pad_mass_kg")
@@ -307,6 +328,10 @@ class StabilityMapConfig(VirtualWallConfig):
             for name in _SHARED:
                 if name != "workers":
                     validate_value(_ONSET_FIELDS[name], getattr(cfg, name), getattr(cfg, name))
+            key = cfg.stiffness_key()
+            if key is not None and key in dict(cfg.controller_params):
+                raise ValueError(f"controller.{key}={dict(cfg.controller_params)[key]!r}: the "
+                                 f"map's {PHANTOM_K} axis sets {key}; leave it out")
             cfg.onset_config()
         for axis in ("x", "y"):
             axis_values(cfg, axis)
@@ -370,9 +395,37 @@ class StabilityMapConfig(VirtualWallConfig):
         kw = {name: getattr(cfg, name) for name in _SHARED}
         kw.update({name: getattr(cfg, name) for name in _PHANTOM_ONLY
                    if name in _ONSET_FIELDS})
-        kw.update(settle_s=cfg.operating_point_settle_s, verdict_settle_s=cfg.settle_s)
+        kw.update(settle_s=cfg.operating_point_settle_s, verdict_settle_s=cfg.settle_s,
+                  controller_stiffness_key=cfg.stiffness_key())
         kw.update(changes)
         return OnsetConfig(**kw)
+
+    def stiffness_key(self) -> str | None:
+        """The user's constructor keyword the stiffness axis sets (None: a built-in
+        controller, or no stiffness axis)."""
+        cfg = self.resolved()
+        if cfg.scene != "phantom" or not is_controller_spec(cfg.controller):
+            return None
+        return cfg.controller_stiffness_key if PHANTOM_K in cfg.axis_names() else None
+
+    def controller_arguments(self) -> list[dict]:
+        """The keyword arguments a user's controller is built with at each point of the map
+        (every value of the stiffness axis), for :func:`experiments.framework.config.
+        check_controller`; refuses a constructor that does not take the stiffness keyword."""
+        from phantom.control_law import accepts_keyword
+
+        cfg = self.resolved()
+        key = cfg.stiffness_key()
+        if key is None:
+            return [dict(cfg.controller_params)]
+        if not accepts_keyword(cfg.controller, key):
+            raise ValueError(f"controller_stiffness_key={key}: {cfg.controller} takes no "
+                             f"keyword argument {key!r}, which the map's {PHANTOM_K} axis "
+                             f"sets; name the one it takes (--set controller_stiffness_key="
+                             f"NAME)")
+        axis = "x" if cfg.axis_names()[0] == PHANTOM_K else "y"
+        return [cfg.onset_config(stiffness_nm_rad=v).controller_arguments()
+                for v in axis_values(cfg, axis)]
 
 
 _PHANTOM_FIELDS = {name: _ONSET_FIELDS.get(name) for name in PHANTOM_MAP_PARAMS}
@@ -740,14 +793,40 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
     if scenes is not None:
         summary["operating_points"] = len(scenes)
         summary["operating_points_wall_time_s"] = t_scenes
+        summary["controller_run"] = _controller_run(config, points)
     summary["points_wall_time_s"] = t_points
     summary["wall_time_s"] = time.perf_counter() - start
     return summary
 
 
+def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
+    """Which controller the map ran, its route and real-time factors
+    (:func:`experiments.studies.onset.controller_summary` at the first stiffness of the map,
+    co-contraction 0 for a user's controller's timing runs), and the stiffness keyword."""
+    from experiments.studies.onset import controller_summary
+
+    onset = config.onset_config()
+    if config.stiffness_key() is not None:
+        axis = "x" if config.axis_names()[0] == PHANTOM_K else "y"
+        onset = config.onset_config(stiffness_nm_rad=axis_values(config, axis)[0])
+    out = controller_summary(onset, onset.model(), points)
+    out["stiffness_key"] = config.stiffness_key()
+    return out
+
+
 def headline(summary: dict) -> list[Row]:
     """The grid, the verdict counts and the agreement with the theory."""
     a, c = summary["agreement"], summary["counts"]
+    run = summary.get("controller_run")
+    if run and run["user"]:
+        timing = run["timing"]
+        extra: list[Row] = [
+            ("controller, route", f"{run['name']}, {run['route']}", ""),
+            ("real-time factor, this controller", timing["real_time_factor"], "x"),
+            ("real-time factor, built-in spring (compiled)",
+             timing["builtin_spring_real_time_factor"], "x")]
+    else:
+        extra = []
     return [
         ("scene", summary["scene"], ""),
         ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
@@ -758,6 +837,7 @@ def headline(summary: dict) -> list[Row]:
         ("disagree", a["disagree"], "points"),
         (f"disagree beyond {a['boundary_margin']:g} of the boundary",
          a["disagree_away_from_boundary"], "points"),
+        *extra,
     ]
 
 
@@ -909,7 +989,10 @@ _PHANTOM_LABELS = {
 }
 
 
-def _phantom_label(name: str) -> str:
+def _phantom_label(name: str, config: StabilityMapConfig) -> str:
+    key = config.stiffness_key()
+    if name == PHANTOM_K and key is not None:
+        return f"controller.{key} of {config.controller} [its own units]"
     unit = _PHANTOM_FIELDS[name].metadata.get("unit", "")
     text = _PHANTOM_LABELS.get(name, name.replace("_", " "))
     return f"{text} [{unit}]" if unit else f"{text} [-]"
@@ -920,8 +1003,10 @@ def _phantom_fixed_text(config: StabilityMapConfig) -> str:
     pad = f"pad {c.pad_stiffness_n_m:g} N/m, {c.pad_damping_ns_m:g} N s/m, {c.pad_mass_kg:g} kg"
     items = [("limb", f"limb {c.limb}"), ("pad_stiffness_n_m", pad),
              ("cocontraction", f"co-contraction {c.cocontraction:g}"),
-             (PHANTOM_K, f"K={c.stiffness_nm_rad:g} N m/rad"),
-             ("damping_nms_rad", f"B={c.damping_nms_rad:g} N m s/rad"),
+             *([("controller_params", ", ".join(f"{k}={v}" for k, v in c.controller_params)
+                 or "no arguments")] if is_controller_spec(c.controller) else [
+                 (PHANTOM_K, f"K={c.stiffness_nm_rad:g} N m/rad"),
+                 ("damping_nms_rad", f"B={c.damping_nms_rad:g} N m s/rad")]),
              ("period_s", f"T={c.period_s * 1e3:g} ms"), ("delay_samples", f"d={c.delay_samples}"),
              ("device_friction_nm", f"friction {c.device_friction_nm:g} N m"),
              ("initial_offset_rad", f"start {c.initial_offset_rad * 1e3:g} mrad off"),
@@ -1001,7 +1086,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
         handles.append(Line2D([], [], color="k", lw=2.0, label="theory: stability boundary "
                               "(spectral radius of the sampled loop = 1)"))
         onset_k = _ONSET_FIELDS[PHANTOM_K].default
-        if yp == PHANTOM_K and min(ys) <= onset_k <= max(ys):
+        if yp == PHANTOM_K and min(ys) <= onset_k <= max(ys) and not config.stiffness_key():
             ax.axhline(onset_k, color="k", ls=":", lw=1.2)
             handles.append(Line2D([], [], color="k", ls=":", lw=1.2,
                                   label=f"K = {onset_k:g} N m/rad of `testbed run onset`"))
@@ -1010,7 +1095,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
                    linewidths=2.0)
         handles.append(Line2D([], [], color="k", lw=2.0, label="theory: spectral radius = 1"))
     _finish_axes(ax, handles, summary, config.boundary_margin, (ex, ey),
-                 (_phantom_label(xp), _phantom_label(yp)), "a critical K")
+                 (_phantom_label(xp, config), _phantom_label(yp, config)), "a critical K")
     fixed = "\n".join(textwrap.wrap("fixed: " + _phantom_fixed_text(config), 105))
     ax.set_title(f"PHANToM holding a splinted {config.limb}, virtual {config.controller} on "
                  f"q1: MuJoCo ({config.duration_s:g} s runs) vs the linearised sampled loop\n"
