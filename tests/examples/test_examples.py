@@ -49,3 +49,26 @@ def test_trace_to_pandas(tmp_path):
     assert slopes[0] < slopes[1] < slopes[2], out
     header = csv.read_text().splitlines()[0]
     assert header.startswith("time_s,applied_torque[N m],angle[rad]")
+
+
+def test_own_controller_through_the_cli(tmp_path):
+    """The README's command: the example's PD, found in the working folder, runs through
+    ``testbed run onset`` on the compiled route; the summary names it and its arguments, the
+    theory's K is 13.3 k, and config.toml holds its [controller] table."""
+    import json
+
+    out = tmp_path / "run"
+    done = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "run", "onset", "--quiet",
+         "--set", "controller=own_controller:FilteredPD", "--set", "controller.stiffness=1.25",
+         "--set", "controller.cutoff_hz=300", "--set", "points=2", "--set", "tolerance=0.4",
+         "--set", "duration_s=1.0", "--set", "verdict_settle_s=0.3", "--set", "settle_s=0.2",
+         "--out", str(out)], capture_output=True, text=True, timeout=900, cwd=EXAMPLES)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "real-time factor, built-in spring (compiled)" in done.stdout
+    run = json.loads((out / "summary.json").read_text())["controller_run"]
+    assert (run["name"], run["route"], run["stateful"]) == ("own_controller:FilteredPD",
+                                                            "compiled", True)
+    assert run["arguments"] == {"stiffness": 1.25, "cutoff_hz": 300}
+    assert abs(run["stiffness_nm_rad"] - 13.3 * 1.25) < 1e-6
+    assert "[controller]" in (out / "config.toml").read_text()

@@ -10,7 +10,7 @@ import pytest
 
 from phantom.compiled_servo import CompiledServo, make_servo
 from phantom.control_law import ControlLaw, load_controller
-from phantom.controllers import PassivityController, VirtualWall
+from phantom.controllers import PassivityController, VirtualSpringDamper, VirtualWall
 from phantom.servo import ServoLoop
 from tests.phantom.test_compiled_servo import _assert_same, _falling, _pair
 
@@ -123,3 +123,98 @@ def test_another_laws_callback_installed_is_refused():
             servo.run(mujoco.MjData(model), 0.01)
     finally:
         mujoco.set_mjcb_control(None)
+
+
+# --- the encoder's zero ----------------------------------------------------------------------
+
+
+def test_encoder_zero_is_subtracted_before_the_count():
+    """``x_k = floor((q_k - q_z) / D) D``, by hand: zeroed at 0.25 with D = 0.01, the joint
+    at 0.2649 reads 0.01 (one whole count above the zero), at 0.2449 it reads -0.01."""
+    from phantom.servo import DiscreteServo
+
+    servo = DiscreteServo(lambda t, x, v: -x, encoder_resolution=0.01, encoder_offset=0.25)
+    servo.reset()
+    readings = []
+    for k, q in enumerate([0.25, 0.2649, 0.2449]):
+        servo.tick(k * 1e-3, [q])
+        readings.append(float(servo.position[0]))
+    np.testing.assert_allclose(readings, [0.0, 0.01, -0.01], rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match="encoder_offset=nan"):
+        DiscreteServo(lambda t, x, v: -x, encoder_offset=float("nan"))
+
+
+def test_zeroed_encoder_renders_the_anchored_spring():
+    """A spring at 0 on an encoder zeroed at x0 is the built-in spring anchored at x0 on the
+    model's zero: the same motion to rounding (the two differ only in where q - x0 is taken),
+    on both routes."""
+    model = _falling("RK4", 5e-4)
+    x0 = 0.0123
+    records = {}
+    for route in ("python", "compiled"):
+        for name, controller, zero in (
+                ("anchored", VirtualSpringDamper(600.0, 0.5, anchor=x0), 0.0),
+                ("zeroed", VirtualSpringDamper(600.0, 0.5), x0)):
+            data = mujoco.MjData(model)
+            data.qpos[0] = x0 - 0.004
+            loop = (ServoLoop(model, controller, joints=["x"], actuators=["m"],
+                              encoder_offset=zero, delay_samples=1) if route == "python" else
+                    CompiledServo(model, controller, joint="x", actuator="m",
+                                  encoder_offset=zero, delay_samples=1))
+            records[route, name] = loop.run(data, 0.3)
+    for route in ("python", "compiled"):
+        a, z = records[route, "anchored"], records[route, "zeroed"]
+        np.testing.assert_allclose(z.measured, a.measured - x0, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(z.position, a.position, rtol=0, atol=1e-12)
+        assert np.ptp(a.position) > 1e-3
+    _assert_same(records["python", "zeroed"], records["compiled", "zeroed"])
+
+
+# --- the linearisation the theory closes the loop with -----------------------------------------
+
+
+def test_linearised_pd_is_its_analytic_stiffness_and_damping():
+    """``F = -(k x + b v)`` (the example's PD, compiled or Python) gives ``dF/dx = -k`` and
+    ``dF/dv = -b`` to rounding, with no state; a cubic term ``-c x^3`` adds the central
+    difference's own error, exactly ``-c h^2`` at the probe ``h = 1e-6``."""
+    from examples.own_controller import FilteredPD, PythonPD
+    from phantom.control_law import linearise_controller
+
+    cubic = 5e4
+    for controller, k in ((FilteredPD(1.3, 0.021), 1.3), (PythonPD(1.3, 0.021), 1.3),
+                          (load_controller(f"{_USER}:SaturatingPid", kp=1.3, kd=0.021,
+                                           kc=cubic), 1.3 + cubic * 1e-12)):
+        lin = linearise_controller(controller)
+        np.testing.assert_allclose([lin.dforce_dx, lin.dforce_dv], [-k, -0.021], rtol=1e-9)
+        assert lin.force == 0.0
+    assert not linearise_controller(FilteredPD(1.3, 0.021)).stateful
+    assert not linearise_controller(PythonPD(1.3, 0.021)).stateful
+    # the PID's integrator is state: flagged, and its instantaneous slopes are still k and b
+    assert linearise_controller(load_controller(f"{_USER}:SaturatingPid", kp=1.3,
+                                                ki=5.0)).stateful
+
+
+def test_linearised_filter_is_its_first_tick():
+    """With the velocity low-passed, ``v_f = (1 - a) v`` on the first tick from rest: the
+    instantaneous damping is ``(1 - a) b``, ``a = exp(-2 pi f_c T)``, and the law is stateful;
+    a Python controller with a filter is found stateful by its second call."""
+    from examples.own_controller import FilteredPD
+    from phantom.control_law import linearise_controller
+
+    a = np.exp(-2 * np.pi * 200.0 * 1e-3)
+    lin = linearise_controller(FilteredPD(1.3, 0.021, cutoff_hz=200.0))
+    assert lin.stateful
+    np.testing.assert_allclose(lin.dforce_dv, -(1 - a) * 0.021, rtol=1e-8)
+
+    class PythonFiltered:
+        def reset(self):
+            self.vf = 0.0
+
+        def __call__(self, t, x, v):
+            self.vf = a * self.vf + (1 - a) * float(v[0])
+            return -2.0 * x - 0.5 * self.vf
+
+    lin = linearise_controller(PythonFiltered())
+    assert lin.stateful
+    np.testing.assert_allclose([lin.dforce_dx, lin.dforce_dv], [-2.0, -(1 - a) * 0.5],
+                               rtol=1e-8)

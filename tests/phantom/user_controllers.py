@@ -8,7 +8,7 @@ from fractions import Fraction
 
 from phantom.control_law import ControlLaw
 
-__all__ = ["SaturatingPid", "NotCompilable", "NotAController", "PythonSpring"]
+__all__ = ["SaturatingPid", "NotCompilable", "NotAController", "PythonSpring", "Anything"]
 
 
 def saturating_pid_law(t, x, v, state, params):
@@ -58,3 +58,11 @@ class PythonSpring:
 
     def __call__(self, t, x, v):
         return -self.k * x
+
+
+class Anything(PythonSpring):
+    """A Python spring whose constructor takes any keyword arguments (kept as given)."""
+
+    def __init__(self, k: float = 1.0, **options):
+        super().__init__(k)
+        self.options = options

@@ -182,3 +182,58 @@ def test_open_loop_closes_into_the_sampled_loop_and_figures_are_written(default_
         rho, _ = spectral_radius(config, model, point)
         assert np.max(np.abs(poles)) == pytest.approx(rho, abs=1e-7)
     assert (folder / "bode.png").is_file() and (folder / "nyquist.png").is_file()
+
+
+# --- a user's controller --------------------------------------------------------------------
+
+_QUICK = dict(points=3, duration_s=2.0, verdict_settle_s=0.6, settle_s=0.3)
+
+
+def test_user_law_equal_to_the_builtin_spring_reproduces_its_points():
+    """The example's PD (no filter, no damping) with k = K / gear on the encoder zeroed at the
+    operating point is the built-in spring anchored there: at co-contraction 0, 0.5 and 1 (two
+    stable, one oscillating, the onset lying near 0.58) the theory's spectral radius is the
+    same to rounding and so is the simulated verdict, on the compiled route."""
+    from experiments.studies.onset import _point_job, loop_gains
+    from phantom import coupling
+
+    builtin = OnsetConfig(**_QUICK)
+    gear = coupling.CoupledLayout.from_model(builtin.model()).yaw_gear
+    user = dataclasses.replace(builtin, controller="examples.own_controller:FilteredPD",
+                               controller_params=(("stiffness", builtin.stiffness_nm_rad
+                                                   / gear),))
+    gains = loop_gains(user, user.model())
+    assert gains["linearised"] and not gains["stateful"]
+    np.testing.assert_allclose(gains["stiffness_nm_rad"], builtin.stiffness_nm_rad, rtol=1e-12)
+    assert abs(gains["damping_nms_rad"]) < 1e-12
+    verdicts = []
+    for level in (0.0, 0.5, 1.0):
+        (a, _), (b, _) = _point_job((builtin, level)), _point_job((user, level))
+        np.testing.assert_allclose(b["spectral_radius"], a["spectral_radius"], rtol=1e-12)
+        assert (a["status"], a["unstable"]) == (b["status"], b["unstable"])
+        assert b["route"] == a["route"] == "compiled"
+        np.testing.assert_allclose(b["amplitude_end_rad"], a["amplitude_end_rad"], rtol=1e-6)
+        verdicts.append(a["unstable"])
+    assert verdicts == [False, False, True]
+
+
+def test_python_controller_reports_both_real_time_factors():
+    """A plain Python controller runs through ServoLoop; the summary gives its real-time
+    factor and the compiled built-in spring's, measured back to back on the same scene."""
+    from experiments.studies.onset import TIMING_DURATION_S, controller_summary, simulate_level
+
+    config = OnsetConfig(**{**_QUICK, "duration_s": 0.4, "verdict_settle_s": 0.1},
+                         controller="examples.own_controller:PythonPD",
+                         controller_params=(("stiffness", 1.0), ("damping", 0.01)))
+    model = config.model()
+    run = simulate_level(config, model, 0.0)
+    assert run["route"] == "python" and run["real_time_factor"] > 0
+    summary = controller_summary(config, model, [run])
+    timing = summary["timing"]
+    assert (summary["route"], timing["route"], timing["builtin_spring_route"]) == (
+        "python", "python", "compiled")
+    assert timing["duration_s"] == min(TIMING_DURATION_S, config.duration_s)
+    assert timing["real_time_factor"] > 0 and timing["builtin_spring_real_time_factor"] > 0
+    np.testing.assert_allclose([summary["stiffness_nm_rad"], summary["damping_nms_rad"]],
+                               [13.3, 0.133], rtol=1e-9)
+    assert summary["arguments"] == {"stiffness": 1.0, "damping": 0.01}
