@@ -3,7 +3,8 @@
 The table below names each experiment's config class, run function and headline function by
 dotted path (``module:attribute``); nothing is imported until an attribute is asked for, so
 ``testbed list`` and ``testbed --help`` load none of the simulation's heavy modules (MuJoCo,
-numba, scipy, python-control, matplotlib, Rerun).
+numba, scipy, python-control, matplotlib, Rerun). The configs live in the light
+:mod:`experiments.configs`, so ``testbed run NAME --help`` loads none of them either.
 """
 
 from __future__ import annotations
@@ -28,8 +29,13 @@ class Experiment:
     including ``"status"``; ``headline(summary)`` gives the rows ``(quantity, value, unit)``
     printed after a run and by ``testbed show`` (:mod:`experiments.framework.headline`).
     ``sweeps``: its points run through :func:`experiments.framework.sweep.run_jobs`, so
-    ``--executor`` applies. ``config``, ``runner`` and ``headliner`` are ``module:attribute``
-    paths, imported when first used.
+    ``--executor`` applies. ``resumable``: its run function takes ``checkpoint_dir`` (the store
+    :func:`experiments.framework.sweep.checkpoint_folder` names beside the run folder) and keeps
+    finished points there, so an interrupted run resumes where it stopped
+    (:func:`experiments.framework.sweep.checkpoint_store` builds the store); the declaration is
+    held to the run function's signature by ``tests/experiments/test_registry.py``.
+    ``config``, ``runner`` and ``headliner`` are ``module:attribute`` paths, imported when first
+    used.
     """
 
     name: str
@@ -38,6 +44,7 @@ class Experiment:
     runner: str
     headliner: str
     sweeps: bool = False
+    resumable: bool = False
 
     @property
     def config_cls(self) -> type:
@@ -61,10 +68,10 @@ class Experiment:
 
 
 def _study(name: str, description: str, module: str, config: str, run: str,
-           sweeps: bool = False) -> Experiment:
+           sweeps: bool = False, resumable: bool = False) -> Experiment:
     path = f"experiments.studies.{module}"
-    return Experiment(name, description, f"{path}:{config}", f"{path}:{run}",
-                      f"{path}:headline", sweeps)
+    return Experiment(name, description, f"experiments.configs.{module}:{config}",
+                      f"{path}:{run}", f"{path}:headline", sweeps, resumable)
 
 
 _TABLE = [
@@ -76,28 +83,31 @@ _TABLE = [
            "elbow_cocontraction", "ElbowCocontractionConfig", "run_elbow_cocontraction"),
     _study("integrator-study",
            "elbow limit cycle: physics or integrator? methods x timesteps vs solve_ivp",
-           "integrator_study", "IntegratorStudyConfig", "run_integrator_study", sweeps=True),
+           "integrator_study", "IntegratorStudyConfig", "run_integrator_study",
+           sweeps=True, resumable=True),
     _study("limb-stiffness",
            "splinted wrist/finger/elbow: K and B against co-contraction per mechanism",
            "limb_stiffness", "LimbStiffnessConfig", "run_limb_stiffness"),
     _study("onset",
            "PHANToM on a splinted limb: co-contraction at which the servo loop oscillates, "
            "MuJoCo vs the linearised sampled-data theory", "onset", "OnsetConfig", "run_onset",
-           sweeps=True),
+           sweeps=True, resumable=True),
     _study("stability-map",
            "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
-           "stability_map", "StabilityMapConfig", "run_stability_map", sweeps=True),
+           "stability_map", "StabilityMapConfig", "run_stability_map",
+           sweeps=True, resumable=True),
     _study("seed-map",
            "the seed's elbow: where Fig 3's cycle, Fig 4's suppression, 'a small amount' of "
            "stiffening and a clean RK4 hold, over F_max x k x filter x step", "seed_map",
            "SeedMapConfig", "run_seed_map"),
     Experiment("sysid", "seed Fig 1: in-situ ARX poles vs the truth",
-               "experiments.studies.sysid.trials:SysidConfig",
+               "experiments.configs.sysid:SysidConfig",
                "experiments.studies.sysid.run:run_sysid",
                "experiments.studies.sysid.run:headline"),
     _study("virtual-wall",
            "sampled virtual wall: MuJoCo onset of the limit cycle vs exact theory",
-           "virtual_wall", "VirtualWallConfig", "run_virtual_wall", sweeps=True),
+           "virtual_wall", "VirtualWallConfig", "run_virtual_wall",
+           sweeps=True, resumable=True),
 ]
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in _TABLE}

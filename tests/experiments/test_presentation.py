@@ -17,7 +17,7 @@ from experiments.framework.headline import format_table, status_with
 from experiments.framework.trace import Trace
 from experiments.registry import EXPERIMENTS
 
-HEAVY = ("mujoco", "numba", "scipy", "control", "matplotlib", "rerun")
+HEAVY = ("mujoco", "numba", "scipy", "control", "matplotlib", "rerun", "numpy")
 
 _PROBE = """
 import sys
@@ -30,7 +30,9 @@ print("HEAVY:" + ",".join(m for m in {heavy!r} if m in sys.modules))
 """
 
 
-@pytest.mark.parametrize("argv", [["list"], ["--help"], ["--version"], ["run", "--help"]])
+@pytest.mark.parametrize("argv", [["list"], ["--help"], ["--version"], ["run", "--help"],
+                                  *(["run", name, "--help"] for name in EXPERIMENTS)],
+                         ids=" ".join)
 def test_start_up_commands_import_no_heavy_module(argv):
     code = _PROBE.format(argv=argv, heavy=HEAVY)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -77,7 +79,10 @@ def test_help_shows_only_used_keys_and_refuses_the_others(capsys):
     keys = used_keys(cls)
     assert "search_tolerance" not in keys and "device_mass" not in keys
     assert "device_mass_kg" in keys and "x_param" in keys
-    assert [k for k, _, _ in describe_config(cls)] == keys
+    shown = [k for k, _, _ in describe_config(cls)]
+    # each controller key is followed by its constructor arguments' row, controller.KEY
+    assert shown[shown.index("controller") + 1] == "controller.KEY"
+    assert [k for k in shown if k != "controller.KEY"] == keys
     with pytest.raises(ConfigError, match="search_tolerance=0.1: not used by this experiment"):
         build_config(cls, sets=["search_tolerance=0.1"])
     assert main(["run", "stability-map", "--help"]) == 0

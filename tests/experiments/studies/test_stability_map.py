@@ -182,8 +182,8 @@ def test_phantom_map_serial_equals_two_workers():
     for workers in (1, 2):
         config = build_config(StabilityMapConfig, sets=[*sets, f"workers={workers}"])
         _, _, points = map_points(config, progress=False)
-        for p in points:
-            p.pop("wall_time_s")
+        for p in points:  # timings differ from run to run; everything else may not
+            p.pop("wall_time_s"), p.pop("real_time_factor")
         runs.append(json.dumps(points, sort_keys=True))
     assert runs[0] == runs[1]
 
