@@ -8,7 +8,15 @@ from dataclasses import dataclass, fields
 
 from experiments.configs.onset import OnsetConfig
 from experiments.configs.virtual_wall import SHORT_NAMES, VirtualWallConfig, replace_unchecked
-from experiments.framework.config import Size, field_kind, param, run_sizes, validate_value
+from experiments.framework.config import (
+    Size,
+    controller_params_field,
+    field_kind,
+    is_controller_spec,
+    param,
+    run_sizes,
+    validate_value,
+)
 
 __all__ = ["SCENES", "WALL", "PHANTOM_K", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "MAP_FIELDS",
            "ONSET_FIELDS", "PHANTOM_FIELDS", "StabilityMapConfig", "axis_field", "axis_values",
@@ -68,9 +76,10 @@ PHANTOM_MAP_PARAMS = tuple(_PHANTOM_AXES)
 the onset experiment's scene and controller."""
 
 #: parameters of the PHANToM scene that the 1-DOF scene does not have, named as in OnsetConfig
-_PHANTOM_ONLY = ("limb", "controller", PHANTOM_K, "damping_nms_rad", "pad_mass_kg",
-                 "device_friction_nm", "initial_offset_rad", "min_amplitude_rad",
-                 "cocontraction", "operating_point_settle_s")
+_PHANTOM_ONLY = ("limb", "controller", "controller_params", PHANTOM_K, "damping_nms_rad",
+                 "pad_mass_kg", "device_friction_nm", "initial_offset_rad",
+                 "min_amplitude_rad", "cocontraction", "operating_point_settle_s",
+                 "controller_stiffness_key")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
            "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
@@ -108,7 +117,7 @@ def _from_onset(name: str, help: str | None = None):
     m = ONSET_FIELDS[name].metadata
     return param(ONSET_FIELDS[name].default, (help or m["help"]) + " (scene=phantom)",
                  unit=m["unit"], choices=m["choices"], ge=m["ge"], gt=m["gt"], le=m["le"],
-                 lt=m["lt"])
+                 lt=m["lt"], spec=m.get("spec", False))
 
 
 @dataclass(frozen=True)
@@ -164,7 +173,15 @@ class StabilityMapConfig(VirtualWallConfig):
 
     limb: str = _from_onset("limb")
     controller: str = _from_onset("controller", "controller on q1: the virtual spring (default, "
-                                  "the loop the theory describes) or the unilateral wall")
+                                  "the loop the theory describes) or the unilateral wall; or "
+                                  "package.module:Name, your own (a ControlLaw or any object "
+                                  "with reset() and __call__(t, x, v); its constructor's "
+                                  "keyword arguments from controller.KEY=VALUE or a "
+                                  "[controller] table; docs/extending.md)")
+    controller_params: tuple = controller_params_field()
+    controller_stiffness_key: str = param(
+        "stiffness", "constructor keyword of a package.module:Name controller that the "
+        "stiffness_nm_rad axis sets (in the controller's own units; scene=phantom)")
     stiffness_nm_rad: float = _from_onset(PHANTOM_K)
     damping_nms_rad: float = _from_onset("damping_nms_rad")
     pad_mass_kg: float = _from_onset("pad_mass_kg")
@@ -218,6 +235,10 @@ class StabilityMapConfig(VirtualWallConfig):
             for name in _SHARED:
                 if name != "workers":
                     validate_value(ONSET_FIELDS[name], getattr(cfg, name), getattr(cfg, name))
+            key = cfg.stiffness_key()
+            if key is not None and key in dict(cfg.controller_params):
+                raise ValueError(f"controller.{key}={dict(cfg.controller_params)[key]!r}: the "
+                                 f"map's {PHANTOM_K} axis sets {key}; leave it out")
             cfg.onset_config()
         for axis in ("x", "y"):
             axis_values(cfg, axis)
@@ -281,9 +302,38 @@ class StabilityMapConfig(VirtualWallConfig):
         kw = {name: getattr(cfg, name) for name in _SHARED}
         kw.update({name: getattr(cfg, name) for name in _PHANTOM_ONLY
                    if name in ONSET_FIELDS})
-        kw.update(settle_s=cfg.operating_point_settle_s, verdict_settle_s=cfg.settle_s)
+        kw.update(settle_s=cfg.operating_point_settle_s, verdict_settle_s=cfg.settle_s,
+                  controller_stiffness_key=cfg.stiffness_key())
         kw.update(changes)
         return OnsetConfig(**kw)
+
+    def stiffness_key(self) -> str | None:
+        """The user's constructor keyword the stiffness axis sets (None: a built-in
+        controller, or no stiffness axis)."""
+        cfg = self.resolved()
+        if cfg.scene != "phantom" or not is_controller_spec(cfg.controller):
+            return None
+        return cfg.controller_stiffness_key if PHANTOM_K in cfg.axis_names() else None
+
+    def controller_arguments(self) -> list[dict]:
+        """The keyword arguments a user's controller is built with at each point of the map
+        (every value of the stiffness axis), for :func:`experiments.framework.config.
+        check_controller`; refuses a constructor that does not take the stiffness keyword.
+        Imports the user's module (validation time only)."""
+        from phantom.control_law import accepts_keyword
+
+        cfg = self.resolved()
+        key = cfg.stiffness_key()
+        if key is None:
+            return [dict(cfg.controller_params)]
+        if not accepts_keyword(cfg.controller, key):
+            raise ValueError(f"controller_stiffness_key={key}: {cfg.controller} takes no "
+                             f"keyword argument {key!r}, which the map's {PHANTOM_K} axis "
+                             f"sets; name the one it takes (--set controller_stiffness_key="
+                             f"NAME)")
+        axis = "x" if cfg.axis_names()[0] == PHANTOM_K else "y"
+        return [cfg.onset_config(stiffness_nm_rad=v).controller_arguments()
+                for v in axis_values(cfg, axis)]
 
 
 PHANTOM_FIELDS = {name: ONSET_FIELDS.get(name) for name in PHANTOM_MAP_PARAMS}

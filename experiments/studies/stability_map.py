@@ -29,6 +29,16 @@ closed loop and compares its verdict with the linear theory at the same point. T
     The wall (``controller=wall``) has its surface at the operating point and is engaged half
     of each cycle, which the theory does not describe: its map is the simulation's alone.
 
+    A controller of your own (``controller=package.module:Name``, its arguments from
+    ``controller.KEY``) runs as in the onset experiment (:mod:`experiments.studies.onset`: the
+    encoder zeroed at the operating point, the law's force the motor's command in N m, the
+    theory closed with its slopes at ``x = 0, v = 0``). With ``stiffness_nm_rad`` on an axis,
+    its values go to the constructor keyword ``controller_stiffness_key`` (default
+    ``stiffness``), in the controller's own units, refused in one line if the constructor does
+    not take it (or if ``controller.<that key>`` is set too); the theory's boundary is then
+    the critical value of that keyword. The summary's ``controller_run`` names the controller,
+    its route and the real-time factors (its own and the compiled built-in spring's).
+
 ``1dof``
     The 1-DOF virtual-wall model (:class:`experiments.studies.virtual_wall.VirtualWallConfig`), by
     default the limb's stiffness (log) against the wall's stiffness (log) behind the compliant
@@ -83,7 +93,7 @@ from experiments.configs.stability_map import (
     axis_values,
     typed_value,
 )
-from experiments.framework.config import config_to_dict, field_kind
+from experiments.framework.config import config_to_dict, field_kind, is_controller_spec
 from experiments.framework.headline import Row
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map
@@ -424,14 +434,40 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
     if scenes is not None:
         summary["operating_points"] = len(scenes)
         summary["operating_points_wall_time_s"] = t_scenes
+        summary["controller_run"] = _controller_run(config, points)
     summary["points_wall_time_s"] = t_points
     summary["wall_time_s"] = time.perf_counter() - start
     return summary
 
 
+def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
+    """Which controller the map ran, its route and real-time factors
+    (:func:`experiments.studies.onset.controller_summary` at the first stiffness of the map,
+    co-contraction 0 for a user's controller's timing runs), and the stiffness keyword."""
+    from experiments.studies.onset import controller_summary
+
+    onset = config.onset_config()
+    if config.stiffness_key() is not None:
+        axis = "x" if config.axis_names()[0] == PHANTOM_K else "y"
+        onset = config.onset_config(stiffness_nm_rad=axis_values(config, axis)[0])
+    out = controller_summary(onset, onset.model(), points)
+    out["stiffness_key"] = config.stiffness_key()
+    return out
+
+
 def headline(summary: dict) -> list[Row]:
     """The grid, the verdict counts and the agreement with the theory."""
     a, c = summary["agreement"], summary["counts"]
+    run = summary.get("controller_run")
+    if run and run["user"]:
+        timing = run["timing"]
+        extra: list[Row] = [
+            ("controller, route", f"{run['name']}, {run['route']}", ""),
+            ("real-time factor, this controller", timing["real_time_factor"], "x"),
+            ("real-time factor, built-in spring (compiled)",
+             timing["builtin_spring_real_time_factor"], "x")]
+    else:
+        extra = []
     return [
         ("scene", summary["scene"], ""),
         ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
@@ -442,6 +478,7 @@ def headline(summary: dict) -> list[Row]:
         ("disagree", a["disagree"], "points"),
         (f"disagree beyond {a['boundary_margin']:g} of the boundary",
          a["disagree_away_from_boundary"], "points"),
+        *extra,
     ]
 
 
@@ -593,7 +630,10 @@ _PHANTOM_LABELS = {
 }
 
 
-def _phantom_label(name: str) -> str:
+def _phantom_label(name: str, config: StabilityMapConfig) -> str:
+    key = config.stiffness_key()
+    if name == PHANTOM_K and key is not None:
+        return f"controller.{key} of {config.controller} [its own units]"
     unit = PHANTOM_FIELDS[name].metadata.get("unit", "")
     text = _PHANTOM_LABELS.get(name, name.replace("_", " "))
     return f"{text} [{unit}]" if unit else f"{text} [-]"
@@ -604,8 +644,10 @@ def _phantom_fixed_text(config: StabilityMapConfig) -> str:
     pad = f"pad {c.pad_stiffness_n_m:g} N/m, {c.pad_damping_ns_m:g} N s/m, {c.pad_mass_kg:g} kg"
     items = [("limb", f"limb {c.limb}"), ("pad_stiffness_n_m", pad),
              ("cocontraction", f"co-contraction {c.cocontraction:g}"),
-             (PHANTOM_K, f"K={c.stiffness_nm_rad:g} N m/rad"),
-             ("damping_nms_rad", f"B={c.damping_nms_rad:g} N m s/rad"),
+             *([("controller_params", ", ".join(f"{k}={v}" for k, v in c.controller_params)
+                 or "no arguments")] if is_controller_spec(c.controller) else [
+                 (PHANTOM_K, f"K={c.stiffness_nm_rad:g} N m/rad"),
+                 ("damping_nms_rad", f"B={c.damping_nms_rad:g} N m s/rad")]),
              ("period_s", f"T={c.period_s * 1e3:g} ms"), ("delay_samples", f"d={c.delay_samples}"),
              ("device_friction_nm", f"friction {c.device_friction_nm:g} N m"),
              ("initial_offset_rad", f"start {c.initial_offset_rad * 1e3:g} mrad off"),
@@ -685,7 +727,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
         handles.append(Line2D([], [], color="k", lw=2.0, label="theory: stability boundary "
                               "(spectral radius of the sampled loop = 1)"))
         onset_k = ONSET_FIELDS[PHANTOM_K].default
-        if yp == PHANTOM_K and min(ys) <= onset_k <= max(ys):
+        if yp == PHANTOM_K and min(ys) <= onset_k <= max(ys) and not config.stiffness_key():
             ax.axhline(onset_k, color="k", ls=":", lw=1.2)
             handles.append(Line2D([], [], color="k", ls=":", lw=1.2,
                                   label=f"K = {onset_k:g} N m/rad of `testbed run onset`"))
@@ -694,7 +736,7 @@ def _phantom_figure(config: StabilityMapConfig, summary: dict, path: Path) -> Pa
                    linewidths=2.0)
         handles.append(Line2D([], [], color="k", lw=2.0, label="theory: spectral radius = 1"))
     _finish_axes(ax, handles, summary, config.boundary_margin, (ex, ey),
-                 (_phantom_label(xp), _phantom_label(yp)), "a critical K")
+                 (_phantom_label(xp, config), _phantom_label(yp, config)), "a critical K")
     fixed = "\n".join(textwrap.wrap("fixed: " + _phantom_fixed_text(config), 105))
     ax.set_title(f"PHANToM holding a splinted {config.limb}, virtual {config.controller} on "
                  f"q1: MuJoCo ({config.duration_s:g} s runs) vs the linearised sampled loop\n"
