@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import math
+import typing
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.config import (
+    Size,
+    controller_param,
+    controller_params_field,
+    is_controller_spec,
+    param,
+    run_sizes,
+)
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import DEFAULT_PAD_MASS_KG, available_limbs, default_limb, substeps_per_period
 from phantom.params import PhantomParams
@@ -44,8 +52,10 @@ class OnsetConfig:
 
     limb: str = param(default_limb(), "limb splinted to the thimble",
                       choices=available_limbs())
-    controller: str = param("spring", "virtual spring-damper or unilateral wall on q1",
-                            choices=CONTROLLERS)
+    controller: str = controller_param("spring", CONTROLLERS, "controller on q1: the "
+                                       "built-in virtual spring-damper or unilateral wall "
+                                       "(K and B from stiffness_nm_rad, damping_nms_rad)")
+    controller_params: tuple = controller_params_field()
     stiffness_nm_rad: float = param(17.0, "controller stiffness K at q1", unit="N m/rad", gt=0)
     damping_nms_rad: float = param(0.0, "controller damping B at q1, on the estimated "
                                    "velocity", unit="N m s/rad")
@@ -96,6 +106,25 @@ class OnsetConfig:
     workers: int = param(2, "parallel processes of the coarse sweep", ge=1, le=64)
     scene_rate_hz: float = param(30.0, "frame rate of the 3D scene in the recording",
                                  unit="Hz", gt=0)
+    controller_stiffness_key: str | None = param(
+        None, "constructor keyword of a package.module:Name controller that receives "
+        "stiffness_nm_rad (the stability map's stiffness axis; none: not passed)")
+
+    #: set by the stability map only
+    UNUSED_KEYS: typing.ClassVar[tuple[str, ...]] = ("controller_stiffness_key",)
+
+    @property
+    def user_controller(self) -> bool:
+        """Whether the controller is a user's ``package.module:Name``."""
+        return is_controller_spec(self.controller)
+
+    def controller_arguments(self) -> dict:
+        """The keyword arguments a user's controller is built with: its ``controller.KEY``
+        values, and ``stiffness_nm_rad`` under ``controller_stiffness_key`` if that is set."""
+        kwargs = dict(self.controller_params)
+        if self.controller_stiffness_key is not None:
+            kwargs[self.controller_stiffness_key] = self.stiffness_nm_rad
+        return kwargs
 
     def __post_init__(self):
         substeps_per_period(self.period_s, self.timestep_s)

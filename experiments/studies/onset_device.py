@@ -101,11 +101,15 @@ def device_text(device: dict) -> str:
             f"motor limit {device['motor_torque_limit_nm']:g} N m")
 
 
-def loop_model(config: OnsetConfig) -> LoopModel:
+def loop_model(config: OnsetConfig, gains: dict | None = None) -> LoopModel:
     """The independent loop (:mod:`experiments.references.phantom`, no MuJoCo) with the
-    experiment's servo, pad and the device's joint damping."""
-    return LoopModel(stiffness_nm_rad=config.stiffness_nm_rad,
-                     damping_nms_rad=config.damping_nms_rad, period_s=config.period_s,
+    experiment's servo, pad and the device's joint damping; the law's ``K`` and ``B`` from
+    ``gains`` (:func:`experiments.studies.onset.loop_gains`, a user's controller linearised)
+    or the config's."""
+    gains = gains or {"stiffness_nm_rad": config.stiffness_nm_rad,
+                      "damping_nms_rad": config.damping_nms_rad}
+    return LoopModel(stiffness_nm_rad=gains["stiffness_nm_rad"],
+                     damping_nms_rad=gains["damping_nms_rad"], period_s=config.period_s,
                      delay_samples=config.delay_samples,
                      pad_stiffness_n_m=config.pad_stiffness_n_m,
                      pad_damping_ns_m=config.pad_damping_ns_m, pad_mass_kg=config.pad_mass_kg)
@@ -118,15 +122,16 @@ def nonlinearities(device: dict) -> dfm.DeviceNonlinearities:
                                     resolution_rad=device["encoder_resolution_rad"])
 
 
-def start_lasts(config: OnsetConfig, device: dict, level: float, offset_rad: float) -> bool:
+def start_lasts(config: OnsetConfig, device: dict, level: float, offset_rad: float,
+                gains: dict | None = None) -> bool:
     """Whether the describing functions say a start ``offset_rad`` off lasts at ``level``
     (:func:`experiments.analysis.device_describing.start_oscillates`)."""
-    loop = loop_model(config)
+    loop = loop_model(config, gains)
     return dfm.start_oscillates(loop, loop.limb(config.limb, level), offset_rad,
                                 nonlinearities(device))
 
 
-def predictions(config: OnsetConfig, device: dict, levels) -> dict:
+def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = None) -> dict:
     """What theory says without simulating, for the summary.
 
     ``independent``: the onset of the ideal device's linear loop built from the published
@@ -138,9 +143,10 @@ def predictions(config: OnsetConfig, device: dict, levels) -> dict:
     lasts (grows, or decays onto a stable cycle: :func:`start_lasts`) and the predicted cycles
     (unstable: friction's threshold; stable: the motor limit's,
     :func:`experiments.analysis.device_describing.device_cycles`).
-    The theory is the spring's (for ``controller=wall``: its engaged side, a bound).
+    The theory is the spring's (for ``controller=wall``: its engaged side, a bound; for a
+    user's controller the spring of its linearised law, ``gains``).
     """
-    loop = loop_model(config)
+    loop = loop_model(config, gains)
     nl = nonlinearities(device)
     start = time.perf_counter()
     independent = independent_onset(loop, config.limb, tolerance=1e-4)
@@ -216,12 +222,13 @@ def cycle_check(config: OnsetConfig, model: mujoco.MjModel, describing: dict,
 
 
 def device_report(config: OnsetConfig, model: mujoco.MjModel, levels, points: list[dict],
-                  simulate) -> dict:
-    """The summary's device part: the device, the predictions, their existence verdicts
-    against the sweep's ``points``, the cycle check and the top level from a 2 mrad start
-    (``small_start``, when the run's own start is another), with their wall times."""
+                  simulate, gains: dict | None = None) -> dict:
+    """The summary's device part: the device, the predictions (the law's ``K`` and ``B`` from
+    ``gains``, else the config's), their existence verdicts against the sweep's ``points``, the
+    cycle check and the top level from a 2 mrad start (``small_start``, when the run's own
+    start is another), with their wall times."""
     device = device_of(config, model)
-    predicted = predictions(config, device, levels)
+    predicted = predictions(config, device, levels, gains)
     describing = predicted["describing"]
     t0 = time.perf_counter()
     check = cycle_check(config, model, describing, simulate)
@@ -231,7 +238,8 @@ def device_report(config: OnsetConfig, model: mujoco.MjModel, levels, points: li
                        levels[-1])
         small = {"level": levels[-1], "offset_rad": DF_OFFSETS_RAD[0], "status": run["status"],
                  "unstable": run["unstable"], "growth_rate_per_s": run["growth_rate_per_s"],
-                 "df_start_lasts": start_lasts(config, device, levels[-1], DF_OFFSETS_RAD[0])}
+                 "df_start_lasts": start_lasts(config, device, levels[-1], DF_OFFSETS_RAD[0],
+                                               gains)}
     return {"device": device, "predicted": predicted, "describing": describing,
             "df_existence": existence(points, describing), "cycle_check": check,
             "small_start": small, "predictions_s": predicted["wall_time_s"],

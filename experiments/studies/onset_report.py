@@ -62,6 +62,18 @@ def headline(summary: dict) -> list[Row]:
                      f"{'lasts' if small['df_start_lasts'] else 'decays'}", ""))
     if summary.get("reason"):
         rows.append(("no onset", summary["reason"], ""))
+    run = summary.get("controller_run")
+    if run and run["user"]:
+        rows += [("controller route", run["route"], ""),
+                 ("theory's K, B (linearised law)",
+                  f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
+                  "N m/rad, N m s/rad")]
+        if run.get("stateful"):
+            rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
+        timing = run["timing"]
+        rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
+                 ("real-time factor, built-in spring (compiled)",
+                  timing["builtin_spring_real_time_factor"], "x")]
     return rows
 
 
@@ -74,12 +86,13 @@ def _finite(value) -> float:
 
 
 def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dict,
-                 path: Path, *, predicted: dict | None = None, device: dict | None = None
-                 ) -> Path:
+                 path: Path, *, predicted: dict | None = None, device: dict | None = None,
+                 gains: dict | None = None) -> Path:
     """Verdict and amplitude against co-contraction with the simulated onset, the ideal
     device's linear onsets (MuJoCo's linearisation, the independent theory) and the
     describing functions' (with their predicted cycles: the motor limit's stable one, the
-    friction threshold); the spectral radius of the ideal linear loop."""
+    friction threshold); the spectral radius of the ideal linear loop. ``gains``: the ``K``
+    and ``B`` the theory closed the loop with (a user's law linearised), else the config's."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -129,8 +142,10 @@ def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dic
     ax.legend(fontsize=7, loc="center left", framealpha=0.9)
     pad = ("weld" if config.pad_stiffness_n_m is None
            else f"pad {config.pad_stiffness_n_m:g} N/m, {config.pad_damping_ns_m:g} N s/m")
-    title = (f"{config.limb}, {pad}: {config.controller} K={config.stiffness_nm_rad:g} "
-             f"N m/rad, B={config.damping_nms_rad:g}, T={config.period_s * 1e3:g} ms, "
+    gains = gains or {"stiffness_nm_rad": config.stiffness_nm_rad,
+                      "damping_nms_rad": config.damping_nms_rad}
+    title = (f"{config.limb}, {pad}: {config.controller} K={gains['stiffness_nm_rad']:.4g} "
+             f"N m/rad, B={gains['damping_nms_rad']:.4g}, T={config.period_s * 1e3:g} ms, "
              f"d={config.delay_samples}")
     if device is not None:
         title += f"\ndevice {device_text(device)}"

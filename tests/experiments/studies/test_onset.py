@@ -294,3 +294,94 @@ def test_bad_device_is_refused_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "device=bogus" in err and "realistic, ideal" in err
     assert not out.exists()
+
+
+# --- a user's controller --------------------------------------------------------------------
+
+# on the ideal device: the built-in spring reads q1 itself, a user's law an encoder zeroed at
+# the operating point, so with 4096-count quantisation the two laws see different count grids
+_QUICK = dict(points=3, duration_s=2.0, verdict_settle_s=0.6, settle_s=0.3, device="ideal")
+
+
+def test_user_law_equal_to_the_builtin_spring_reproduces_its_points():
+    """The example's PD (no filter, no damping) with k = K / gear on the encoder zeroed at the
+    operating point is the built-in spring anchored there: at co-contraction 0, 0.5 and 1 (two
+    stable, one oscillating, the onset lying near 0.58) the theory's spectral radius is the
+    same to rounding and so is the simulated verdict, on the compiled route."""
+    from experiments.studies.onset import _point_job, loop_gains
+    from phantom import coupling
+
+    builtin = OnsetConfig(**_QUICK)
+    gear = coupling.CoupledLayout.from_model(builtin.model()).yaw_gear
+    user = dataclasses.replace(builtin, controller="examples.own_controller:FilteredPD",
+                               controller_params=(("stiffness", builtin.stiffness_nm_rad
+                                                   / gear),))
+    gains = loop_gains(user, user.model())
+    assert gains["linearised"] and not gains["stateful"]
+    np.testing.assert_allclose(gains["stiffness_nm_rad"], builtin.stiffness_nm_rad, rtol=1e-12)
+    assert abs(gains["damping_nms_rad"]) < 1e-12
+    verdicts = []
+    for level in (0.0, 0.5, 1.0):
+        (a, _), (b, _) = _point_job((builtin, level)), _point_job((user, level))
+        np.testing.assert_allclose(b["spectral_radius"], a["spectral_radius"], rtol=1e-12)
+        assert (a["status"], a["unstable"]) == (b["status"], b["unstable"])
+        assert b["route"] == a["route"] == "compiled"
+        np.testing.assert_allclose(b["amplitude_end_rad"], a["amplitude_end_rad"], rtol=1e-6)
+        verdicts.append(a["unstable"])
+    assert verdicts == [False, False, True]
+
+
+def test_python_controller_reports_both_real_time_factors():
+    """A plain Python controller runs through ServoLoop; the summary gives its real-time
+    factor and the compiled built-in spring's, measured back to back on the same scene."""
+    from experiments.studies.onset import TIMING_DURATION_S, controller_summary, simulate_level
+
+    config = OnsetConfig(**{**_QUICK, "duration_s": 0.4, "verdict_settle_s": 0.1},
+                         controller="examples.own_controller:PythonPD",
+                         controller_params=(("stiffness", 1.0), ("damping", 0.01)))
+    model = config.model()
+    run = simulate_level(config, model, 0.0)
+    assert run["route"] == "python" and run["real_time_factor"] > 0
+    summary = controller_summary(config, model, [run])
+    timing = summary["timing"]
+    assert (summary["route"], timing["route"], timing["builtin_spring_route"]) == (
+        "python", "python", "compiled")
+    assert timing["duration_s"] == min(TIMING_DURATION_S, config.duration_s)
+    assert timing["real_time_factor"] > 0 and timing["builtin_spring_real_time_factor"] > 0
+    np.testing.assert_allclose([summary["stiffness_nm_rad"], summary["damping_nms_rad"]],
+                               [13.3, 0.133], rtol=1e-9)
+    assert summary["arguments"] == {"stiffness": 1.0, "damping": 0.01}
+
+
+def test_a_users_controller_runs_on_the_realistic_device_by_default(realistic_run):
+    """A user's law on the default device: its encoder is zeroed at the operating point and
+    counts whole 4096-count steps of the capstan's joint, its command is clamped at the motor
+    limit, and it is the device's friction that stops a 2 mrad start at co-contraction 1
+    (where the same law is unstable from 0.05 rad, as the built-in spring is)."""
+    from experiments.studies.onset import loop_gains
+    from phantom import coupling
+
+    builtin, summary, _ = realistic_run
+    model = builtin.model()
+    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    user = dataclasses.replace(builtin, controller="examples.own_controller:FilteredPD",
+                               controller_params=(("stiffness", builtin.stiffness_nm_rad
+                                                   / gear),))
+    assert user.device == "realistic"
+    assert loop_gains(user, model)["stiffness_nm_rad"] == pytest.approx(17.0, rel=1e-12)
+    point = operating_point(user, model, 1.0)
+    _, servo, _ = start_closed_loop(user, model, point)
+    step = 2 * np.pi / (4096 * 13.3)
+    assert servo["encoder_resolution"] == pytest.approx(step, rel=1e-12)
+    assert servo["encoder_offset"] == point.q1_rad
+    run = simulate_level(user, model, 1.0, point)
+    counts = run["record"].measured[:, 0] / servo["encoder_resolution"]
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+    assert np.max(np.abs(run["record"].applied[:, 0])) <= summary["device"][
+        "motor_torque_limit_nm"]
+    assert run["unstable"] and run["route"] == "compiled"
+    small = simulate_level(dataclasses.replace(user, initial_offset_rad=0.002), model, 1.0,
+                           point)
+    assert not small["unstable"]
+    ideal = dataclasses.replace(user, device="ideal")
+    assert simulate_level(ideal, ideal.model(), 1.0)["unstable"]
