@@ -156,9 +156,20 @@ def _map(s: dict, runs: dict) -> list[str]:
 def _onset(s: dict, runs: dict) -> list[str]:
     if s.get("onset_sim") is None:
         return [f"No onset: {s.get('reason') or 'none found in the sweep'}."]
-    return [f"The {s['limb']} under the {s['controller']} starts a limit cycle at "
-            f"co-contraction {_v(s['onset_sim'])} in simulation; the linearised sampled loop "
-            f"predicts {_v(s['onset_theory'])} (difference {_v(s['onset_difference'])})."]
+    if "device" not in s:
+        return [f"The {s['limb']} under the {s['controller']} starts a limit cycle at "
+                f"co-contraction {_v(s['onset_sim'])} in simulation; the linearised sampled "
+                f"loop predicts {_v(s['onset_theory'])} (difference "
+                f"{_v(s['onset_difference'])})."]
+    d = s["device"]
+    df = s.get("onset_df")
+    return [f"On the {d['device']} device (started {_v(d['initial_offset_rad'], 'rad')} off), "
+            f"the {s['limb']} under the {s['controller']} starts a limit cycle at "
+            f"co-contraction {_v(s['onset_sim'])} in simulation. The ideal device's linearised "
+            f"sampled loop predicts {_v(s['onset_theory'])} (MuJoCo's linearisation) and "
+            f"{_v(s.get('onset_independent'))} (the independent model); the describing "
+            f"functions of this device predict "
+            f"{_v(df) if df is not None else 'no onset'} from the same start."]
 
 
 #: What a section of ``results.md`` is: its title, the question (fixed prose, no numbers),

@@ -16,12 +16,45 @@ __all__ = ["headline", "onset_figure"]
 
 
 def headline(summary: dict) -> list[Row]:
-    """The simulated and predicted onsets, their difference and the brackets."""
+    """The simulated and predicted onsets, their difference and the brackets; with the device
+    that ran, the ideal device's two linear onsets, the describing functions' and their checks
+    (a summary written before the ``device`` key has the linear device's rows only)."""
+    rows: list[Row] = [("limb, controller", f"{summary['limb']}, {summary['controller']}", "")]
+    rows += (_device_rows(summary) if "device" in summary else _linear_rows(summary))
+    if summary.get("reason"):
+        rows.append(("no onset", summary["reason"], ""))
+    run = summary.get("controller_run")
+    if run and run["user"]:
+        rows += [("controller route", run["route"], ""),
+                 ("theory's K, B (linearised law)",
+                  f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
+                  "N m/rad, N m s/rad")]
+        if run.get("stateful"):
+            rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
+        timing = run["timing"]
+        rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
+                 ("real-time factor, built-in spring (compiled)",
+                  timing["builtin_spring_real_time_factor"], "x")]
+    return rows
+
+
+def _linear_rows(summary: dict) -> list[Row]:
+    sim, theory = summary["simulation"], summary["theory"]
+    return [("onset, simulated", summary["onset_sim"], "co-contraction"),
+            ("onset, linearised theory", summary["onset_theory"], "co-contraction"),
+            ("difference (simulated - theory)", summary["onset_difference"], "co-contraction"),
+            ("simulated bracket", _bracket_text(sim["bracket"]), "co-contraction"),
+            ("theory bracket", _bracket_text(theory["bracket"]), "co-contraction"),
+            ("sweep points unstable (simulated)",
+             f"{sum(p['unstable'] for p in summary['points'])} of {len(summary['points'])}",
+             "")]
+
+
+def _device_rows(summary: dict) -> list[Row]:
     sim = summary["simulation"]
     device, df = summary["device"], summary["describing"]
     offset = device["initial_offset_rad"]
     rows: list[Row] = [
-        ("limb, controller", f"{summary['limb']}, {summary['controller']}", ""),
         ("device", device_text(device), ""),
         (f"onset, simulated on this device (start {offset:g} rad)", summary["onset_sim"],
          "co-contraction"),
@@ -60,20 +93,6 @@ def headline(summary: dict) -> list[Row]:
         rows.append((f"at {small['level']:g} from {small['offset_rad']:g} rad: simulated, DF",
                      f"{'unstable' if small['unstable'] else 'stable'}, "
                      f"{'lasts' if small['df_start_lasts'] else 'decays'}", ""))
-    if summary.get("reason"):
-        rows.append(("no onset", summary["reason"], ""))
-    run = summary.get("controller_run")
-    if run and run["user"]:
-        rows += [("controller route", run["route"], ""),
-                 ("theory's K, B (linearised law)",
-                  f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
-                  "N m/rad, N m s/rad")]
-        if run.get("stateful"):
-            rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
-        timing = run["timing"]
-        rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
-                 ("real-time factor, built-in spring (compiled)",
-                  timing["builtin_spring_real_time_factor"], "x")]
     return rows
 
 

@@ -385,3 +385,21 @@ def test_a_users_controller_runs_on_the_realistic_device_by_default(realistic_ru
     assert not small["unstable"]
     ideal = dataclasses.replace(user, device="ideal")
     assert simulate_level(ideal, ideal.model(), 1.0)["unstable"]
+
+
+def test_the_results_discussion_names_the_device_and_every_prediction(realistic_run):
+    """``testbed paper``'s onset section: the device and its start, the simulated onset, both
+    linear ones and the describing functions', as the headline prints them; a summary from
+    before the device key keeps the linear device's sentence and rows."""
+    from experiments.framework.headline import format_value
+    from experiments.results_doc import SECTIONS
+    from experiments.studies.onset import headline
+
+    summary = realistic_run[1]
+    text = SECTIONS["onset"][2](summary, {})[0]
+    assert text.startswith("On the realistic device (started 0.05 rad off)")
+    for key in ("onset_sim", "onset_theory", "onset_independent", "onset_df"):
+        assert format_value(summary[key]) in text, key
+    old = {k: v for k, v in summary.items() if k not in ("device", "describing")}
+    assert "linearised sampled loop predicts" in SECTIONS["onset"][2](old, {})[0]
+    assert [r[0] for r in headline(old)][1:3] == ["onset, simulated", "onset, linearised theory"]

@@ -361,7 +361,7 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
     np.testing.assert_allclose(a, a_mj, rtol=0, atol=1e-9 * np.max(np.abs(a_mj)))
     np.testing.assert_allclose(b, b_mj, rtol=0, atol=1e-9 * np.max(np.abs(b_mj)))
 
-    cfg = OnsetConfig(limb="wrist", integrator="rk4", timestep_s=1e-3)
+    cfg = OnsetConfig(limb="wrist", integrator="rk4", timestep_s=1e-3, device="ideal")
     model = cfg.model()
     point = operating_point(cfg, model, 0.5)
     a, _ = linearise(model, point.state, point.ctrl)
