@@ -5,12 +5,19 @@
 ``fig4_quartic/``              the seed's Fig 4: quartic tendon, RK4 at 1 ms (converged)
 ``fig3_linear_euler_10ms/``    Fig 3 again with explicit Euler at 10 ms: the seed's
                                high-frequency limit cycle, produced by the integrator
+``seed_map/``                  where each of the seed's statements about Fig 3 and Fig 4 holds
+                               over F_max x quartic k x filter cut-off x step, and the account
+                               of the runs above (muscle, tendon, filter, integrator)
 ``integrator_study/``          methods x timesteps x tendons against the scipy reference
 ``fig1_wrist/``                the seed's Fig 1: ARX poles of the wrist through the PHANToM,
                                relaxed and tensed, against MuJoCo's linearisation, and the
                                grey-box fit of its stiffness, damping and inertia
+``fig1_wrist_overdamped/``     Fig 1's direction: the same wrist with passive damping 0.2
+                               N m s/rad (overdamped), the seed's side
 ``fig1_finger/``               the same for the index finger at three perturbation magnitudes
                                (the seed's Regions 2 and 3)
+``arx_noise_study/``           each ARX estimator's pole error under angle noise, against an
+                               exact truth
 ``virtual_wall/``              a sampled-data wall on a 1-DOF device holding a limb through a
                                pad: simulated onset stiffness against the exact theory, and
                                its non-monotonic dependence on the limb's stiffness
@@ -48,9 +55,12 @@ PAPER_RUNS = [
     ("fig4_quartic", "elbow-cocontraction", ["tendon=quartic"]),
     ("fig3_linear_euler_10ms", "elbow-cocontraction",
      ["tendon=linear", "integrator=euler", "timestep_s=0.01"]),
+    ("seed_map", "seed-map", []),
     ("integrator_study", "integrator-study", []),
     ("fig1_wrist", "sysid", ["limb=wrist", "greybox=true"]),
+    ("fig1_wrist_overdamped", "sysid", ["limb=wrist", "limb_damping_nms_rad=0.2"]),
     ("fig1_finger", "sysid", ["limb=finger", "perturbation_std_nm=0.002,0.0075,0.03"]),
+    ("arx_noise_study", "arx-noise-study", []),
     ("virtual_wall", "virtual-wall", []),
     ("stability_map", "stability-map", []),
     ("stability_map_1dof", "stability-map", ["scene=1dof"]),

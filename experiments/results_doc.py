@@ -21,14 +21,17 @@ from pathlib import Path
 
 from experiments.framework.headline import Row, format_value, load_summary
 from experiments.registry import get_experiment
+from experiments.results_seed import (
+    direction_account,
+    noise_account,
+    seed_map_account,
+    value_text,
+)
 
 __all__ = ["SECTIONS", "Section", "render_results", "write_results", "write_docs"]
 
 
-def _v(value, unit: str = "") -> str:
-    """A number as the headline table prints it, with its unit."""
-    text = format_value(value)
-    return f"{text} {unit}".rstrip() if text != "-" else "not measured"
+_v = value_text
 
 
 def _phase_value(phase: dict, key: str, unit: str) -> str:
@@ -109,7 +112,7 @@ def _sysid(s: dict, runs: dict) -> list[str]:
             "the opposite direction to"
         lines.append(f"Fitted over the {w['window_s']:g} s window, the ARX model's second pole "
                      f"moves by {_v(w['modulus_change_1_s'], '1/s')} ({agree} the truth).")
-    return lines
+    return lines + direction_account(s, runs)
 
 
 def _wall(s: dict, runs: dict) -> list[str]:
@@ -178,6 +181,15 @@ SECTIONS: dict[str, Section] = {
         "Fig 3 with explicit Euler at 10 ms: the integrator's limit cycle",
         "Is the seed's high-frequency limit cycle physics or the integrator? The same run "
         "with the seed's likely integrator and step.", _euler, "elbow.png"),
+    "seed_map": (
+        "Where the seed's statements about Fig 3 and Fig 4 hold: the seed map",
+        "Over muscle strength F_max, the quartic tendon's k, the velocity filter's cut-off and "
+        "the step, where does each of the seed's four statements about its elbow hold (Fig 3's "
+        "high-frequency cycle at full co-contraction under explicit Euler, Fig 4's suppression "
+        "of it by the quartic tendon, \"a small amount\" of stiffening, a clean RK4), does any "
+        "parameter set hold all four, and which behaviour of the runs above belongs to the "
+        "muscle, the tendon, the velocity filter and the integrator?", seed_map_account,
+        "seed_map.png"),
     "integrator_study": (
         "Integrators and timesteps against the scipy reference",
         "Which MuJoCo integrator and timestep reproduces the reference solution (solve_ivp at "
@@ -187,10 +199,20 @@ SECTIONS: dict[str, Section] = {
         "In-situ identification of the wrist through the PHANToM (the seed's Fig 1)",
         "Do the ARX poles identified through the device move with co-contraction the way the "
         "truth (MuJoCo's linearisation of the same scene) does?", _sysid, "pole_map.png"),
+    "fig1_wrist_overdamped": (
+        "Fig 1's direction: the wrist with an overdamped joint",
+        "The seed saw co-contraction move the second pole toward the origin on the real axis, "
+        "which an underdamped wrist cannot show: does the same identification of a wrist with "
+        "more passive damping move its poles the seed's way?", _sysid, "pole_map.png"),
     "fig1_finger": (
         "In-situ identification of the index finger (the seed's Regions 2 and 3)",
         "The same identification for the finger at three perturbation magnitudes.", _sysid,
         "pole_map.png"),
+    "arx_noise_study": (
+        "Identification under angle noise: which estimator is not biased",
+        "How far does white angle noise bias the identified poles of a known joint, for least "
+        "squares (ls, the seed's), instrumental variables (iv) and output error (oe), in the "
+        "seed's 0.1 s and a 1 s window?", noise_account, "noise_study.png"),
     "virtual_wall": (
         "A virtual wall on a 1-DOF device: when does it start to buzz?",
         "At what wall stiffness does a sampled-data wall holding a limb through a pad start a "

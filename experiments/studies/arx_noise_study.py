@@ -38,7 +38,13 @@ from experiments.analysis.perturbation import random_torque_steps
 from experiments.framework.config import param
 from experiments.framework.headline import Row
 
-__all__ = ["ArxNoiseStudyConfig", "headline", "run_arx_noise_study", "study", "summarise"]
+__all__ = ["ArxNoiseStudyConfig", "REFERENCE_CONDITION", "TARGET_POLE_ERROR", "headline",
+           "run_arx_noise_study", "study", "summarise"]
+
+#: Issue 15's target: a median pole error of 5 % or better ...
+TARGET_POLE_ERROR = 0.05
+#: ... at 1e-4 rad of angle noise (1 % of the signal) in a 1 s window.
+REFERENCE_CONDITION = {"noise_rad": 1e-4, "window_s": 1.0}
 
 
 @dataclass(frozen=True)
@@ -118,9 +124,12 @@ def summarise(config: ArxNoiseStudyConfig, errors: dict) -> dict:
                      "failed_share": float(1.0 - ok.size / v.size), "trials": int(v.size)})
     truth = config.truth()
     target = {r["estimator"]: r["median_pole_error"] for r in rows
-              if r["noise_rad"] == 1e-4 and r["window_s"] == 1.0}
+              if r["noise_rad"] == REFERENCE_CONDITION["noise_rad"]
+              and r["window_s"] == REFERENCE_CONDITION["window_s"]}
     return {"status": "ok", "truth_poles": [[float(p.real), float(p.imag)] for p in truth],
-            "median_pole_error_at_1e-4_rad_1_s": target or None, "rows": rows}
+            "median_pole_error_at_1e-4_rad_1_s": target or None,
+            "target_pole_error": TARGET_POLE_ERROR, "reference_condition": REFERENCE_CONDITION,
+            "rows": rows}
 
 
 def noise_figure(summary: dict, path: Path) -> None:
@@ -146,7 +155,8 @@ def noise_figure(summary: dict, path: Path) -> None:
             hi = [np.nan if r["p90_pole_error"] is None else r["p90_pole_error"] for r in rows]
             line, = ax.loglog(x, med, "o-", label=estimator)
             ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.15)
-        ax.axhline(0.05, color="k", lw=0.8, ls="--", label="5 %")
+        ax.axhline(TARGET_POLE_ERROR, color="k", lw=0.8, ls="--",
+                   label=f"target {100 * TARGET_POLE_ERROR:g} %")
         ax.set_title(f"window {window:g} s")
         ax.set_xlabel("angle noise (rad)")
         ax.grid(True, which="both", alpha=0.3)

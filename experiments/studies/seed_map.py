@@ -71,7 +71,8 @@ from humanarm.elbow import ElbowPreset
 
 __all__ = ["SeedMapConfig", "STATEMENTS", "euler_map", "rk4_map", "spectral_radius",
            "effective_stiffness", "point_theory", "seed_map", "choose_default",
-           "mujoco_transition", "run_seed_map", "headline"]
+           "mujoco_transition", "run_seed_map", "headline", "regions", "paper_configuration",
+           "strength_crossing", "euler_artefact_strength", "intervals"]
 
 #: The seed's statements the map checks, in order.
 STATEMENTS = ("fig3_cycle", "fig4_suppressed", "small_stiffening", "rk4_clean")
@@ -224,10 +225,16 @@ def point_theory(config: SeedMapConfig, strength_n: float, tendon: str, k: float
     return out
 
 
-def _statements(config: SeedMapConfig, lin: dict, quart: dict) -> dict:
-    """The four statements (module docstring) from the theory of both tendons at one point."""
+def _statements(config: SeedMapConfig, lin: dict, quart: dict, step: int | None = None) -> dict:
+    """The four statements (module docstring) from the theory of both tendons at one point.
+
+    At the seed's steps (``seed_timestep_s`` for Euler, ``rk4_timestep_s`` for RK4), or with
+    ``step`` (an index into ``timesteps_s``) at that one step for both integrators: the seed
+    used a single step for its figures.
+    """
     hs = list(config.timesteps_s)
-    ie, ir = hs.index(config.seed_timestep_s), hs.index(config.rk4_timestep_s)
+    ie, ir = ((hs.index(config.seed_timestep_s), hs.index(config.rk4_timestep_s))
+              if step is None else (step, step))
     k_lin = lin[0.5]["stiffness_nm_rad"] / lin[0.0]["stiffness_nm_rad"]
     k_q = quart[0.5]["stiffness_nm_rad"] / quart[0.0]["stiffness_nm_rad"]
     stable = all(t[lv]["max_real_1_s"] < 0 for t in (lin, quart) for lv in _LEVELS)
@@ -253,10 +260,13 @@ def seed_map(config: SeedMapConfig, *, progress: bool = False) -> dict:
     Returns a dict of numpy arrays: each statement (bool), ``all`` (bool), the two stiffening
     ratios, the linear tendon's Euler step limits at levels 0.5 and 1 (largest mapped step with
     spectral radius <= 1, by bisection on the map), and the quartic tendon's largest real part
-    at full co-contraction.
+    at full co-contraction. ``<statement>_by_step`` and ``all_by_step`` add a last axis over
+    ``timesteps_s``: each statement with both integrators at that step (``_statements``).
     """
     shape = (len(config.filter_cutoffs_rad_s), len(config.strengths_n), len(config.quartic_k))
+    steps = range(len(config.timesteps_s))
     out = {s: np.zeros(shape, bool) for s in STATEMENTS}
+    out.update({f"{s}_by_step": np.zeros(shape + (len(steps),), bool) for s in STATEMENTS})
     out.update(stiffening_linear=np.zeros(shape), stiffening_quartic=np.zeros(shape),
                stiffening_linear_full=np.zeros(shape),
                quartic_max_real_1_s=np.zeros(shape),
@@ -274,10 +284,15 @@ def seed_map(config: SeedMapConfig, *, progress: bool = False) -> dict:
                 st = _statements(config, lin, quart)
                 for key, value in st.items():
                     out[key][ic, i_f, ik] = value
+                for j in steps:
+                    st = _statements(config, lin, quart, j)
+                    for key in STATEMENTS:
+                        out[f"{key}_by_step"][ic, i_f, ik, j] = st[key]
                 out["quartic_max_real_1_s"][ic, i_f, ik] = quart[1.0]["max_real_1_s"]
             if progress:
                 print(f"seed-map: cutoff {cutoff} rad/s, F_max {strength} N", flush=True)
     out["all"] = np.logical_and.reduce([out[s] for s in STATEMENTS])
+    out["all_by_step"] = np.logical_and.reduce([out[f"{s}_by_step"] for s in STATEMENTS])
     return out
 
 
@@ -302,6 +317,105 @@ def euler_limit(preset: ElbowPreset, level: float, *, h_max: float = 0.1) -> flo
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if rho(mid) <= 1 else (lo, mid)
     return float(lo)
+
+
+def strength_crossing(values, strengths, limit) -> float | None:
+    """Smallest strength at which ``values`` (increasing with strength) exceeds ``limit``,
+    interpolated in log; the first strength when the first value does, ``None`` when none."""
+    v, f = np.asarray(values, float), np.log(np.asarray(strengths, float))
+    above = np.flatnonzero(v > limit)
+    if not above.size:
+        return None
+    i = above[0]
+    if i == 0:
+        return float(np.exp(f[0]))
+    t = (np.log(limit) - np.log(v[i - 1])) / (np.log(v[i]) - np.log(v[i - 1]))
+    return float(np.exp(f[i - 1] + t * (f[i] - f[i - 1])))
+
+
+def euler_artefact_strength(limits_s, strengths, step_s) -> float | None:
+    """Strength above which the Euler step limit (falling with strength) is below ``step_s``."""
+    return strength_crossing(1.0 / np.asarray(limits_s, float), strengths, 1.0 / step_s)
+
+
+def intervals(mask, values) -> list[list[float]]:
+    """The runs of consecutive ``True`` in ``mask`` as ``[first, last]`` of ``values``."""
+    out, start = [], None
+    for i, on in enumerate([*np.asarray(mask, bool), False]):
+        if on and start is None:
+            start = i
+        elif not on and start is not None:
+            out.append([float(values[start]), float(values[i - 1])])
+            start = None
+    return out
+
+
+def _where(field, strengths, ks) -> dict:
+    """A statement's region on one cut-off's ``[strength, k]`` grid: its size and the strength
+    and k intervals it covers (projections)."""
+    return {"points": int(field.sum()),
+            "strengths_n": intervals(field.any(axis=1), strengths),
+            "quartic_k": intervals(field.any(axis=0), ks)}
+
+
+def regions(config: SeedMapConfig, grid: dict) -> dict:
+    """Where each statement holds, as numbers for ``summary.json`` (the account is written from
+    them, :mod:`experiments.results_doc`).
+
+    ``by_cutoff``: per filter cut-off, each statement's and ``all``'s region (:func:`_where`),
+    the pairs of statements that hold together nowhere at that cut-off, the strength above
+    which the linear tendon's Euler limit at full co-contraction is below the seed's step, and
+    the k intervals where the quartic tendon is stable at full co-contraction at the strength
+    of the elbow experiment's default (nearest grid strength). ``by_step``: per mapped step,
+    per cut-off, Fig 3's strengths and the points where all four hold (both integrators at that
+    step). ``stiffening``: per cut-off and strength, the linear tendon's K(0.5)/K(0) and
+    K(1)/K(0) (k does not enter) and its Euler limits at co-contraction 0.5 and 1.
+    """
+    from itertools import combinations
+
+    f, k = np.asarray(config.strengths_n), np.asarray(config.quartic_k)
+    paper = paper_configuration()
+    i_paper = int(np.argmin(np.abs(np.log(f / paper["muscle_strength_n"]))))
+    by_cutoff, by_step, stiffening = [], [], []
+    for ic, cutoff in enumerate(config.filter_cutoffs_rad_s):
+        entry = {"filter_cutoff_rad_s": cutoff,
+                 **{s: _where(grid[s][ic], f, k) for s in (*STATEMENTS, "all")},
+                 "never_together": [[a, b] for a, b in combinations(STATEMENTS, 2)
+                                    if not (grid[a][ic] & grid[b][ic]).any()],
+                 "euler_artefact_above_n": euler_artefact_strength(
+                     grid["linear_euler_limit_s"][ic, :, 1], f, config.seed_timestep_s),
+                 "quartic_stable_k_at_paper_strength": intervals(
+                     grid["quartic_max_real_1_s"][ic, i_paper] < 0, k)}
+        by_cutoff.append(entry)
+        stiffening.append({"filter_cutoff_rad_s": cutoff,
+                           "half": grid["stiffening_linear"][ic, :, 0].tolist(),
+                           "full": grid["stiffening_linear_full"][ic, :, 0].tolist(),
+                           "euler_limit_half_s": grid["linear_euler_limit_s"][ic, :, 0].tolist(),
+                           "euler_limit_full_s": grid["linear_euler_limit_s"][ic, :, 1].tolist()})
+    for j, h in enumerate(config.timesteps_s):
+        by_step.append({"timestep_s": h, "cutoffs": [
+            {"filter_cutoff_rad_s": cutoff,
+             "fig3_cycle_strengths_n": intervals(
+                 grid["fig3_cycle_by_step"][ic, :, :, j].any(axis=1), f),
+             "all_points": int(grid["all_by_step"][ic, :, :, j].sum())}
+            for ic, cutoff in enumerate(config.filter_cutoffs_rad_s)]})
+    return {"strengths_n": f.tolist(), "quartic_k": k.tolist(),
+            "filter_cutoffs_rad_s": list(config.filter_cutoffs_rad_s),
+            "timesteps_s": list(config.timesteps_s), "seed_timestep_s": config.seed_timestep_s,
+            "rk4_timestep_s": config.rk4_timestep_s,
+            "small_stiffening_max": config.small_stiffening_max,
+            "similar_max": config.similar_max, "paper_strength_grid_n": float(f[i_paper]),
+            "by_cutoff": by_cutoff, "by_step": by_step, "stiffening": stiffening}
+
+
+def paper_configuration() -> dict:
+    """The elbow experiment's default muscle (``testbed paper``'s Fig 3 and Fig 4 runs)."""
+    from experiments.studies.elbow_cocontraction import ElbowCocontractionConfig
+
+    cfg = ElbowCocontractionConfig(tendon="quartic")
+    return {"muscle_strength_n": cfg.muscle_strength_n, "quartic_tendon_k": cfg.tendon_k,
+            "filter_cutoff_rad_s": cfg.filter_cutoff_rad_s,
+            "linear_tendon_k": cfg.linear_tendon_k}
 
 
 def choose_default(config: SeedMapConfig, grid: dict) -> dict | None:
@@ -464,6 +578,8 @@ def run_seed_map(config: SeedMapConfig, folder: Path, *, spawn: bool = False) ->
     summary = {"status": "ok", "grid_points": int(grid["all"].size), "holds_at_points": counts,
                "chosen_default": chosen,
                "no_set_holds": chosen is None,
+               "paper_configuration": paper_configuration(),
+               "regions": regions(config, grid),
                "samples": samples, "theory_simulation_mismatches": mismatch}
     write_report(config, grid, chosen, samples, folder / "report.md")
     return summary

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.studies.seed_map import euler_artefact_strength
+
 __all__ = ["write_report"]
 
 
@@ -19,26 +21,6 @@ def _fmt(x, digits=3):
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "unstable"
     return f"{x:.{digits}g}"
-
-
-def _crossing(values, strengths, limit):
-    """Smallest strength at which ``values`` (increasing with strength) exceeds ``limit``,
-    interpolated in log; ``None`` when never."""
-    v, f = np.asarray(values), np.log(np.asarray(strengths))
-    above = np.flatnonzero(v > limit)
-    if not above.size:
-        return None
-    i = above[0]
-    if i == 0:
-        return float(np.exp(f[0]))
-    t = (np.log(limit) - np.log(v[i - 1])) / (np.log(v[i]) - np.log(v[i - 1]))
-    return float(np.exp(f[i - 1] + t * (f[i] - f[i - 1])))
-
-
-def _limit_crossing(limits_s, strengths, step_s):
-    """Strength above which the Euler step limit (decreasing with strength) is below
-    ``step_s``."""
-    return _crossing(1.0 / np.asarray(limits_s), strengths, 1.0 / step_s)
 
 
 def _sample_rows(samples):
@@ -88,7 +70,7 @@ def write_report(config, grid: dict, chosen: dict | None, samples: list[dict],
     for ic, c in enumerate(cut):
         fig3 = f[grid["fig3_cycle"][ic].any(axis=1)]
         small = f[grid["stiffening_linear"][ic, :, 0] <= config.small_stiffening_max]
-        cross = _limit_crossing(grid["linear_euler_limit_s"][ic, :, 1], f, h)
+        cross = euler_artefact_strength(grid["linear_euler_limit_s"][ic, :, 1], f, h)
         n_all = int(grid["all"][ic].sum())
         lines.append(f"| {c:g} | {_span(fig3)} | {_span(small)} | {_fmt(cross)} | {n_all} |")
     lines += ["", "Stiffening ratio of the linear tendon (theory: the ramp's slope, the Hill "
@@ -148,7 +130,7 @@ def _account(config, grid, samples) -> list[str]:
     f = np.asarray(config.strengths_n)
     h = config.seed_timestep_s
     ic0 = 0
-    cross = _limit_crossing(grid["linear_euler_limit_s"][ic0, :, 1], f, h)
+    cross = euler_artefact_strength(grid["linear_euler_limit_s"][ic0, :, 1], f, h)
     seed = next((s for s in samples if s["muscle_strength_n"] == 5000
                  and s["filter_cutoff_rad_s"] == config.filter_cutoffs_rad_s[0]
                  and s["quartic_tendon_k"] == 128), None)

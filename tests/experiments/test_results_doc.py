@@ -12,6 +12,7 @@ import pytest
 from experiments.cli import main
 from experiments.paper import PAPER_RUNS
 from experiments.results_doc import SECTIONS, render_results, write_docs, write_results
+from tests.experiments.test_results_seed import noise_summary, seed_map_summary
 
 
 def _phase(c, verdict, k, peak, lc_hz=None):
@@ -22,7 +23,8 @@ def _phase(c, verdict, k, peak, lc_hz=None):
 
 
 def _elbow(tendon, integrator, h, phases):
-    return {"tendon": tendon, "integrator": integrator, "timestep_s": h, "phases": phases}
+    return {"tendon": tendon, "integrator": integrator, "timestep_s": h, "phases": phases,
+            "muscle_strength_n": 5000.0}
 
 
 def _window(w):
@@ -68,8 +70,11 @@ def fake_paper() -> dict:
             "reference": {"linear": {"verdicts": ["stable"] * 3}},
             "converged_timestep_s": {"linear": {"euler": 0.0002, "rk4": 0.005}},
             "answer": ["linear tendon: euler converged for h <= 0.2 ms."]},
+        "seed_map": seed_map_summary(),
         "fig1_wrist": _sysid("wrist"),
+        "fig1_wrist_overdamped": _sysid("wrist"),
         "fig1_finger": _sysid("finger"),
+        "arx_noise_study": noise_summary(),
         "virtual_wall": {
             "k_crit_sim": 4782.0, "k_crit_theory": 4786.2, "ratio": 0.9991,
             "frequency_theory_hz": 43.55, "frequency_sim_hz": 43.54,
@@ -114,6 +119,8 @@ def test_every_paper_run_has_a_section_that_renders_its_headline_and_discussion(
     assert "co-contraction 0.5781 in simulation" in text
     assert "oscillates at 49.97 Hz; the Nyquist frequency of this step is 50 Hz" in text
     assert "1 of 4 points agree" not in text and "4 of 4 points agree" in text
+    assert "**No parameter set of the grid holds all four statements**" in text
+    assert "The target is met by oe and not by ls." in text
 
 
 @pytest.mark.parametrize("sub, path, old, new", [
@@ -121,6 +128,7 @@ def test_every_paper_run_has_a_section_that_renders_its_headline_and_discussion(
     ("virtual_wall", ("k_crit_sim",), "4782 N/m", "5123 N/m"),
     ("fig3_linear", ("phases", 1, "effective_stiffness_nm_rad"), "11.95 N m/rad", "9.876 N m/rad"),
     ("fig1_wrist", ("second_pole_shift", "truth", "modulus_change_1_s"), "71.7 1/s", "12.34 1/s"),
+    ("seed_map", ("regions", "by_cutoff", 0, "euler_artefact_above_n"), "3232 N", "2345 N"),
 ])
 def test_the_numbers_are_the_summarys(sub, path, old, new):
     paper = fake_paper()

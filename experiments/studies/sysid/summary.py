@@ -134,6 +134,7 @@ def summarise(result: SysidResult) -> dict:
         "status": status_with("ok", (t["status"] for c in conditions for t in c["trials"]),
                               "trials"),
         "limb": cfg.limb,
+        "limb_damping_nms_rad": float(cfg.limb_preset().damping_nms_rad),
         "device_compensation": cfg.device_compensation,
         "coupling": "rigid weld" if cfg.pad_stiffness_n_m is None else
         f"pad {cfg.pad_stiffness_n_m:g} N/m, {cfg.pad_damping_ns_m:g} N s/m",
