@@ -16,8 +16,9 @@ A run prints on stdout its status, a table of its headline numbers with units (e
 experiment's ``headline(summary)``, :mod:`experiments.framework.headline`) and its run folder;
 progress goes to stderr (:mod:`experiments.framework.progress`). Bad input gives one line on
 stderr naming the key, the value and what is allowed, exit code 2, and no run folder. Ctrl-C
-gives one line, exit code 130, and no run folder; an experiment that is a sweep (its run
-function takes ``checkpoint_dir``) keeps its finished points beside the run folder
+gives one line, exit code 130, and no run folder; an experiment declared resumable in the
+registry (:attr:`experiments.registry.Experiment.resumable`) keeps its finished points beside
+the run folder
 (:func:`experiments.framework.sweep.checkpoint_folder`), and the same command with the same
 ``--out`` resumes it. ``--executor dask`` runs the points of such a sweep on a Dask cluster (a
 local one started for the run, or the existing one at ``--scheduler tcp://HOST:PORT``) instead
@@ -59,7 +60,7 @@ class _Version(argparse.Action):
     """``--version``, reading the installed version only when asked."""
 
     def __call__(self, parser, namespace, values, option_string=None):
-        from experiments.framework.session import testbed_version
+        from experiments.framework.version import testbed_version
 
         print(f"testbed {testbed_version()}")
         parser.exit()
@@ -167,11 +168,6 @@ def _error(message: str, code: int = EXIT_USAGE) -> int:
 
 
 def _cmd_run(args) -> int:
-    from experiments.framework import executors, headline, progress
-    from experiments.framework.config import ConfigError, build_config
-    from experiments.framework.session import is_resumable, run_experiment
-    from experiments.framework.sweep import checkpoint_folder
-
     if args.name is None:
         if args.help:
             print(args.run_parser.format_help())
@@ -179,9 +175,14 @@ def _cmd_run(args) -> int:
         return _error("run needs an experiment NAME; see `testbed list`")
     if args.name not in EXPERIMENTS:
         return _error(f"unknown experiment {args.name!r}; allowed: {', '.join(EXPERIMENTS)}")
-    if args.help:
+    if args.help:  # before the imports below: only the config's light module is needed
         print(_param_help(args.name))
         return 0
+    from experiments.framework import executors, headline, progress
+    from experiments.framework.config import ConfigError, build_config
+    from experiments.framework.session import is_resumable, run_experiment
+    from experiments.framework.sweep import checkpoint_folder
+
     experiment = get_experiment(args.name)
     if not experiment.sweeps and (args.executor or args.scheduler):
         return _error(f"{args.name} does not sweep: --executor and --scheduler apply only to "
