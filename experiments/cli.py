@@ -8,7 +8,8 @@
     testbed run NAME --help          # the experiment's parameters
     testbed show RUN_FOLDER [--json] # a run's status and headline table again
     testbed export RUN_FOLDER [--out DIR]          # its traces as CSV
-    testbed paper [--out DIR] [--docs DIR]         # every figure, and results.md
+    testbed paper [--out DIR] [--docs DIR] [--set RUN.KEY=VALUE ...] [--workers N]
+                                                   # every figure, and results.md
     testbed regress [--update] [--scenario NAME]   # default onsets against their baselines
     testbed replay FILE.rrd
 
@@ -135,6 +136,11 @@ def _parser() -> argparse.ArgumentParser:
     paper.add_argument("--docs", metavar="DIR", type=Path,
                        help="also write results.md and the figures it links into DIR (an "
                        "existing folder, e.g. docs/); only those files are written")
+    paper.add_argument("--set", action="append", default=[], metavar="RUN.KEY=VALUE",
+                       help="override a parameter of one run (repeatable), e.g. "
+                       "arx_noise_study.seeds=2; recorded in results.md")
+    paper.add_argument("--workers", type=int, metavar="N",
+                       help="parallel processes of every run that has a workers key")
     paper.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     show = sub.add_parser("show", help="print a run's headline table again",
                           description="Print the status and headline numbers of a run folder "
@@ -222,7 +228,7 @@ def _cmd_paper(args) -> int:
     if args.docs is not None and not args.docs.is_dir():
         raise BadInput(f"--docs {args.docs}: not an existing folder (give the folder to write "
                        "results.md and its figures into, e.g. docs)")
-    folder = run_paper(args.out, args.docs)
+    folder = run_paper(args.out, args.docs, sets=args.set, workers=args.workers)
     print(f"paper: run folder {os.path.abspath(folder)}")
     return 0
 

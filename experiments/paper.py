@@ -38,16 +38,17 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
-from experiments.framework.config import build_config
+from experiments.framework.config import ConfigError, build_config
 from experiments.framework.headline import format_table, status_with
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
 from experiments.results_doc import write_docs, write_results
 
-__all__ = ["PAPER_RUNS", "paper_line", "run_paper"]
+__all__ = ["PAPER_RUNS", "paper_configs", "paper_line", "run_paper"]
 
 #: (sub-folder, experiment, --set overrides)
 PAPER_RUNS = [
@@ -74,15 +75,48 @@ def paper_line(sub: str, summary: dict) -> str:
     return "\n".join([f"paper: {sub}: {summary['status']}", format_table(rows)])
 
 
-def run_paper(out: Path, docs: Path | None = None) -> Path:
+def paper_configs(sets=(), workers: int | None = None) -> list[tuple[str, str, list[str], object]]:
+    """Every run of :data:`PAPER_RUNS` as ``(sub, experiment, sets, config)``, built before any
+    runs so that a bad value stops the paper before it starts.
+
+    ``sets``: extra ``RUN.KEY=VALUE`` overrides (``testbed paper --set``), each for the run
+    ``RUN`` of :data:`PAPER_RUNS`, after its own; ``workers``: ``workers=N`` for every run whose
+    experiment has a ``workers`` key. The overrides are recorded in each run's ``set`` (and so
+    in ``results.md``).
+    """
+    subs = [sub for sub, _, _ in PAPER_RUNS]
+    extra: dict[str, list[str]] = {sub: [] for sub in subs}
+    for item in sets:
+        sub, dot, rest = item.partition(".")
+        if not dot or "=" not in rest:
+            raise ConfigError(f"--set {item}: expected RUN.KEY=VALUE, e.g. seed_map.simulate=false")
+        if sub not in extra:
+            raise ConfigError(f"--set {item}: no paper run {sub!r}; one of {', '.join(subs)}")
+        extra[sub].append(rest)
+    out = []
+    for sub, name, own in PAPER_RUNS:
+        cls = get_experiment(name).config_cls
+        more = ([f"workers={workers}"] if workers is not None
+                and "workers" in {f.name for f in fields(cls)} else [])
+        run_sets = [*own, *more, *extra[sub]]
+        try:
+            config = build_config(cls, sets=run_sets)
+        except ConfigError as exc:
+            raise ConfigError(f"paper run {sub}: {exc}") from None
+        out.append((sub, name, run_sets, config))
+    return out
+
+
+def run_paper(out: Path, docs: Path | None = None, *, sets=(), workers: int | None = None) -> Path:
     """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished), with
-    its ``results.md``; with ``docs``, also write ``results.md`` and its figures there."""
+    its ``results.md``; with ``docs``, also write ``results.md`` and its figures there.
+    ``sets`` and ``workers``: :func:`paper_configs`."""
     summaries = {}
+    runs = paper_configs(sets, workers)
     with RunFolder(out) as tmp:
-        for sub, name, sets in PAPER_RUNS:
-            config = build_config(get_experiment(name).config_cls, sets=sets)
+        for sub, name, run_sets, config in runs:
             summary = run_experiment(get_experiment(name), config, tmp / sub)
-            summaries[sub] = {"experiment": name, "set": sets, **summary}
+            summaries[sub] = {"experiment": name, "set": run_sets, **summary}
             print(paper_line(sub, summary), flush=True)
         status = status_with("ok", ("ok" if s["status"] == "ok" else "not_ok"
                                     for s in summaries.values()), "runs", bad=("not_ok",))

@@ -108,6 +108,13 @@ def _sysid(s: dict, runs: dict) -> list[str]:
              f"{shift['to_cocontraction']:g} the truth's second pole (MuJoCo's linearisation) "
              f"moves by {_v(truth['modulus_change_1_s'], '1/s')} in modulus."]
     for w in shift.get("windows", []):
+        if w.get("modulus_change_1_s") is None:  # no fit at one end (or both)
+            ends = [f"co-contraction {shift[k]:g}" for k, m in
+                    (("from_cocontraction", "modulus_from"), ("to_cocontraction", "modulus_to"))
+                    if w.get(m) is None]
+            lines.append(f"Fitted over the {w['window_s']:g} s window, the ARX model has no "
+                         f"second pole at {' and '.join(ends)} (no fit), so no move to compare.")
+            continue
         agree = "the same direction as" if w.get("same_direction_as_truth") else \
             "the opposite direction to"
         lines.append(f"Fitted over the {w['window_s']:g} s window, the ARX model's second pole "

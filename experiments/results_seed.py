@@ -115,8 +115,8 @@ def _verdict_of_all(s: dict, r: dict, paper: dict) -> list[str]:
     chosen = s.get("chosen_default")
     out = []
     if chosen is None:
-        out.append(f"**No parameter set of the grid holds all four statements** (0 of {n} "
-                   "points).")
+        out.append("**No parameter set of the grid holds all four statements** "
+                   f"({counts['all']} of {n} points).")
     else:
         cuts = [c["filter_cutoff_rad_s"] for c in r["by_cutoff"] if c["all"]["points"]]
         out.append(f"All four statements hold together at {counts['all']} of {n} points, at "
@@ -152,13 +152,15 @@ def _muscle(s: dict, r: dict, paper: dict, runs: dict) -> list[str]:
             merged[-1][1] = hi
         else:
             merged.append([lo, hi])
+    shown = sorted({0, i_paper, len(f) - 1})  # the weakest, the paper's and the strongest
+    trend = ("grows with F_max" if st["half"][-1] > st["half"][0] else
+             "does not grow with F_max")
     line = (f"**Muscle strength.** The linear tendon's stiffening K(0.5)/K(0) (the ramp's "
-            f"slope, at {value_text(st['filter_cutoff_rad_s'], 'rad/s')}) grows with F_max: "
-            f"{value_text(st['half'][0])} at {value_text(f[0], 'N')}, "
-            f"{value_text(st['half'][i_paper])} at {value_text(f[i_paper], 'N')}, "
-            f"{value_text(st['half'][-1])} at {value_text(f[-1], 'N')} (K(1)/K(0) "
-            f"{value_text(st['full'][0])}, {value_text(st['full'][i_paper])}, "
-            f"{value_text(st['full'][-1])}). \"A small amount\" (at most "
+            f"slope, at {value_text(st['filter_cutoff_rad_s'], 'rad/s')}) {trend}: "
+            + ", ".join(f"{value_text(st['half'][i])} at {value_text(f[i], 'N')}"
+                        for i in shown)
+            + " (K(1)/K(0) " + ", ".join(value_text(st["full"][i]) for i in shown)
+            + "). \"A small amount\" (at most "
             f"{value_text(r['small_stiffening_max'])}) holds for F_max "
             f"{_spans(merged, 'N')}.")
     fig3 = runs.get("fig3_linear")

@@ -11,7 +11,10 @@ from experiments.framework.config import param
 if TYPE_CHECKING:
     from humanarm.elbow import ElbowPreset
 
-__all__ = ["SeedMapConfig", "parse_sample"]
+__all__ = ["STATEMENTS", "SeedMapConfig", "parse_sample"]
+
+#: The seed's statements the map checks, in order (:mod:`experiments.studies.seed_map`).
+STATEMENTS = ("fig3_cycle", "fig4_suppressed", "small_stiffening", "rk4_clean")
 
 
 def parse_sample(text: str) -> tuple[float, float, float]:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.studies.seed_map import euler_artefact_strength
+from experiments.studies.seed_regions import euler_artefact_strength
 
 __all__ = ["write_report"]
 

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 
 import pytest
 
 from experiments.cli import main
+from experiments.framework.headline import format_value
 from experiments.paper import PAPER_RUNS
 from experiments.results_doc import SECTIONS, render_results, write_docs, write_results
 from tests.experiments.test_results_seed import noise_summary, seed_map_summary
@@ -33,15 +35,28 @@ def _window(w):
             "agreement": {"relative_error": {"median": 0.031}}}
 
 
-def _sysid(limb):
-    return {"limb": limb, "coupling": "rigid weld",
-            "conditions": [{"label": "u=0", "truth_poles": [[-3.8, 15.4], [-3.8, -15.4]],
+def _sysid(limb, damping=0.03, relaxed=((-3.8, 15.4), (-3.8, -15.4)), change=71.7,
+           direction=None):
+    direction = direction or {"pair_from_1_s": [-3.8, 15.4], "pair_to_1_s": [-2.02, 87.6],
+                              "direction": "pair up the imaginary axis", "seed_side": False}
+    return {"limb": limb, "coupling": "rigid weld", "limb_damping_nms_rad": damping,
+            "conditions": [{"label": "u=0", "cocontraction": 0.0,
+                            "truth_poles": [list(p) for p in relaxed],
                             "windows": [_window(0.1), _window(1.0)],
                             "greybox": {"values": {"stiffness": 1.07}}}],
             "second_pole_shift": {"from_cocontraction": 0.0, "to_cocontraction": 1.0,
-                                  "truth": {"modulus_change_1_s": 71.7},
+                                  "truth": {"modulus_change_1_s": change},
+                                  "direction": direction,
                                   "windows": [{"window_s": 0.1, "modulus_change_1_s": 89.3,
-                                               "same_direction_as_truth": True}]}}
+                                               "same_direction_as_truth": True},
+                                              {"window_s": 1.0, "modulus_from": 60.7,
+                                               "modulus_to": None}]}}
+
+
+def _overdamped():
+    return _sysid("wrist", 0.2, ((-44.6, 0.0), (-4.0, 0.0)), -31.1,
+                  {"fast_pole_from_1_s": -44.6, "fast_pole_to_1_s": -13.5,
+                   "direction": "fast real pole toward the origin", "seed_side": True})
 
 
 def _map(scene, disagree):
@@ -72,7 +87,7 @@ def fake_paper() -> dict:
             "answer": ["linear tendon: euler converged for h <= 0.2 ms."]},
         "seed_map": seed_map_summary(),
         "fig1_wrist": _sysid("wrist"),
-        "fig1_wrist_overdamped": _sysid("wrist"),
+        "fig1_wrist_overdamped": _overdamped(),
         "fig1_finger": _sysid("finger"),
         "arx_noise_study": noise_summary(),
         "virtual_wall": {
@@ -121,6 +136,10 @@ def test_every_paper_run_has_a_section_that_renders_its_headline_and_discussion(
     assert "1 of 4 points agree" not in text and "4 of 4 points agree" in text
     assert "**No parameter set of the grid holds all four statements**" in text
     assert "The target is met by oe and not by ls." in text
+    over = _section(text, SECTIONS["fig1_wrist_overdamped"][0])
+    assert "the fast real pole moves -44.6 1/s -> -13.5 1/s" in over
+    assert "the seed's observation lies on the overdamped side" in over
+    assert "the ARX model has no second pole at co-contraction 1 (no fit)" in over
 
 
 @pytest.mark.parametrize("sub, path, old, new", [
@@ -129,6 +148,11 @@ def test_every_paper_run_has_a_section_that_renders_its_headline_and_discussion(
     ("fig3_linear", ("phases", 1, "effective_stiffness_nm_rad"), "11.95 N m/rad", "9.876 N m/rad"),
     ("fig1_wrist", ("second_pole_shift", "truth", "modulus_change_1_s"), "71.7 1/s", "12.34 1/s"),
     ("seed_map", ("regions", "by_cutoff", 0, "euler_artefact_above_n"), "3232 N", "2345 N"),
+    ("fig1_wrist_overdamped", ("second_pole_shift", "direction", "fast_pole_to_1_s"),
+     "-13.5 1/s", "-17.25 1/s"),
+    ("fig1_wrist_overdamped", ("limb_damping_nms_rad",), "BP 0.2 N m s/rad",
+     "0.35 N m s/rad"),
+    ("arx_noise_study", ("truth_poles", 0, 0), "-8.333+16.24j", "-7.125"),
 ])
 def test_the_numbers_are_the_summarys(sub, path, old, new):
     paper = fake_paper()
@@ -202,3 +226,62 @@ def test_run_paper_writes_results_md_into_its_folder_and_docs(tmp_path, monkeypa
     assert "4782 N/m against" in text and "](virtual_wall/virtual_wall.png)" in text
     assert sorted(p.name for p in docs.iterdir()) == sorted(
         ["results.md", *(f"{sub}.png" for sub in SECTIONS)])
+
+
+_NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
+#: Prose that names, not measures: the seed's figures and the stiffening ratios' levels.
+_PROSE = re.compile(r"Fig \d|K\(0\.5\)/K\(0\)|K\(1\)/K\(0\)")
+
+
+def _leaves(node):
+    if isinstance(node, dict):
+        for value in node.values():
+            yield from _leaves(value)
+    elif isinstance(node, list | tuple):
+        yield len(node)
+        for value in node:
+            yield from _leaves(value)
+    elif isinstance(node, int | float) and not isinstance(node, bool):
+        yield node
+
+
+def _derived(run: dict) -> list[float]:
+    """The numbers the discussion computes from a run's: ratios of its phases' stiffnesses
+    (the stiffening), the damping ratio of each condition's true pair."""
+    from experiments.results_seed import damping_ratio
+
+    k = [p.get("effective_stiffness_nm_rad") for p in run.get("phases", [])]
+    out = [a / b for a in k for b in k if a is not None and b]
+    out += [damping_ratio(c["truth_poles"]) for c in run.get("conditions", [])]
+    return [x for x in out if x is not None]
+
+
+def _allowed(run: dict) -> set[str]:
+    """Every text a number of ``run`` may be printed as: its value, in ms or % (x 1e3, x 100),
+    negated, a list's length, and :func:`_derived`."""
+    values = set(_leaves(run))
+    out = {str(v) for v in values if isinstance(v, int)}
+    for v in [float(v) for v in values] + _derived(run):
+        for scaled in (v, 1e3 * v, 100 * v):
+            out |= {format_value(scaled), format_value(-scaled), format_value(abs(scaled))}
+    return out
+
+
+@pytest.mark.parametrize("sub", ["seed_map", "fig1_wrist", "fig1_wrist_overdamped",
+                                 "arx_noise_study"])
+def test_every_number_of_the_discussion_is_a_summarys(sub):
+    """Each number in the seed map's, Fig 1's direction and the noise study's discussion is
+    one of the summaries' numbers (as printed, in ms or %, or a ratio of two), or a count of at
+    most 10 (statements, phases, simulations): a number typed into the text fails."""
+    paper = fake_paper()
+    runs = paper["runs"]
+    text = "\n".join(SECTIONS[sub][2](runs[sub], runs))
+    assert text
+    allowed = set().union(*(_allowed(r) for r in runs.values()))
+    stray = [n for n in _NUMBER.findall(_PROSE.sub("", text))
+             if n not in allowed and not (n.isdigit() and int(n) <= 10)]
+    assert not stray, stray
+    # and the check can fail: a number typed into the text is caught
+    typed = _NUMBER.findall(_PROSE.sub("", text + " a 4.5 % error at 302 1/s"))
+    assert [n for n in typed if n not in allowed and not (n.isdigit() and int(n) <= 10)] == [
+        "4.5", "302"]

@@ -200,11 +200,10 @@ def test_the_section_from_the_real_map_on_a_small_grid():
     from experiments.studies.seed_map import (
         SeedMapConfig,
         choose_default,
-        paper_configuration,
-        regions,
         sample_report,
         seed_map,
     )
+    from experiments.studies.seed_regions import paper_configuration, regions
 
     config = SeedMapConfig(strengths_n=(200.0, 5000.0), quartic_k=(32.0, 128.0),
                            filter_cutoffs_rad_s=(5.0, 10.0), timesteps_s=(0.005, 0.01),
