@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.studies.seed_regions import euler_artefact_strength
+from experiments.studies.seed_regions import euler_artefact_strength, paper_configuration
 
 __all__ = ["write_report"]
 
@@ -125,27 +125,39 @@ def _span(values) -> str:
     return f"{values.min():g}-{values.max():g}" if values.size > 1 else f"{values[0]:g}"
 
 
+def _same(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * abs(b)
+
+
 def _account(config, grid, samples) -> list[str]:
-    """Which behaviour belongs to which mechanism, with the run's numbers."""
+    """Which behaviour belongs to which mechanism, with the run's numbers (the Hill damper, the
+    static stiffness, the tendons' ceiling and the ramp's frequency from the elbow's preset)."""
     f = np.asarray(config.strengths_n)
     h = config.seed_timestep_s
     ic0 = 0
     cross = euler_artefact_strength(grid["linear_euler_limit_s"][ic0, :, 1], f, h)
-    seed = next((s for s in samples if s["muscle_strength_n"] == 5000
-                 and s["filter_cutoff_rad_s"] == config.filter_cutoffs_rad_s[0]
-                 and s["quartic_tendon_k"] == 128), None)
+    paper = paper_configuration()
+    seed = next((s for s in samples if _same(s["muscle_strength_n"], paper["muscle_strength_n"])
+                 and _same(s["filter_cutoff_rad_s"], paper["filter_cutoff_rad_s"])
+                 and _same(s["quartic_tendon_k"], paper["quartic_tendon_k"])), None)
+    preset = config.preset(paper["muscle_strength_n"], "linear", paper["quartic_tendon_k"],
+                           paper["filter_cutoff_rad_s"])
+    m = preset.muscle
+    damper = (1 + m.hill_af) / (m.hill_af * m.vmax_m_s)
+    ceiling = preset.stiffness_nm_rad + 2 * preset.moment_arm_m ** 2 * config.linear_tendon_k
     out = ["## Account: muscle, tendon, velocity filter, integrator", ""]
     out += ["- **Muscle (Hill damper).** The force-velocity slope F_act f'(0) = F_act (1 + af)/"
-            "Bh is a damper of 1.89 s/m per newton of activation. Without a force-length "
-            "relation the isometric force does not depend on length, so the static "
-            "stiffness is KP = 1 N m/rad at every co-contraction; what the ramp's slope "
-            "shows is this damper in series with the tendon at the ramp's 0.17 Hz. Its "
+            f"(af vmax) is a damper of {_fmt(damper)} s/m per newton of activation. Without a "
+            "force-length relation the isometric force does not depend on length, so the "
+            f"static stiffness is KP = {_fmt(preset.stiffness_nm_rad)} N m/rad at every "
+            "co-contraction; what the ramp's slope shows is this damper in series with the "
+            f"tendon at the ramp's {_fmt(1 / config.ramp_period_s, 2)} Hz. Its "
             "size follows F_max: K(0.5)/K(0) = "
             f"{grid['stiffening_linear'][ic0, 0, 0]:.3g} at {f[0]:g} N to "
             f"{grid['stiffening_linear'][ic0, -1, 0]:.3g} at {f[-1]:g} N (K(1)/K(0) "
             f"{grid['stiffening_linear_full'][ic0, 0, 0]:.3g} to "
             f"{grid['stiffening_linear_full'][ic0, -1, 0]:.3g}); the ceiling is the two "
-            "tendons, KP + 2 r^2 k_t = 14.9 N m/rad."]
+            f"tendons, KP + 2 r^2 k_t = {_fmt(ceiling)} N m/rad."]
     out += ["- **Velocity filter.** The damper acts on the filtered velocity. Its loop with "
             "the tendon is the muscle's fast real mode, -a (1 + a F_act f'(0) / k_t) (a the "
             "filter's double pole): it grows with a^2, so a faster filter brings the Euler "
@@ -156,21 +168,26 @@ def _account(config, grid, samples) -> list[str]:
     if seed is not None:
         q = seed["theory"]["quartic"]
         lin = seed["theory"]["linear"]
-        out += [f"  At the seed's configuration (5 kN, k = 128, 5 rad/s) the quartic "
-                f"tendon's largest real part at u = 1 is {q['max_real_1_s'][2]:.3g} 1/s; the "
-                f"linear tendon's {lin['max_real_1_s'][2]:.3g} 1/s."]
+        out += [f"  At the elbow experiment's configuration ({paper['muscle_strength_n']:g} N, "
+                f"k = {paper['quartic_tendon_k']:g}, {paper['filter_cutoff_rad_s']:g} rad/s) "
+                f"the quartic tendon's largest real part at u = 1 is "
+                f"{q['max_real_1_s'][2]:.3g} 1/s; the linear tendon's "
+                f"{lin['max_real_1_s'][2]:.3g} 1/s."]
     for s in samples:
-        if s["muscle_strength_n"] == 5000 and s["quartic_tendon_k"] == 128 \
-                and s["filter_cutoff_rad_s"] != config.filter_cutoffs_rad_s[0]:
+        if not _same(s["muscle_strength_n"], paper["muscle_strength_n"]):
+            continue
+        if _same(s["quartic_tendon_k"], paper["quartic_tendon_k"]) \
+                and not _same(s["filter_cutoff_rad_s"], paper["filter_cutoff_rad_s"]):
             out += [f"  With the cut-off at {s['filter_cutoff_rad_s']:g} rad/s it is "
                     f"{s['theory']['quartic']['max_real_1_s'][2]:.3g} 1/s."]
-        if s["muscle_strength_n"] == 5000 and s["quartic_tendon_k"] == 32 \
-                and s["filter_cutoff_rad_s"] == config.filter_cutoffs_rad_s[0]:
-            out += [f"  With k = 32 N/m^4 it is {s['theory']['quartic']['max_real_1_s'][2]:.3g}"
-                    " 1/s (stiffness "
+        if not _same(s["quartic_tendon_k"], paper["quartic_tendon_k"]) \
+                and _same(s["filter_cutoff_rad_s"], paper["filter_cutoff_rad_s"]):
+            out += [f"  With k = {s['quartic_tendon_k']:g} N/m^4 it is "
+                    f"{s['theory']['quartic']['max_real_1_s'][2]:.3g} 1/s (stiffness "
                     + " / ".join(_fmt(x) for x in s["theory"]["quartic"]["stiffness_nm_rad"])
                     + " N m/rad)."]
-    out += ["- **Tendon.** The linear 2000 N/m tendon caps the stiffening; the quartic "
+    out += [f"- **Tendon.** The linear {config.linear_tendon_k:g} N/m tendon caps the "
+            "stiffening; the quartic "
             "tendon's tangent stiffness 4 k^(1/4) F^(3/4) grows with force. It changes Fig 4 "
             "through the two mechanisms above: a stiffer series slows the fast real mode "
             "(which is why it removes the Euler artefact) and lifts the joint mode into the "

@@ -118,3 +118,26 @@ def test_regions_of_a_hand_built_grid():
     assert r["by_step"][1]["cutoffs"][0]["fig3_cycle_strengths_n"] == [[1000.0, 5000.0]]
     assert r["by_step"][0]["cutoffs"][0]["fig3_cycle_strengths_n"] == []
     assert r["stiffening"][0]["half"] == [1.2, 4.0, 13.0]
+
+
+@pytest.mark.parametrize("linear_k, ceiling", [(2000.0, "14.9"), (1000.0, "7.96")])
+def test_the_reports_account_computes_its_constants(tmp_path, linear_k, ceiling):
+    """report.md's account: the Hill damper (1 + af) / (af vmax) = 1.25 / 0.66 = 1.89 s/m per
+    newton, KP, the ramp's 1/6 Hz and the tendons' ceiling KP + 2 r^2 k_t from the config, not
+    typed in; the paper's sample found by the elbow experiment's defaults."""
+    from experiments.studies.seed_map import sample_report
+    from experiments.studies.seed_report import write_report
+
+    config = SeedMapConfig(strengths_n=(1000.0, 5000.0), quartic_k=(32.0, 128.0),
+                           filter_cutoffs_rad_s=(5.0,), timesteps_s=(0.01,), samples=(),
+                           simulate=False, linear_tendon_k=linear_k)
+    grid = seed_map(config)
+    samples = [sample_report(config, 5000.0, k, 5.0) for k in (128.0, 32.0)]
+    write_report(config, grid, None, samples, tmp_path / "report.md")
+    text = (tmp_path / "report.md").read_text()
+    assert "a damper of 1.89 s/m per newton" in text
+    assert "KP = 1 N m/rad" in text and "at the ramp's 0.17 Hz" in text
+    assert f"KP + 2 r^2 k_t = {ceiling} N m/rad" in text
+    assert f"The linear {linear_k:g} N/m tendon" in text
+    assert "At the elbow experiment's configuration (5000 N, k = 128, 5 rad/s)" in text
+    assert "With k = 32 N/m^4 it is" in text
