@@ -370,11 +370,14 @@ def direction_account(s: dict, runs: dict) -> list[str]:
                 d["seed_side"] else "The seed reports the fast real pole moving toward the "
                 "origin instead.")]
     errors = []
+    magnitudes = {c.get("perturbation_std_nm") for c in s["conditions"]}
     for c in s["conditions"]:
         w = c["windows"][-1]
         err = ((w.get("agreement") or {}).get("relative_error") or {}).get("median")
-        errors.append(f"{value_text(None if err is None else 100 * err, '%')} at "
-                      f"co-contraction {format_value(c['cocontraction'])}")
+        at = f"co-contraction {format_value(c['cocontraction'])}" + (
+            f" ({value_text(c['perturbation_std_nm'], 'N m')} steps)" if len(magnitudes) > 1
+            else "")
+        errors.append(f"{value_text(None if err is None else 100 * err, '%')} at {at}")
     lines.append(f"Over the {format_value(s['conditions'][0]['windows'][-1]['window_s'])} s "
                  "window the ARX fits' median relative pole error against the truth is "
                  + "; ".join(errors) + ".")

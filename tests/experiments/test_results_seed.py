@@ -297,3 +297,17 @@ def test_noise_account_is_the_rows_and_the_target_at_its_edge():
     assert "met by oe and not by ls" in "\n".join(noise_account(s, {}))
     s["target_pole_error"] = 0.1  # the target is the summary's
     assert "met by ls, oe" in "\n".join(noise_account(s, {}))
+
+
+def test_fit_errors_name_the_magnitude_when_a_level_has_several():
+    runs = _wrists()
+    finger = copy.deepcopy(runs["fig1_wrist"])
+    finger["limb"] = "finger"
+    window = {"window_s": 1.0, "agreement": {"relative_error": {"median": 0.25}}}
+    finger["conditions"] = [{"cocontraction": c, "perturbation_std_nm": m,
+                             "truth_poles": [[-3.8, 15.5], [-3.8, -15.5]], "windows": [window]}
+                            for c in (0.0, 1.0) for m in (0.002, 0.03)]
+    text = "\n".join(direction_account(finger, {"fig1_finger": finger}))
+    assert ("25 % at co-contraction 0 (0.002 N m steps); 25 % at co-contraction 0 (0.03 N m "
+            "steps); 25 % at co-contraction 1 (0.002 N m steps)") in text
+    assert "N m steps" not in "\n".join(direction_account(runs["fig1_wrist"], runs))
