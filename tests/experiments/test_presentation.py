@@ -79,7 +79,10 @@ def test_help_shows_only_used_keys_and_refuses_the_others(capsys):
     keys = used_keys(cls)
     assert "search_tolerance" not in keys and "device_mass" not in keys
     assert "device_mass_kg" in keys and "x_param" in keys
-    assert [k for k, _, _ in describe_config(cls)] == keys
+    shown = [k for k, _, _ in describe_config(cls)]
+    # each controller key is followed by its constructor arguments' row, controller.KEY
+    assert shown[shown.index("controller") + 1] == "controller.KEY"
+    assert [k for k in shown if k != "controller.KEY"] == keys
     with pytest.raises(ConfigError, match="search_tolerance=0.1: not used by this experiment"):
         build_config(cls, sets=["search_tolerance=0.1"])
     assert main(["run", "stability-map", "--help"]) == 0
