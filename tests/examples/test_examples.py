@@ -25,6 +25,19 @@ def test_hold_wall_pd_beats_no_wall():
     assert returns[1] > returns[0] and depths[1] < depths[0]
 
 
+def test_hold_wall_pd_with_the_built_in_wall_as_a_servo_controller():
+    """``--controller``: the built-in wall in motor units (K / 13.3, B / 13.3) through the
+    suite's ControllerPolicy, from the same start, renders the example's own PD wall: the same
+    return and depth to the printed digits, above the no-wall row's."""
+    out = _run("hold_wall_pd.py", "--time-limit-s", "0.3",
+               "--controller", "phantom.controllers:VirtualWall",
+               "--controller-arg", f"stiffness={10.0 / 13.3!r}",
+               "--controller-arg", f"damping={0.02 / 13.3!r}")
+    rows = re.findall(r"^\s+(.+?)\s+return\s+([\d.]+) of 300\s+deepest\s+([\d.]+) mm", out, re.M)
+    assert [r[0] for r in rows] == ["no wall", "PD K=10 B=0.02", "VirtualWall"], out
+    assert rows[1][1:] == rows[2][1:] and float(rows[2][1]) > float(rows[0][1])
+
+
 def test_own_limb_preset():
     out = _run("own_limb_preset.py", "--duration-s", "0.4", "--levels", "0.9")
     rows = re.findall(r"^(default|stronger) wrist\s+0\.90\s+([\d.]+)\s+(\w+)", out, re.M)

@@ -1,0 +1,134 @@
+"""A servo controller as a policy of the haptic suite (:mod:`experiments.scenes.haptic_suite`).
+
+The experiments run a controller (:mod:`phantom.control_law`: a :class:`~phantom.control_law.
+ControlLaw` or any object with ``reset()`` and ``__call__(t, x, v)``) inside the servo loop;
+:class:`ControllerPolicy` runs the same controller against the suite's environment, as a
+dm_control policy ``time_step -> action``, one control step a servo tick::
+
+    env = haptic_suite.load("phantom_wrist", "hold_wall", task_kwargs={"random": 0})
+    policy = ControllerPolicy.for_environment(env, "my_controllers:MyWall", stiffness=0.9)
+    step = env.reset()
+    while not step.last():
+        step = env.step(policy(step))
+
+What the controller sees at the control step ``k`` (time ``t_k = time_s``), from the
+observation alone:
+
+- ``x_k = joint_angles_rad[0] - reference`` (rad): the base joint's encoder angle (the
+  device's counts, quantised) from the task's reference, ``wall_rad`` (the wall's surface,
+  the settled ``q1_0``) in ``hold_wall`` and ``target_rad`` (the moving target) in ``track``;
+  the same zero at the operating point the onset experiment gives a user's controller;
+- ``v_k = (x_k - x_{k-1}) / T``, the servo's backward difference (:func:`phantom.laws.
+  velocity_estimate`, optionally low-passed at ``velocity_cutoff_hz``), ``v_0 = 0``;
+
+and its force is the base motor's torque command (N m at the motor shaft, ``gear`` 13.3 at
+``q1``), clipped to the motor's range (:func:`phantom.laws.saturate`, as the servo does; the
+environment refuses an action outside its spec), applied over the coming control step (the
+zero-order hold; no further delay). The two other motors are commanded 0. On the episode's
+first step (``time_step.first()``) the controller is ``reset()``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from phantom import laws
+from phantom.control_law import load_controller
+
+__all__ = ["ControllerPolicy"]
+
+_REFERENCES = ("wall_rad", "target_rad")
+
+
+class ControllerPolicy:
+    """A controller of ``q1`` as a policy ``time_step -> action`` (module docstring).
+
+    Parameters
+    ----------
+    controller : str or object
+        ``"package.module:Name"`` (built with ``controller_kwargs`` by
+        :func:`phantom.control_law.load_controller`, from the working folder or the installed
+        environment) or a controller object (``reset()`` and ``__call__(t, x, v)``).
+    action_spec : dm_env.specs.BoundedArray
+        The environment's action spec (three motor torques, N m).
+    period_s : float
+        The control step ``T`` (s), the environment's ``control_timestep()``.
+    velocity_cutoff_hz : float, optional
+        First-order low-pass of the velocity estimate, ``a = exp(-2 pi f_c T)``; none: off.
+    **controller_kwargs
+        The constructor's keyword arguments of a ``package.module:Name`` controller.
+
+    Raises
+    ------
+    ValueError
+        One line: a controller that cannot be loaded or built, keyword arguments beside a
+        controller object, a bad period or cut-off.
+    """
+
+    def __init__(self, controller, action_spec, *, period_s: float,
+                 velocity_cutoff_hz: float | None = None, **controller_kwargs):
+        if isinstance(controller, str):
+            controller = load_controller(controller, **controller_kwargs)
+        elif controller_kwargs:
+            raise ValueError(f"controller keyword arguments {sorted(controller_kwargs)}: only "
+                             f"for a 'package.module:Name' controller, not for a "
+                             f"{type(controller).__name__} object")
+        elif not (callable(controller) and callable(getattr(controller, "reset", None))):
+            raise ValueError(f"controller {type(controller).__name__}: has no reset() and "
+                             f"__call__(t, position, velocity)")
+        if not (isinstance(period_s, int | float) and math.isfinite(period_s)
+                and period_s > 0):
+            raise ValueError(f"period_s={period_s!r}: must be > 0")
+        if velocity_cutoff_hz is not None and not (math.isfinite(velocity_cutoff_hz)
+                                                   and velocity_cutoff_hz > 0):
+            raise ValueError(f"velocity_cutoff_hz={velocity_cutoff_hz!r}: must be > 0 (or "
+                             f"None: no filter)")
+        self.controller = controller
+        self.period_s = float(period_s)
+        self.alpha = (0.0 if velocity_cutoff_hz is None
+                      else math.exp(-2.0 * math.pi * velocity_cutoff_hz * self.period_s))
+        self.shape = tuple(action_spec.shape)
+        self.lower = float(np.asarray(action_spec.minimum).reshape(-1)[0])
+        self.upper = float(np.asarray(action_spec.maximum).reshape(-1)[0])
+        self._x_previous = math.nan
+        self._v_previous = 0.0
+
+    @classmethod
+    def for_environment(cls, env, controller, *, velocity_cutoff_hz: float | None = None,
+                        **controller_kwargs) -> ControllerPolicy:
+        """The policy for ``env``: its action spec and control step."""
+        return cls(controller, env.action_spec(), period_s=env.control_timestep(),
+                   velocity_cutoff_hz=velocity_cutoff_hz, **controller_kwargs)
+
+    def reset(self) -> None:
+        """The controller's and the velocity estimate's state back to the start."""
+        self.controller.reset()
+        self._x_previous = math.nan
+        self._v_previous = 0.0
+
+    def __call__(self, time_step) -> np.ndarray:
+        if time_step.first():
+            self.reset()
+        obs = time_step.observation
+        reference = next((obs[name] for name in _REFERENCES if name in obs), None)
+        if reference is None:
+            raise ValueError(f"observation keys {sorted(obs)}: need one of "
+                             f"{', '.join(_REFERENCES)} (a haptic_suite task's reference; "
+                             f"flat_observation is not supported)")
+        x = float(obs["joint_angles_rad"][0]) - float(reference)
+        first = math.isnan(self._x_previous)
+        v = laws.velocity_estimate(x, x if first else self._x_previous,
+                                   0.0 if first else self._v_previous, self.period_s,
+                                   self.alpha)
+        self._x_previous, self._v_previous = x, v
+        t = float(obs["time_s"])
+        force = float(np.asarray(self.controller(t, np.array([x]), np.array([v])),
+                                 dtype=float).reshape(-1)[0])
+        if not math.isfinite(force):
+            raise ValueError(f"controller {type(self.controller).__name__}: force {force} at "
+                             f"t={t:g} s, x={x:g} rad, v={v:g} rad/s: not a finite number")
+        action = np.zeros(self.shape)
+        action[0] = laws.saturate(force, self.lower, self.upper)
+        return action
