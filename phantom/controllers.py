@@ -19,6 +19,10 @@ positive along the joint axis.
     Hannaford and Ryu (2002): a passivity observer measures the energy the wrapped environment
     has exchanged with the device; when the environment has generated energy (the observed
     energy is negative) an adaptive damper dissipates it.
+:class:`PassiveWall`
+    the wall inside the passivity controller, built from plain keyword arguments, so an
+    experiment takes it by name (``--set controller=phantom.controllers:PassiveWall
+    --set controller.stiffness=3.6``).
 
 References
 ----------
@@ -44,8 +48,8 @@ import numpy as np
 
 from phantom.control_law import ControlLaw, compilable
 
-__all__ = ["VirtualSpringDamper", "VirtualWall", "PassivityController", "OBSERVERS",
-           "spring_damper_law", "wall_law", "passivity_law"]
+__all__ = ["VirtualSpringDamper", "VirtualWall", "PassivityController", "PassiveWall",
+           "OBSERVERS", "spring_damper_law", "wall_law", "passivity_law"]
 
 OBSERVERS = ("held_force", "instantaneous")
 """Energy observers of :class:`PassivityController` (their code in its parameters: 0, 1)."""
@@ -250,3 +254,34 @@ class PassivityController(ControlLaw):
     @property
     def alpha(self) -> np.ndarray:
         return self._column(_ALPHA)
+
+
+class PassiveWall(PassivityController):
+    """:class:`VirtualWall` guarded by the Hannaford-Ryu :class:`PassivityController`, from
+    keyword arguments only (numbers and a name), so that ``load_controller`` and the
+    experiments' ``controller=phantom.controllers:PassiveWall`` build it.
+
+    ``PassiveWall(k, b, x_w, max_damping=a, observer=o)`` is
+    ``PassivityController(VirtualWall(k, b, x_w), max_damping=a, observer=o)``.
+
+    Parameters
+    ----------
+    stiffness, damping, position : float
+        The wall's ``K``, ``B`` and surface (:class:`VirtualWall`; joint units).
+    max_damping, observer
+        The passivity controller's (:class:`PassivityController`).
+
+    Examples
+    --------
+    >>> ticks = [(0.001, 0.0), (0.002, 1.0), (0.001, -1.0)]
+    >>> def run(c):
+    ...     return [float(c(k * 1e-3, np.array([x]), np.array([v]))[0])
+    ...             for k, (x, v) in enumerate(ticks)]
+    >>> run(PassiveWall(1000.0)) == run(PassivityController(VirtualWall(1000.0)))
+    True
+    """
+
+    def __init__(self, stiffness: float, damping: float = 0.0, position: float = 0.0, *,
+                 max_damping: float = math.inf, observer: str = "held_force"):
+        super().__init__(VirtualWall(stiffness, damping, position), max_damping=max_damping,
+                         observer=observer)

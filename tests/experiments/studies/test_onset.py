@@ -237,3 +237,30 @@ def test_python_controller_reports_both_real_time_factors():
     np.testing.assert_allclose([summary["stiffness_nm_rad"], summary["damping_nms_rad"]],
                                [13.3, 0.133], rtol=1e-9)
     assert summary["arguments"] == {"stiffness": 1.0, "damping": 0.01}
+
+
+def test_passivity_controller_by_name_keeps_a_buzzing_wall_stable():
+    """The Hannaford-Ryu passivity controller on the PHANToM, named as on the command line:
+    at co-contraction 1 with one sample of delay, the wall of K = 48 N m/rad (13.3 x 3.609 in
+    motor units) on the encoder zeroed at the operating point grows (measured +0.29 1/s); the
+    same wall inside the passivity controller (``phantom.controllers:PassiveWall``, the same
+    arguments and the observer's from TOML values) decays (measured -1.57 1/s). Both on the
+    compiled route; the linearisation calls the PO/PC stateful."""
+    from experiments.framework.config import build_config
+    from experiments.studies.onset import loop_gains, simulate_level
+
+    k = ["controller.stiffness=3.609", "delay_samples=1", "duration_s=3"]
+    wall = build_config(OnsetConfig, sets=["controller=phantom.controllers:VirtualWall", *k])
+    passive = build_config(OnsetConfig, sets=[
+        "controller=phantom.controllers:PassiveWall", *k, "controller.max_damping=inf",
+        'controller.observer="held_force"'])
+    assert dict(passive.controller_params) == {"stiffness": 3.609, "max_damping": float("inf"),
+                                               "observer": "held_force"}
+    model = wall.model()
+    point = operating_point(wall, model, 1.0)
+    plain, guarded = (simulate_level(c, model, 1.0, point) for c in (wall, passive))
+    assert plain["route"] == guarded["route"] == "compiled"
+    assert plain["unstable"] and plain["growth_rate_per_s"] > 0.1
+    assert guarded["status"] == "stable" and guarded["growth_rate_per_s"] < -0.5
+    assert guarded["amplitude_end_rad"] < 0.2 * plain["amplitude_end_rad"]
+    assert loop_gains(passive, model)["stateful"] and not loop_gains(wall, model)["stateful"]
