@@ -133,6 +133,8 @@ def fit_damped_modes(t: np.ndarray, y: np.ndarray, dt: float, floor_hz: float) -
         cos, sin = np.cos(w * tau), np.sin(w * tau)
         ab = np.linalg.lstsq(np.column_stack([cos, sin]), residual, rcond=None)[0]
         trial = np.concatenate([params, [0.0, w, ab[0], ab[1]]])
+        if trial.size > y.size:  # more unknowns than samples: no further mode can be fitted
+            break
         fit = optimize.least_squares(lambda p: _model(p, tau)[0] - y, trial,
                                      jac=lambda p: _model(p, tau)[1], x_scale="jac",
                                      method="lm")

@@ -494,3 +494,19 @@ def test_forced_response_to_a_slow_ramp_is_no_limit_cycle(highpass_hz):
     v = detect_limit_cycle(t, x, min_amplitude=1e-4, window=(3.5, 6.0), highpass_hz=highpass_hz,
                            edge_s=0.25 if highpass_hz else None)
     assert v.status == "stable", v.cause
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_window_of_few_samples_fits_no_more_unknowns_than_samples(seed):
+    """20 samples (a run cut short, as the elbow's at 5 ms steps): the damped-mode fit adds
+    modes only while it has at least as many samples as unknowns (Levenberg-Marquardt needs
+    that), and the detector gives a verdict instead of scipy's ValueError."""
+    from experiments.analysis.damped_modes import fit_damped_modes
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(20) * 5e-3
+    y = rng.standard_normal(20)
+    modes = fit_damped_modes(t, y - y.mean(), 5e-3, 1.0 / (t[-1] - t[0]))
+    assert 2 < modes.params.size <= y.size
+    verdict = detect_limit_cycle(t, y, min_amplitude=1e-6, window=(0.0, float(t[-1])))
+    assert verdict.status in ("stable", "limit_cycle", "diverged")
