@@ -129,13 +129,14 @@ class OnlineEstimator(_Estimating):
 
 # scheduled wall: its state and parameters after the estimator's
 (_K_NOW, _K_GOAL, _K_CRIT, _N_SCHEDULE_STATE) = range(4)
-(_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING,
- _N_SCHEDULE_PARAMS) = range(9)
+(_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING, _K_SEARCH,
+ _N_SCHEDULE_PARAMS) = range(10)
 
 
 def scheduled_wall_law(t, x, v, state, params):
     """:class:`ScheduledWall`'s law: ``state = (*estimator's, K_now, K_goal, K_crit)``,
-    ``params = (*estimator's, K_target, B_v, x_wall, margin, K_upper, every, T, smoothing)``."""
+    ``params = (*estimator's, K_target, B_v, x_wall, margin, K_upper, every, T, smoothing,
+    K_upper / (1 - margin))``."""
     est, ep = state[:N_STATE], params[:N_PARAMS]
     s, q = state[N_STATE:], params[N_PARAMS:]
     estimator_tick(x, est, ep)
@@ -144,9 +145,9 @@ def scheduled_wall_law(t, x, v, state, params):
             and est[ident.S_EXCITING] == 0.0):
         kc = critical_stiffness(est[ident.S_THETA], est[ident.S_THETA + 1],
                                 est[ident.S_THETA + 2], q[_B_VIRTUAL], q[_PERIOD],
-                                int(ep[ident.P_DELAY]), q[_K_UPPER])
+                                int(ep[ident.P_DELAY]), q[_K_SEARCH])
         s[_K_CRIT] = kc
-        s[_K_GOAL] = min(q[_K_TARGET], (1.0 - q[_MARGIN]) * kc)
+        s[_K_GOAL] = min(q[_K_TARGET], q[_K_UPPER], (1.0 - q[_MARGIN]) * kc)
     s[_K_NOW] += q[_SMOOTHING] * (s[_K_GOAL] - s[_K_NOW])
     p = x - q[_POSITION]
     force = 0.0
@@ -164,9 +165,10 @@ class ScheduledWall(_Estimating):
     Every ``every`` ticks, while the estimate is confident (its dither is off), the estimated
     plant ``(J, B, K)`` gives the critical stiffness ``K_c`` of the sampled loop with the
     wall's damping ``B_v``, the servo's period and delay
-    (:func:`phantom.identification.critical_stiffness`, searched up to ``stiffness_upper``)
-    and the goal ``K_goal = min(K_target, (1 - margin) K_c)``. The rendered stiffness follows
-    the goal through a first-order lag of ``smoothing_s`` (a step of ``K`` while penetrated
+    (:func:`phantom.identification.critical_stiffness`, searched up to ``stiffness_upper /
+    (1 - margin)``) and the goal ``K_goal = min(K_target, K_upper, (1 - margin) K_c)``. The
+    rendered stiffness follows the goal through a first-order lag of ``smoothing_s`` (a step
+    of ``K`` while penetrated
     would itself inject ``dK p^2 / 2``). Inside the wall (``p = x - x_wall > 0``) the command
     is ``-(K_now p + B_v v) / gear`` plus the estimator's dither; every command is clipped to
     ``force_limits``, the motor's, so the law never asks more than the device delivers, and
@@ -183,7 +185,7 @@ class ScheduledWall(_Estimating):
     margin : float
         Fraction of ``K_c`` kept in reserve, in [0, 1).
     stiffness_upper : float
-        The largest stiffness the device may render (the search's upper end).
+        ``K_upper``, the largest stiffness the device may render.
     start_stiffness : float
         The stiffness rendered before the first confident estimate.
     every : int
@@ -220,6 +222,7 @@ class ScheduledWall(_Estimating):
         schedule[[_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD]] = (
             stiffness, damping, position, margin, upper, every, period_s)
         schedule[_SMOOTHING] = 1.0 - math.exp(-period_s / smoothing_s)
+        schedule[_K_SEARCH] = upper / (1.0 - margin)
         start = min(float(start_stiffness), float(stiffness))
         super().__init__(scheduled_wall_law, (*self.estimator_params, *schedule),
                          (*ident.estimator_state(initial, covariance), start, start, 0.0),

@@ -26,8 +26,11 @@ removes ``c`` (Ljung 1999, sec. 14.1, offsets removed by differencing the data).
 push changes with co-contraction, and an equation that keeps ``c`` cannot tell a change of
 ``K`` from one of ``c`` at rest: two equilibria ``K x_0 + c = 0``, ``K' x_1 + c = 0`` are both
 fitted by ``K = c = 0``, so that after a step of stiffness the estimate first collapses
-towards zero and takes seconds to recover (measured: a 4x step of a linear limb, 3 s at a
-memory of 0.1 s). Differenced data carry only the dynamics, which is where ``J, B, K`` are.
+towards zero and recovers only as the old equilibrium is forgotten (measured on a linear limb
+pushed by a constant force, stiffness stepped 200 -> 800 N/m: with ``c`` in the regression
+and a memory of 1 s, still at 2 % of the new stiffness 2.5 s after the step; with a memory of
+0.1 s, within 5 % after 0.9 s; differenced, 0.65 s). Differenced data carry only the
+dynamics, which is where ``J, B, K`` are.
 
 Recursive least squares with exponential forgetting ``lambda_f`` (Ljung 1999, sec. 11.2;
 Astrom and Wittenmark 1995, sec. 2.2), ``phi = D (s^2 F x, s F x, F x)``, ``y = D F tau``,
