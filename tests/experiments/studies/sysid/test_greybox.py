@@ -35,8 +35,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.cli import main
 from experiments.analysis.mujoco_sysid import SysidUnavailable, require_sysid
+from experiments.cli import main
 from experiments.studies.sysid.greybox import fit_greybox
 from experiments.studies.sysid.greybox_model import PARAMETERS, fit_spec, preset_values
 from experiments.studies.sysid.run import simulate_sysid
