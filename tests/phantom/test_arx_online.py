@@ -1,0 +1,104 @@
+"""The online ARX estimator and the wall scheduled on its loop (:mod:`phantom.arx_online`).
+
+References: the ARX loop's boundary against :func:`phantom.identification.critical_stiffness`
+of the same held plant (itself checked against scipy in ``test_identification.py``); the
+online boundary against the true plant's on the linear limb of ``test_identification.py``.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from phantom import arx_online as ao
+from phantom import identification as ident
+from phantom.compiled_servo import CompiledServo
+from tests.phantom.test_adaptive import CRITICAL, CYCLE_RAD, DELAY, LIMITS, TASK, _amplitude
+from tests.phantom.test_compiled_servo import _assert_same, _pair
+from tests.phantom.test_identification import DAMPING, MASS, PUSH, STIFFNESS, _limb
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2, 5])
+@pytest.mark.parametrize("damping_v", [0.0, 0.05])
+def test_arx_boundary_of_the_held_plant_is_the_plants(delay, damping_v):
+    """The held plant written as ARX(2), ``(d1, d0, n1, n0)``: the same boundary."""
+    n1, n0, d1, d0 = ident._held_plant(MASS, DAMPING, STIFFNESS, 1e-3)
+    arx = ao.arx_critical_stiffness(np.array([d1, d0, n1, n0]), 2, damping_v, 1e-3, delay, 1e6)
+    exact = ident.critical_stiffness(MASS, DAMPING, STIFFNESS, damping_v, 1e-3, delay, 1e6)
+    assert arx == pytest.approx(exact, rel=1e-8)
+
+
+def _wall(order=4, threshold=0.1, **kw):
+    return ao.ArxScheduledWall(TASK, 0.0, 0.0, period_s=1e-3, order=order, start_stiffness=60.0,
+                               delay_samples=DELAY, force_limits=LIMITS, dither=0.05,
+                               threshold=threshold, **kw)
+
+
+def _start(data):
+    data.qfrc_applied[0] = PUSH
+    data.qpos[0] = PUSH / STIFFNESS
+
+
+@pytest.mark.parametrize("order", [2, 4])
+def test_online_boundary_and_schedule_on_the_linear_limb(order):
+    """From the dithered servo data only: once confident (measured: after 2.4 s), the ARX
+    model's boundary within 2 % of the true plant's 402 N/m (measured: 1.5 % at order 2,
+    0.7 % at order 4), the rendered stiffness within 5 % of 0.7 of it, and no limit cycle in
+    the last second (the fixed wall at this task enters one: ``test_adaptive.py``)."""
+    model = _limb()
+    model.actuator_ctrlrange[0] = LIMITS
+    law = _wall(order)
+    servo = CompiledServo(model, law, joint="x", actuator="m", delay_samples=DELAY,
+                          force_limits=LIMITS)
+    data = mujoco.MjData(model)
+    _start(data)
+    records, schedules = [], []
+    for i in range(40):
+        records.append(servo.run(data, 0.1, reset=(i == 0)))
+        schedules.append(law.schedule(servo.law_state))
+    assert all(r.status == "ok" for r in records)
+    confident = [s for s in schedules if s["critical"] > 0.0]
+    assert len(confident) >= 10
+    for s in confident:
+        assert s["critical"] == pytest.approx(CRITICAL, rel=0.02)
+    assert schedules[-1]["stiffness"] == pytest.approx(0.7 * CRITICAL, rel=0.05)
+    # before the first confident estimate it renders its start stiffness, below the boundary
+    assert all(s["stiffness"] == 60.0 for s in schedules[:10])
+    t = np.concatenate([r.time_s for r in records])
+    x = np.concatenate([r.position[:, 0] for r in records])
+    assert _amplitude(t, x, start=3.0)["status"] != "limit_cycle"
+    assert np.ptp(x[t > 3.0]) < 2 * CYCLE_RAD
+    command = np.concatenate([r.command[:, 0] for r in records])
+    assert np.all((command >= LIMITS[0]) & (command <= LIMITS[1]))
+
+
+def test_arx_wall_compiled_equals_python():
+    """Quantised encoder, delay and limits; a loose threshold so that the schedule's branch
+    (a confident estimate, a boundary, a new goal) runs within the compared 0.8 s."""
+    servo = {"delay_samples": DELAY, "encoder_resolution": 1e-6, "force_limits": LIMITS}
+    python, fast = _pair(_limb(), lambda: _wall(4, threshold=0.6), _start, duration=0.8,
+                         **servo)
+    assert python.status == "ok"
+    _assert_same(python, fast)
+
+
+def test_arx_schedule_acts_within_the_compared_run():
+    model = _limb()
+    law = _wall(4, threshold=0.6)
+    servo = CompiledServo(model, law, joint="x", actuator="m", delay_samples=DELAY,
+                          encoder_resolution=1e-6, force_limits=LIMITS)
+    data = mujoco.MjData(model)
+    _start(data)
+    servo.run(data, 0.8)
+    s = law.schedule(servo.law_state)
+    assert s["critical"] > 0.0 and s["stiffness"] != 60.0
+
+
+@pytest.mark.parametrize("kw, match", [({"order": 5}, "order=5"), ({"order": 0}, "order=0"),
+                                       ({"forgetting": 0.0}, "forgetting=0.0"),
+                                       ({"delay_samples": 9}, "delay_samples=9")])
+def test_arx_bad_parameters_one_line(kw, match):
+    with pytest.raises(ValueError, match=match) as info:
+        ao.arx_params(**kw)
+    assert "\n" not in str(info.value)
