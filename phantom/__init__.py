@@ -15,6 +15,11 @@
   :func:`load_controller`).
 - :mod:`phantom.controllers`: virtual spring-damper, unilateral virtual wall, and the
   Hannaford-Ryu passivity observer/controller around either, as control laws.
+- :mod:`phantom.identification`: the in-situ estimate of the held joint's inertia, damping
+  and stiffness inside the servo, and the sampled boundary of the estimated plant.
+- :mod:`phantom.arx_online`: the same for a discrete ARX model, and a wall scheduled on its loop.
+- :mod:`phantom.adaptive`: the adaptive-compliance strategies (estimator, scheduled wall, tank
+  wall) as control laws.
 - :mod:`phantom.catalog`: what a config names without MuJoCo (the limbs a scene couples, the
   pad's defaults, the servo's step rule).
 

@@ -21,6 +21,9 @@ passivity observer / controller
     device's largest and with every command inside the motor's limits.
 :class:`OnlineEstimator`
     the estimator (with its excitation) around any law, changing nothing else.
+:class:`phantom.arx_online.ArxScheduledWall`
+    the same scheduling on an online ARX model's own loop, for a plant that is not second
+    order at the joint (the device behind a compliant pad; docs/design.md, section 6.1).
 
 References
 ----------
