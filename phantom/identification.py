@@ -80,7 +80,7 @@ from phantom.laws import jitable
 
 __all__ = ["MAX_DELAY", "N_STATE", "N_PARAMS", "PARAMETERS", "estimator_params",
            "estimator_state", "estimator_tick", "estimator_dither", "estimator_push",
-           "estimate", "critical_stiffness", "schur_stable", "filter_matrices"]
+           "estimate", "critical_stiffness", "held_plant", "schur_stable", "filter_matrices"]
 
 MAX_DELAY = 8
 """Largest servo delay (samples) the estimator replays."""
@@ -363,7 +363,7 @@ def _product3(a, b):
 
 
 @jitable
-def _held_plant(inertia, damping, stiffness, period_s):
+def held_plant(inertia, damping, stiffness, period_s):
     """``(n1, n0, d1, d0)`` of the plant ``1 / (J s^2 + B s + K)`` held over ``T``:
     ``(n1 z + n0) / (z^2 + d1 z + d0)`` (exponential of ``[[A, b], [0, 0]] T`` by scaling and
     squaring of its Taylor series)."""
@@ -397,7 +397,7 @@ def _held_plant(inertia, damping, stiffness, period_s):
 
 @jitable
 def _loop_stable(stiffness_v, damping_v, plant, period_s, delay):
-    """The sampled loop of ``plant`` (:func:`_held_plant`) with the delayed spring-damper:
+    """The sampled loop of ``plant`` (:func:`held_plant`) with the delayed spring-damper:
     ``z^(d+1) (z^2 + d1 z + d0) + ((K_v + B_v / T) z - B_v / T) (n1 z + n0)``."""
     n1, n0, d1, d0 = plant
     n = delay + 3
@@ -417,7 +417,7 @@ def critical_stiffness(inertia, damping, stiffness, damping_v, period_s, delay, 
     (``J <= 0``), ``upper`` if stable there; bisection to ``1e-9 upper`` otherwise."""
     if not inertia > 0.0 or not upper > 0.0:
         return 0.0
-    plant = _held_plant(inertia, damping, stiffness, period_s)
+    plant = held_plant(inertia, damping, stiffness, period_s)
     lowest = 1e-9 * upper  # K_v = 0 on a free mass is marginal (a pole at z = 1)
     if not _loop_stable(lowest, damping_v, plant, period_s, delay):
         return 0.0

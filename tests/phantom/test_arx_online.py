@@ -21,9 +21,9 @@ from tests.phantom.test_identification import DAMPING, MASS, PUSH, STIFFNESS, _l
 
 @pytest.mark.parametrize("delay", [0, 1, 2, 5])
 @pytest.mark.parametrize("damping_v", [0.0, 0.05])
-def test_arx_boundary_of_the_held_plant_is_the_plants(delay, damping_v):
+def test_arx_boundary_of_theheld_plant_is_the_plants(delay, damping_v):
     """The held plant written as ARX(2), ``(d1, d0, n1, n0)``: the same boundary."""
-    n1, n0, d1, d0 = ident._held_plant(MASS, DAMPING, STIFFNESS, 1e-3)
+    n1, n0, d1, d0 = ident.held_plant(MASS, DAMPING, STIFFNESS, 1e-3)
     arx = ao.arx_critical_stiffness(np.array([d1, d0, n1, n0]), 2, damping_v, 1e-3, delay, 1e6)
     exact = ident.critical_stiffness(MASS, DAMPING, STIFFNESS, damping_v, 1e-3, delay, 1e6)
     assert arx == pytest.approx(exact, rel=1e-8)
