@@ -70,7 +70,7 @@ def _check_environment(*, spawn: bool = False) -> None:
     """Before any work: what ``--spawn`` needs is here, or :class:`EnvironmentProblem` (exit 1)
     saying what is missing (``--executor dask`` is checked with the other options)."""
     if spawn:
-        from experiments.framework.rerun_log import viewer_problem
+        from experiments.framework.recording import viewer_problem
         problem = viewer_problem()
         if problem is not None:
             raise EnvironmentProblem(f"--spawn: cannot open a Rerun viewer: {problem}; run "
@@ -272,7 +272,7 @@ def _cmd_regress(args) -> int:
 
 
 def _cmd_replay(args) -> int:
-    from experiments.framework.rerun_log import replay
+    from experiments.framework.recording import replay
 
     try:
         return replay(args.file)

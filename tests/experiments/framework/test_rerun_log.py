@@ -11,6 +11,7 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
+from experiments.framework import recording
 from experiments.framework import rerun_log as rl
 from experiments.framework.trace import Trace
 from humanarm.elbow import elbow_model
@@ -231,7 +232,7 @@ def test_replay_without_display_says_how_to_view(tmp_path, recorded, monkeypatch
 
 def test_replay_without_viewer_binary(recorded, monkeypatch, capsys):
     monkeypatch.setenv("DISPLAY", ":0")
-    monkeypatch.setattr(rl, "_viewer_executable", lambda: None)
+    monkeypatch.setattr(recording, "viewer_executable", lambda: None)
     assert rl.replay(recorded["path"]) == 1
     err = capsys.readouterr().err
     assert "no `rerun` viewer executable" in err
@@ -257,5 +258,5 @@ def test_spawn_without_display_raises(tmp_path, monkeypatch):
 
 
 def test_viewer_executable_is_found():
-    exe = rl._viewer_executable()
+    exe = recording.viewer_executable()
     assert exe is not None and "rerun" in exe
