@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 
 from experiments.cli import main
 from experiments.framework import config as config_module
-from experiments.framework.config import _fields
+from experiments.framework.config_fields import config_fields
 from experiments.framework.outpath import MARKER
 from experiments.registry import EXPERIMENTS
 
@@ -69,7 +69,7 @@ values = st.one_of(st.sampled_from(SPECIAL), numbers,
 
 
 def _keys(name):
-    fields = list(_fields(EXPERIMENTS[name].config_cls))
+    fields = list(config_fields(EXPERIMENTS[name].config_cls))
     return st.one_of(st.sampled_from(fields), st.sampled_from(fields), st.text(max_size=10))
 
 
