@@ -8,8 +8,10 @@
 - :mod:`phantom.coupling`: one scene of the device and a splinted limb, through a pad.
 - :mod:`phantom.laws`: the servo tick's laws (encoder quantisation, velocity estimate, delay
   line, saturation), written once for the Python and the compiled servo.
-- :mod:`phantom.servo`: the sampled-data servo loop (encoder quantisation, velocity estimate,
-  computation delay, saturation, zero-order hold) over a finer physics step.
+- :mod:`phantom.discrete_servo`: the servo's tick on numbers (encoder quantisation, velocity
+  estimate, computation delay, saturation), no MuJoCo.
+- :mod:`phantom.servo`: the sampled-data servo loop (that tick, then a zero-order hold) over a
+  finer physics step of a MuJoCo model.
 - :mod:`phantom.compiled_servo`: the same servo as MuJoCo's compiled control callback.
 - :mod:`phantom.control_law`: the controller-under-test interface (:class:`ControlLaw`,
   :func:`load_controller`).

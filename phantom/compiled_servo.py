@@ -45,14 +45,8 @@ import numpy as np
 
 from phantom import laws
 from phantom.control_law import ControlLaw, compilable, law_stamp
-from phantom.servo import (
-    SERVO_NUSERDATA,
-    ServoRecord,
-    low_pass_coefficient,
-    object_ids,
-    quantise_position,
-    substeps_per_period,
-)
+from phantom.discrete_servo import low_pass_coefficient, quantise_position
+from phantom.servo import SERVO_NUSERDATA, ServoRecord, object_ids, substeps_per_period
 
 __all__ = ["SERVO_NUSERDATA", "CompiledServo", "control_callback", "make_servo"]
 

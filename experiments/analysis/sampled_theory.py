@@ -69,7 +69,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from experiments.analysis.catalog import COUPLINGS
-from phantom.servo import low_pass_coefficient
+from phantom.discrete_servo import low_pass_coefficient
 
 __all__ = [
     "COUPLINGS",
