@@ -6,6 +6,8 @@
 - :mod:`phantom.device`: the MJCF model (``models/phantom_premium_1_5``) loaded through
   ``mujoco.MjSpec`` with parameter overrides, and the pose helpers.
 - :mod:`phantom.coupling`: one scene of the device and a splinted limb, through a pad.
+- :mod:`phantom.coupled_layout`: the coupled scene's names, and a compiled scene read back
+  by them (indices, the home keyframe, constraint residuals).
 - :mod:`phantom.laws`: the servo tick's laws (encoder quantisation, velocity estimate, delay
   line, saturation), written once for the Python and the compiled servo.
 - :mod:`phantom.discrete_servo`: the servo's tick on numbers (encoder quantisation, velocity
