@@ -5,12 +5,19 @@
 ``fig4_quartic/``              the seed's Fig 4: quartic tendon, RK4 at 1 ms (converged)
 ``fig3_linear_euler_10ms/``    Fig 3 again with explicit Euler at 10 ms: the seed's
                                high-frequency limit cycle, produced by the integrator
+``seed_map/``                  where each of the seed's statements about Fig 3 and Fig 4 holds
+                               over F_max x quartic k x filter cut-off x step, and the account
+                               of the runs above (muscle, tendon, filter, integrator)
 ``integrator_study/``          methods x timesteps x tendons against the scipy reference
 ``fig1_wrist/``                the seed's Fig 1: ARX poles of the wrist through the PHANToM,
                                relaxed and tensed, against MuJoCo's linearisation, and the
                                grey-box fit of its stiffness, damping and inertia
+``fig1_wrist_overdamped/``     Fig 1's direction: the same wrist with passive damping 0.2
+                               N m s/rad (overdamped), the seed's side
 ``fig1_finger/``               the same for the index finger at three perturbation magnitudes
                                (the seed's Regions 2 and 3)
+``arx_noise_study/``           each ARX estimator's pole error under angle noise, against an
+                               exact truth
 ``virtual_wall/``              a sampled-data wall on a 1-DOF device holding a limb through a
                                pad: simulated onset stiffness against the exact theory, and
                                its non-monotonic dependence on the limb's stiffness
@@ -31,16 +38,17 @@
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
-from experiments.framework.config import build_config
+from experiments.framework.config import ConfigError, build_config
 from experiments.framework.headline import format_table, status_with
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
 from experiments.results_doc import write_docs, write_results
 
-__all__ = ["PAPER_RUNS", "paper_line", "run_paper"]
+__all__ = ["PAPER_RUNS", "paper_configs", "paper_line", "run_paper"]
 
 #: (sub-folder, experiment, --set overrides)
 PAPER_RUNS = [
@@ -48,9 +56,12 @@ PAPER_RUNS = [
     ("fig4_quartic", "elbow-cocontraction", ["tendon=quartic"]),
     ("fig3_linear_euler_10ms", "elbow-cocontraction",
      ["tendon=linear", "integrator=euler", "timestep_s=0.01"]),
+    ("seed_map", "seed-map", []),
     ("integrator_study", "integrator-study", []),
     ("fig1_wrist", "sysid", ["limb=wrist", "greybox=true"]),
+    ("fig1_wrist_overdamped", "sysid", ["limb=wrist", "limb_damping_nms_rad=0.2"]),
     ("fig1_finger", "sysid", ["limb=finger", "perturbation_std_nm=0.002,0.0075,0.03"]),
+    ("arx_noise_study", "arx-noise-study", []),
     ("virtual_wall", "virtual-wall", []),
     ("stability_map", "stability-map", []),
     ("stability_map_1dof", "stability-map", ["scene=1dof"]),
@@ -64,15 +75,48 @@ def paper_line(sub: str, summary: dict) -> str:
     return "\n".join([f"paper: {sub}: {summary['status']}", format_table(rows)])
 
 
-def run_paper(out: Path, docs: Path | None = None) -> Path:
+def paper_configs(sets=(), workers: int | None = None) -> list[tuple[str, str, list[str], object]]:
+    """Every run of :data:`PAPER_RUNS` as ``(sub, experiment, sets, config)``, built before any
+    runs so that a bad value stops the paper before it starts.
+
+    ``sets``: extra ``RUN.KEY=VALUE`` overrides (``testbed paper --set``), each for the run
+    ``RUN`` of :data:`PAPER_RUNS`, after its own; ``workers``: ``workers=N`` for every run whose
+    experiment has a ``workers`` key. The overrides are recorded in each run's ``set`` (and so
+    in ``results.md``).
+    """
+    subs = [sub for sub, _, _ in PAPER_RUNS]
+    extra: dict[str, list[str]] = {sub: [] for sub in subs}
+    for item in sets:
+        sub, dot, rest = item.partition(".")
+        if not dot or "=" not in rest:
+            raise ConfigError(f"--set {item}: expected RUN.KEY=VALUE, e.g. seed_map.simulate=false")
+        if sub not in extra:
+            raise ConfigError(f"--set {item}: no paper run {sub!r}; one of {', '.join(subs)}")
+        extra[sub].append(rest)
+    out = []
+    for sub, name, own in PAPER_RUNS:
+        cls = get_experiment(name).config_cls
+        more = ([f"workers={workers}"] if workers is not None
+                and "workers" in {f.name for f in fields(cls)} else [])
+        run_sets = [*own, *more, *extra[sub]]
+        try:
+            config = build_config(cls, sets=run_sets)
+        except ConfigError as exc:
+            raise ConfigError(f"paper run {sub}: {exc}") from None
+        out.append((sub, name, run_sets, config))
+    return out
+
+
+def run_paper(out: Path, docs: Path | None = None, *, sets=(), workers: int | None = None) -> Path:
     """Run :data:`PAPER_RUNS` into ``out`` (replaced only when every run has finished), with
-    its ``results.md``; with ``docs``, also write ``results.md`` and its figures there."""
+    its ``results.md``; with ``docs``, also write ``results.md`` and its figures there.
+    ``sets`` and ``workers``: :func:`paper_configs`."""
     summaries = {}
+    runs = paper_configs(sets, workers)
     with RunFolder(out) as tmp:
-        for sub, name, sets in PAPER_RUNS:
-            config = build_config(get_experiment(name).config_cls, sets=sets)
+        for sub, name, run_sets, config in runs:
             summary = run_experiment(get_experiment(name), config, tmp / sub)
-            summaries[sub] = {"experiment": name, "set": sets, **summary}
+            summaries[sub] = {"experiment": name, "set": run_sets, **summary}
             print(paper_line(sub, summary), flush=True)
         status = status_with("ok", ("ok" if s["status"] == "ok" else "not_ok"
                                     for s in summaries.values()), "runs", bad=("not_ok",))

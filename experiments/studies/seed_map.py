@@ -64,7 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.protocols import triangle_wave
-from experiments.configs.seed_map import SeedMapConfig, parse_sample
+from experiments.configs.seed_map import STATEMENTS, SeedMapConfig, parse_sample
 from experiments.framework.headline import Row
 from experiments.references.elbow_linear import elbow_jacobian
 from humanarm.elbow import ElbowPreset
@@ -72,9 +72,6 @@ from humanarm.elbow import ElbowPreset
 __all__ = ["SeedMapConfig", "STATEMENTS", "euler_map", "rk4_map", "spectral_radius",
            "effective_stiffness", "point_theory", "seed_map", "choose_default",
            "mujoco_transition", "run_seed_map", "headline"]
-
-#: The seed's statements the map checks, in order.
-STATEMENTS = ("fig3_cycle", "fig4_suppressed", "small_stiffening", "rk4_clean")
 _LEVELS = (0.0, 0.5, 1.0)
 
 
@@ -157,10 +154,16 @@ def point_theory(config: SeedMapConfig, strength_n: float, tendon: str, k: float
     return out
 
 
-def _statements(config: SeedMapConfig, lin: dict, quart: dict) -> dict:
-    """The four statements (module docstring) from the theory of both tendons at one point."""
+def _statements(config: SeedMapConfig, lin: dict, quart: dict, step: int | None = None) -> dict:
+    """The four statements (module docstring) from the theory of both tendons at one point.
+
+    At the seed's steps (``seed_timestep_s`` for Euler, ``rk4_timestep_s`` for RK4), or with
+    ``step`` (an index into ``timesteps_s``) at that one step for both integrators: the seed
+    used a single step for its figures.
+    """
     hs = list(config.timesteps_s)
-    ie, ir = hs.index(config.seed_timestep_s), hs.index(config.rk4_timestep_s)
+    ie, ir = ((hs.index(config.seed_timestep_s), hs.index(config.rk4_timestep_s))
+              if step is None else (step, step))
     k_lin = lin[0.5]["stiffness_nm_rad"] / lin[0.0]["stiffness_nm_rad"]
     k_q = quart[0.5]["stiffness_nm_rad"] / quart[0.0]["stiffness_nm_rad"]
     stable = all(t[lv]["max_real_1_s"] < 0 for t in (lin, quart) for lv in _LEVELS)
@@ -186,10 +189,13 @@ def seed_map(config: SeedMapConfig, *, progress: bool = False) -> dict:
     Returns a dict of numpy arrays: each statement (bool), ``all`` (bool), the two stiffening
     ratios, the linear tendon's Euler step limits at levels 0.5 and 1 (largest mapped step with
     spectral radius <= 1, by bisection on the map), and the quartic tendon's largest real part
-    at full co-contraction.
+    at full co-contraction. ``<statement>_by_step`` and ``all_by_step`` add a last axis over
+    ``timesteps_s``: each statement with both integrators at that step (``_statements``).
     """
     shape = (len(config.filter_cutoffs_rad_s), len(config.strengths_n), len(config.quartic_k))
+    steps = range(len(config.timesteps_s))
     out = {s: np.zeros(shape, bool) for s in STATEMENTS}
+    out.update({f"{s}_by_step": np.zeros(shape + (len(steps),), bool) for s in STATEMENTS})
     out.update(stiffening_linear=np.zeros(shape), stiffening_quartic=np.zeros(shape),
                stiffening_linear_full=np.zeros(shape),
                quartic_max_real_1_s=np.zeros(shape),
@@ -207,10 +213,15 @@ def seed_map(config: SeedMapConfig, *, progress: bool = False) -> dict:
                 st = _statements(config, lin, quart)
                 for key, value in st.items():
                     out[key][ic, i_f, ik] = value
+                for j in steps:
+                    st = _statements(config, lin, quart, j)
+                    for key in STATEMENTS:
+                        out[f"{key}_by_step"][ic, i_f, ik, j] = st[key]
                 out["quartic_max_real_1_s"][ic, i_f, ik] = quart[1.0]["max_real_1_s"]
             if progress:
                 print(f"seed-map: cutoff {cutoff} rad/s, F_max {strength} N", flush=True)
     out["all"] = np.logical_and.reduce([out[s] for s in STATEMENTS])
+    out["all_by_step"] = np.logical_and.reduce([out[f"{s}_by_step"] for s in STATEMENTS])
     return out
 
 
@@ -379,6 +390,7 @@ def sample_report(config: SeedMapConfig, strength, k, cutoff) -> dict:
 def run_seed_map(config: SeedMapConfig, folder: Path, *, spawn: bool = False) -> dict:
     """Map, choose, confirm; write ``map.npz``, ``seed_map.png`` and ``report.md``."""
     from experiments.studies.seed_map_plots import seed_map_figure
+    from experiments.studies.seed_regions import paper_configuration, regions
     from experiments.studies.seed_report import write_report
 
     grid = seed_map(config, progress=True)
@@ -397,6 +409,8 @@ def run_seed_map(config: SeedMapConfig, folder: Path, *, spawn: bool = False) ->
     summary = {"status": "ok", "grid_points": int(grid["all"].size), "holds_at_points": counts,
                "chosen_default": chosen,
                "no_set_holds": chosen is None,
+               "paper_configuration": paper_configuration(),
+               "regions": regions(config, grid),
                "samples": samples, "theory_simulation_mismatches": mismatch}
     write_report(config, grid, chosen, samples, folder / "report.md")
     return summary
