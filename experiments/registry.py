@@ -75,6 +75,10 @@ def _study(name: str, description: str, module: str, config: str, run: str,
 
 
 _TABLE = [
+    _study("adaptive-compliance",
+           "wall on the PHANToM while the person co-contracts: fixed, passivity, tank and "
+           "online-estimate scheduled strategies on the same ramp", "adaptive_compliance",
+           "AdaptiveComplianceConfig", "run_adaptive_compliance"),
     _study("arx-noise-study",
            "ARX estimators (ls, iv, oe) under angle noise: pole error vs exact truth",
            "arx_noise_study", "ArxNoiseStudyConfig", "run_arx_noise_study"),

@@ -280,7 +280,8 @@ def cycle_windows(config: AdaptiveComplianceConfig, t: np.ndarray, q1: np.ndarra
     """``(start, stop, status, amplitude)`` of each window (module docstring), the first
     starting at ``window_s`` (the start-up transient left out). ``excited``: times (s) at which
     the strategy's own dither ran; a window holding one is ``"excited"``, not judged (a forced
-    response, not a limit cycle), its amplitude the peak of ``q1`` above 5 Hz."""
+    response, not a limit cycle). The amplitude is the detector's, or where it gives none (a
+    growing oscillation, an excited window) the peak of ``q1`` above 5 Hz in the window."""
     from scipy.signal import butter, sosfiltfilt
 
     out = []
@@ -290,16 +291,17 @@ def cycle_windows(config: AdaptiveComplianceConfig, t: np.ndarray, q1: np.ndarra
     sos = butter(4, 5.0, "highpass", fs=1.0 / config.period_s, output="sos")
     while start + config.window_s <= t[-1] + 1e-9:
         stop = start + config.window_s
+        part = (t >= start) & (t < stop)
+        peak = float(np.max(np.abs(sosfiltfilt(sos, q1[part])))) if part.sum() > 30 else 0.0
         if np.any((excited >= start) & (excited <= stop)):
-            part = (t >= start) & (t < stop)
-            amp = float(np.max(np.abs(sosfiltfilt(sos, q1[part])))) if part.sum() > 30 else 0.0
-            out.append((start, stop, "excited", amp))
+            out.append((start, stop, "excited", peak))
             start += step
             continue
         v = detect_limit_cycle(t, q1, window=(start, stop),
                                min_amplitude=config.cycle_min_amplitude_rad,
                                divergence_amplitude=1.0, highpass_hz=5.0, unit="rad").as_dict()
-        out.append((start, stop, v["status"], float(v["amplitude"] or 0.0)))
+        out.append((start, stop, v["status"], peak if v["amplitude"] is None
+                    else float(v["amplitude"])))
         start += step
     return out
 

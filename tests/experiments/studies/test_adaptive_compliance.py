@@ -1,0 +1,120 @@
+"""``testbed run adaptive-compliance`` at a short scenario (8.5 s, about 15 s to run).
+
+The scene: the PHANToM on the finger behind a 2000 N/m pad, wall K = 110 N m/rad. Its linear
+boundary (MuJoCo's linearisation of the frictionless scene closed by the sampled wall,
+:func:`experiments.studies.onset.closed_loop`, itself checked against MuJoCo in the onset
+tests) is 115 relaxed and 82 at full co-contraction, so the fixed wall is above it only once
+the ramp has passed level ~0.1. Measured on the ideal device: the fixed wall enters a cycle
+(2.2 s of windows), the online-scheduled wall stays out and never renders above the boundary.
+On the realistic device the estimate is never confident and the summary says so.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from experiments.cli import main
+from experiments.configs.adaptive_compliance import STRATEGIES, AdaptiveComplianceConfig
+from experiments.studies import adaptive_compliance as ac
+
+SHORT = dict(relaxed_s=2.5, ramp_s=1.0, hold_s=2.0, stiffness_nm_rad=110.0, theory_points=3)
+ROW_KEYS = ("strategy", "source", "status", "limit_cycle", "time_in_cycle_s",
+            "energy_in_cycle_j", "peak_torque_nm", "largest_cycle_amplitude_rad",
+            "transparency_mean", "transparency_min", "time_above_boundary_s",
+            "estimate_confident_fraction", "estimate_boundary_error_median",
+            "task_error_rms_nm", "windows")
+
+
+@pytest.fixture(scope="module")
+def ideal(tmp_path_factory):
+    config = AdaptiveComplianceConfig(**SHORT)
+    folder = tmp_path_factory.mktemp("ideal")
+    return config, ac.run_adaptive_compliance(config, folder), folder
+
+
+def _rows(summary):
+    return {r["strategy"]: r for r in summary["strategies"]}
+
+
+def test_boundary_brackets_the_task(ideal):
+    _, summary, _ = ideal
+    bounds = [p["linear_boundary_nm_rad"] for p in summary["theory"]]
+    assert bounds[0] > 110.0 > bounds[-1] and 75.0 < bounds[-1] < 90.0
+
+
+def test_scheduled_stays_out_where_fixed_enters_the_cycle(ideal):
+    config, summary, _ = ideal
+    rows = _rows(summary)
+    fixed, scheduled = rows["fixed"], rows["scheduled"]
+    assert fixed["limit_cycle"] and fixed["time_in_cycle_s"] >= 1.0
+    assert fixed["largest_cycle_amplitude_rad"] > config.cycle_min_amplitude_rad
+    assert not scheduled["limit_cycle"] and scheduled["time_in_cycle_s"] == 0.0
+    assert scheduled["time_above_boundary_s"] == 0.0 and fixed["time_above_boundary_s"] > 2.0
+    assert 0.3 < scheduled["estimate_confident_fraction"] < 1.0
+    assert summary["ranking"].index("scheduled") < summary["ranking"].index("fixed")
+
+
+def test_the_fixed_walls_cycle_comes_after_the_boundary_drops_below_the_task(ideal):
+    config, summary, _ = ideal
+    theory = summary["theory"]
+    t = np.linspace(0.0, config.duration_s, 10001)
+    k_lin = np.interp(ac.cocontraction_level(config, t), [p["level"] for p in theory],
+                      [p["linear_boundary_nm_rad"] for p in theory])
+    crossing = t[np.argmax(k_lin < config.stiffness_nm_rad)]
+    assert config.relaxed_s < crossing < config.relaxed_s + config.ramp_s
+    cycles = [w for w in _rows(summary)["fixed"]["windows"] if w["in_cycle"]]
+    assert cycles and min(w["stop_s"] for w in cycles) > crossing
+
+
+def test_summary_fields_are_present_and_consistent(ideal):
+    config, summary, folder = ideal
+    assert summary["status"] == "ok" and summary["device"] == "ideal"
+    assert [r["strategy"] for r in summary["strategies"]] == list(STRATEGIES)
+    assert sorted(summary["ranking"]) == sorted(STRATEGIES)
+    for r in summary["strategies"]:
+        assert all(k in r for k in ROW_KEYS), r["strategy"]
+        assert r["limit_cycle"] == (r["time_in_cycle_s"] > 0.0)
+        assert 0.0 <= r["time_in_cycle_s"] <= config.duration_s
+        judged = [w for w in r["windows"] if w["in_cycle"]]
+        assert r["limit_cycle"] == bool(judged)
+        assert 0.0 < r["transparency_min"] <= r["transparency_mean"]
+        assert (r["estimate_confident_fraction"] is None) == (r["strategy"] != "scheduled")
+    fixed = _rows(summary)["fixed"]
+    # the fixed wall renders K: its transparency is K over the boundary's time average
+    assert fixed["transparency_min"] == pytest.approx(110.0 / summary["theory"][0][
+        "linear_boundary_nm_rad"], rel=1e-9)
+    for name in ("adaptive_compliance.png", "trace.npz", "recording.rrd"):
+        assert (folder / name).stat().st_size > 0
+    json.dumps(summary)
+    rows = ac.headline(summary)
+    assert any("scheduled" in str(q) and "estimate confident" in str(v) for q, v, _ in rows)
+
+
+def test_realistic_device_says_the_estimate_was_never_confident(tmp_path):
+    config = AdaptiveComplianceConfig(**{**SHORT, "device": "realistic",
+                                         "strategies": ("fixed", "scheduled")})
+    summary = ac.run_adaptive_compliance(config, tmp_path)
+    scheduled = _rows(summary)["scheduled"]
+    assert scheduled["estimate_confident_fraction"] == 0.0
+    assert scheduled["estimate_boundary_error_median"] is None
+    assert scheduled["rendered_stiffness_end_nm_rad"] == config.start_stiffness_nm_rad
+    assert any("never confident" in f and "start stiffness" in f for f in summary["findings"])
+    assert any("never confident" in str(v) for _, v, _ in ac.headline(summary))
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--set", "device=sticky"], "device=sticky: must be one of ideal, realistic"),
+    (["--set", "limb=knee"], "limb=knee: must be one of"),
+    (["--set", "strategies=fixed,magic"], "must be one of fixed, passivity, tank, scheduled"),
+    (["--set", "margin=1"], "margin=1"),
+    (["--set", "window_s=40"], "window_s=40.0: must be < the run's 15 s"),
+])
+def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys, args, fragment):
+    out = tmp_path / "run"
+    assert main(["run", "adaptive-compliance", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and fragment in err, err
+    assert not out.exists()
