@@ -31,8 +31,9 @@ class AdaptiveComplianceConfig:
                       "stable under the fixed wall, the co-contracted one is not)",
                       choices=_LIMBS)
     device: str = param("ideal", "ideal: no joint friction, exact encoder (the online "
-                        "estimate converges); realistic: the PHANToM's Coulomb friction and "
-                        "4096-count encoders (it does not: the summary says so)",
+                        "estimate converges, on the relaxed limb); realistic: the PHANToM's "
+                        "Coulomb friction and 4096-count encoders (it is never confident: the "
+                        "summary says so)",
                         choices=DEVICES)
     strategies: tuple[str, ...] = param(STRATEGIES, "strategies compared", choices=STRATEGIES)
     stiffness_nm_rad: float = param(100.0, "the task's wall stiffness K at q1", unit="N m/rad",

@@ -50,7 +50,8 @@ time rendered above ``K_lin``), the estimated boundary's relative error against 
 relaxed and at ``max_level`` beside the boundary's (whether it follows the co-contraction),
 and the
 task's error (RMS of the rendered torque minus the task wall's at the same encoder reading).
-A ranking orders them: fewest seconds in a cycle, then highest transparency; ``findings``
+A ranking orders them: fewest seconds in a cycle, then highest transparency (a strategy none
+of whose windows could be judged last but the diverged); ``findings``
 state in words what the numbers show, the estimator's failures first.
 
 Measured (default scenario, 15 s; docs/design.md, section 6.1): on the ideal device the
@@ -347,6 +348,8 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
         "time_above_boundary_s": float(np.count_nonzero(fraction > 1.0) * config.chunk_s),
         "rendered_stiffness_start_nm_rad": float(law[0, 0]),
         "rendered_stiffness_end_nm_rad": float(law[-1, 0]),
+        "windows_judged": sum(1 for w in windows if w[2] != "excited"),
+        "windows_not_judged": sum(1 for w in windows if w[2] == "excited"),
         "time_exciting_s": float(excited.size * config.chunk_s),
         "largest_excited_amplitude_rad": max((w[3] for w in windows if w[2] == "excited"),
                                              default=0.0),
@@ -366,7 +369,8 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
 
 def _ranking(rows: list[dict]) -> list[str]:
     ok = [r for r in rows if r["status"] == "ok"]
-    ranked = sorted(ok, key=lambda r: (r["time_in_cycle_s"], -r["transparency_mean"]))
+    ranked = sorted(ok, key=lambda r: (r["windows_judged"] == 0, r["time_in_cycle_s"],
+                                       -r["transparency_mean"]))
     return [r["strategy"] for r in ranked] + [r["strategy"] for r in rows if r not in ok]
 
 
@@ -398,6 +402,12 @@ def _findings(config: AdaptiveComplianceConfig, rows: list[dict], theory: list[d
                        f"only while (1 - margin) x its estimate did (above it "
                        f"{r['time_above_boundary_s']:.2f} s)")
     for r in rows:
+        if r["windows_not_judged"]:
+            out.append(f"{r['strategy']}: {r['windows_not_judged']} of "
+                       f"{r['windows_judged'] + r['windows_not_judged']} windows not judged for "
+                       f"a cycle (its own dither ran, {r['time_exciting_s']:.2f} s; largest "
+                       f"motion above 5 Hz there {1e3 * r['largest_excited_amplitude_rad']:.2g} "
+                       f"mrad)")
         if r["strategy"] == "fixed" and not r["limit_cycle"] and r["time_above_boundary_s"]:
             out.append(f"the fixed wall rendered above the linear boundary for "
                        f"{r['time_above_boundary_s']:.2f} s without a limit cycle")
@@ -444,8 +454,13 @@ def headline(summary: dict) -> list[Row]:
     by_name = {r["strategy"]: r for r in summary["strategies"]}
     for rank, name in enumerate(summary["ranking"], 1):
         r = by_name[name]
-        text = (f"{'CYCLE' if r['limit_cycle'] else 'no cycle'}, "
-                f"{r['time_in_cycle_s']:.2f} s in a cycle, K/K_lin mean "
+        verdict = "CYCLE" if r["limit_cycle"] else "no cycle"
+        if r["windows_judged"] == 0:
+            verdict = "not judged (dithering throughout)"
+        elif r["windows_not_judged"]:
+            verdict += f" in {r['windows_judged']} judged windows"
+        seconds = "" if r["windows_judged"] == 0 else f"{r['time_in_cycle_s']:.2f} s in a cycle, "
+        text = (f"{verdict}, {seconds}K/K_lin mean "
                 f"{r['transparency_mean']:.2f}, peak {r['peak_torque_nm']:.3f} N m, task RMS "
                 f"{r['task_error_rms_nm']:.3f} N m")
         if r["estimate_confident_fraction"] is not None:

@@ -91,7 +91,9 @@ def figure(config, runs: list[dict], rows: list[dict], theory: list[dict], path:
             if w["in_cycle"]:
                 ax_row[3].axvspan(w["start_s"], w["stop_s"], color="C3", alpha=0.08, lw=0)
         ax_row[3].axhline(config.cycle_min_amplitude_rad, color="0.5", ls=":")
-        ax_row[3].set_title(f"{row['time_in_cycle_s']:.2f} s in a cycle", fontsize=8)
+        judged = ("" if not row["windows_not_judged"] else
+                  f", {row['windows_not_judged']} windows not judged (own dither)")
+        ax_row[3].set_title(f"{row['time_in_cycle_s']:.2f} s in a cycle{judged}", fontsize=8)
         for ax in ax_row:
             ax.grid(alpha=0.3)
     titles = ("co-contraction", "boundary at q1 [N m/rad]: estimate vs truth",

@@ -78,8 +78,10 @@ def test_summary_fields_are_present_and_consistent(ideal):
         assert all(k in r for k in ROW_KEYS), r["strategy"]
         assert r["limit_cycle"] == (r["time_in_cycle_s"] > 0.0)
         assert 0.0 <= r["time_in_cycle_s"] <= config.duration_s
-        judged = [w for w in r["windows"] if w["in_cycle"]]
-        assert r["limit_cycle"] == bool(judged)
+        cycles = [w for w in r["windows"] if w["in_cycle"]]
+        assert r["limit_cycle"] == bool(cycles)
+        assert r["windows_judged"] + r["windows_not_judged"] == len(r["windows"])
+        assert r["windows_judged"] > 0
         assert 0.0 < r["transparency_min"] <= r["transparency_mean"]
         assert (r["estimate_confident_fraction"] is None) == (r["strategy"] != "scheduled")
     fixed = _rows(summary)["fixed"]
@@ -102,7 +104,11 @@ def test_realistic_device_says_the_estimate_was_never_confident(tmp_path):
     assert scheduled["estimate_boundary_error_median"] is None
     assert scheduled["rendered_stiffness_end_nm_rad"] == config.start_stiffness_nm_rad
     assert any("never confident" in f and "start stiffness" in f for f in summary["findings"])
-    assert any("never confident" in str(v) for _, v, _ in ac.headline(summary))
+    # it dithered throughout: none of its windows is judged, and the table says so
+    assert scheduled["windows_judged"] == 0 and scheduled["time_exciting_s"] > 8.0
+    assert summary["ranking"][-1] == "scheduled"
+    text = " ".join(str(v) for _, v, _ in ac.headline(summary))
+    assert "never confident" in text and "not judged" in text
 
 
 @pytest.mark.parametrize("args, fragment", [
