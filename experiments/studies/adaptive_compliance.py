@@ -45,7 +45,8 @@ and the time dithering reported), the time and motor energy ``int |tau q1'| dt``
 windows, the peak interaction torque at ``q1`` after the first ``window_s`` (the preloaded
 wall's start-up push left out), the
 rendered stiffness over time as a fraction of ``K_lin`` (transparency: mean and least, and the
-time rendered above ``K_lin``), the estimated boundary's relative error against ``K_lin``
+time rendered above ``K_lin``; for ``passivity`` its wall's ``K``, the damper it adds on top
+not counted), the estimated boundary's relative error against ``K_lin``
 (median over the confident records; ``scheduled`` only), its confident fraction and its median
 relaxed and at ``max_level`` beside the boundary's (whether it follows the co-contraction),
 and the
