@@ -5,7 +5,9 @@ boundary (MuJoCo's linearisation of the frictionless scene closed by the sampled
 :func:`experiments.studies.onset.closed_loop`, itself checked against MuJoCo in the onset
 tests) is 115 relaxed and 82 at full co-contraction, so the fixed wall is above it only once
 the ramp has passed level ~0.1. Measured on the ideal device: the fixed wall enters a cycle
-(2.2 s of windows), the online-scheduled wall stays out and never renders above the boundary.
+(2.25 s of windows), the online-scheduled wall stays out (no cycle in 21 judged windows, 11
+not judged while it dithers) and never renders above the boundary; its estimate is 12 % off
+the boundary (median) and does not follow the co-contraction (93 relaxed, 91 at the top).
 On the realistic device the estimate is never confident and the summary says so.
 """
 
