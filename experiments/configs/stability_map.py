@@ -77,9 +77,9 @@ the onset experiment's scene and controller."""
 
 #: parameters of the PHANToM scene that the 1-DOF scene does not have, named as in OnsetConfig
 _PHANTOM_ONLY = ("limb", "controller", "controller_params", PHANTOM_K, "damping_nms_rad",
-                 "pad_mass_kg", "device_friction_nm", "initial_offset_rad",
-                 "min_amplitude_rad", "cocontraction", "operating_point_settle_s",
-                 "controller_stiffness_key")
+                 "pad_mass_kg", "device", "device_friction_nm", "encoder_counts_per_rev",
+                 "motor_torque_limit_nm", "initial_offset_rad", "min_amplitude_rad",
+                 "cocontraction", "operating_point_settle_s", "controller_stiffness_key")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
            "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
@@ -185,11 +185,14 @@ class StabilityMapConfig(VirtualWallConfig):
     stiffness_nm_rad: float = _from_onset(PHANTOM_K)
     damping_nms_rad: float = _from_onset("damping_nms_rad")
     pad_mass_kg: float = _from_onset("pad_mass_kg")
-    device_friction_nm: float = _from_onset("device_friction_nm")
+    device: str = _from_onset("device")
+    device_friction_nm: float | None = _from_onset("device_friction_nm")
+    encoder_counts_per_rev: int | None = _from_onset("encoder_counts_per_rev")
+    motor_torque_limit_nm: float | None = _from_onset("motor_torque_limit_nm")
     cocontraction: float = param(1.0, "co-contraction level of the limb when not an axis "
                                  "(scene=phantom)", ge=0, le=1)
     operating_point_settle_s: float = _from_onset("settle_s")
-    initial_offset_rad: float = _from_onset("initial_offset_rad")
+    initial_offset_rad: float | None = _from_onset("initial_offset_rad")
     min_amplitude_rad: float = _from_onset("min_amplitude_rad")
 
     x_param: str | None = _auto("x_param", "parameter on the x axis")

@@ -42,6 +42,11 @@ which runs it for the RK4 integrator), a controller on the base joint ``q1``:
     (compiled or python), ``K_eff``, ``B_eff`` and the real-time factor of its closed-loop
     runs beside the compiled built-in spring's on the same scene (one short run of each).
 
+The device (``device``, :mod:`experiments.studies.onset_device`): ``realistic`` (default), the
+PHANToM with its published Coulomb friction and viscous damping at each joint, 4096-count
+encoders through the capstans and the motor's torque limit, started 0.05 rad off; ``ideal``,
+the linear device of the theory (no friction, an exact encoder, started 2 mrad off).
+
 The person co-contracts at ``level`` in [0, 1] (``humanarm.limbs.cocontraction_ctrl``, torque
 balanced, so the posture does not change). Each level is settled without the servo
 (:func:`experiments.scenes.operating_point.settle`, the spring exerts nothing there) and then
@@ -70,8 +75,10 @@ pad the limb acts as ground, its damping is hidden, and the critical stiffness f
 defaults (wrist, 200 N/m / 0.5 N s/m pad, ``d = 1``, ``K = 17`` N m/rad) were chosen from the
 theory: its critical ``K`` is 18.1 N m/rad relaxed, rises to 25.6 at level 0.5 (the wrist's
 own damping grows), and past 0.6 a second mode takes over at 16.4, falling to 14.8 at level 1.
-Measured with the defaults: ``onset_theory`` = ``onset_sim`` = 0.578 (the same bracket),
-oscillation at 11.9 Hz in both, in about 3 s on 2 cores.
+Measured on the ideal device: ``onset_theory`` = ``onset_sim`` = 0.578 (the same bracket),
+oscillation at 11.9 Hz in both; on the realistic default, from 0.05 rad, ``onset_sim`` = 0.803
+(friction holds small oscillations; none from 2 mrad), about 30 s on 2 shared cores with the
+predictions and checks (docs/theory.md).
 
 The physics step: RK4 at 1 ms (one step a servo tick) is converged for the onset, which is a
 balance of small dampings: the theory's onset is 0.5771 at 1, 0.5 and 0.25 ms alike. A
@@ -80,8 +87,15 @@ first-order integrator is not: implicitfast, whose numerical damping ``w^2 h / 2
 coupled scene's default step) and gives 0.681, 0.616 and 0.595 at 0.25, 0.125 and 0.0625 ms,
 converging at first order to RK4's value (``tests/experiments/studies/test_onset.py``).
 
-Files: ``summary.json``, ``onset.png`` (verdict and amplitude against co-contraction with both
-onsets, the spectral radius), ``trace.npz`` (the two runs bracketing the onset),
+Beside the simulation the summary reports the device that ran and what theory predicts for
+it: the independent model's linear onset (``onset_independent``) and the describing
+functions' (``onset_df``, with per-level existence and the stable cycle checked against a run),
+:mod:`experiments.studies.onset_device`. Headline and figure: :mod:`experiments.studies.
+onset_report`.
+
+Files: ``summary.json``, ``onset.png`` (verdict and amplitude against co-contraction with the
+onsets, the describing functions' cycles, the spectral radius), ``trace.npz`` (the two runs
+bracketing the onset),
 ``recording.rrd``.
 """
 
@@ -97,14 +111,15 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.configs.onset import CONTROLLERS, OnsetConfig
+from experiments.configs.onset import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
 from experiments.framework.config import config_to_dict
-from experiments.framework.headline import Row
-from experiments.framework.plots import loop_figures, save_figure
+from experiments.framework.plots import loop_figures
 from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
+from experiments.studies.onset_device import device_of, device_report
+from experiments.studies.onset_report import headline, onset_figure
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.compiled_servo import CompiledServo, make_servo
@@ -112,9 +127,11 @@ from phantom.control_law import linearise_controller, load_controller
 from phantom.controllers import VirtualSpringDamper, VirtualWall
 from phantom.servo import substeps_per_period
 
-__all__ = ["CONTROLLERS", "OnsetConfig", "OperatingPoint", "operating_point", "closed_loop",
-           "loop_gains", "spectral_radius", "open_loop", "theory_at", "start_closed_loop",
-           "make_controller", "simulate_level", "run_onset", "headline"]
+__all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "OnsetConfig", "OperatingPoint",
+           "operating_point", "closed_loop", "loop_gains", "spectral_radius", "open_loop",
+           "theory_at", "start_closed_loop", "make_controller", "simulate_level", "run_onset",
+           "headline"]
+
 
 # --- operating point and linear theory -----------------------------------------------------
 
@@ -286,13 +303,17 @@ def start_closed_loop(config: OnsetConfig, model: mujoco.MjModel, point: Operati
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, point.state, STATE)
     data.ctrl[:] = point.ctrl
-    data.qpos[layout.yaw_qpos] += config.initial_offset_rad
+    data.qpos[layout.yaw_qpos] += config.offset_rad
     mujoco.mj_forward(model, data)
     joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
                               int(model.dof_jntid[layout.yaw_dof]))
     controller, zero = make_controller(config, model, point.q1_rad)
+    device = device_of(config, model)
+    limit = device["motor_torque_limit_nm"]
     servo = dict(joint=joint, actuator=layout.yaw_actuator, period_s=config.period_s,
-                 delay_samples=config.delay_samples, encoder_offset=zero)
+                 delay_samples=config.delay_samples, encoder_offset=zero,
+                 encoder_resolution=device["encoder_resolution_rad"],
+                 force_limits=None if config.motor_torque_limit_nm is None else (-limit, limit))
     return data, servo, controller
 
 
@@ -304,7 +325,6 @@ def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
     run's wall time and real-time factor."""
     point = point if point is not None else operating_point(config, model, level)
     duration_s = config.duration_s if duration_s is None else float(duration_s)
-    layout = coupling.CoupledLayout.from_model(model)
     data, servo, controller = start_closed_loop(config, model, point)
     loop = make_servo(model, controller, **servo)
     start = time.perf_counter()
@@ -329,9 +349,8 @@ def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
             "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
             "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
             "amplitude_end_rad": _end_amplitude(rec, point.q1_rad),
-            "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= model.
-                                                    actuator_ctrlrange[layout.yaw_actuator, 1]
-                                                    * (1 - 1e-9))),
+            "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= device_of(
+                config, model)["motor_torque_limit_nm"] * (1 - 1e-9))),
             "wall_time_s": wall, "real_time_factor": float(t[-1] - t[0] + config.period_s)
             / wall if t.size and wall > 0 else math.nan,
             "route": "compiled" if isinstance(loop, CompiledServo) else "python",
@@ -460,36 +479,52 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     if below is None:                       # no onset: keep the ends of the sweep
         below = simulate_level(config, model, levels[0])
         above = simulate_level(config, model, levels[-1])
+    gains = loop_gains(config, model)
+    report = device_report(config, model, levels, points, simulate_level, gains)
+    device, predicted, describing = report["device"], report["predicted"], report["describing"]
     trace = _pair_trace(below, above)
     trace.save(folder / "trace.npz")
-    onset_figure(config, points, theory, sim, folder / "onset.png")
+    onset_figure(config, points, theory, sim, folder / "onset.png",
+                 predicted=predicted, device=device, gains=gains)
     shown = sorted({levels[0], levels[-1], *(theory["bracket"] or [])[:1]})
     loop_figures({f"co-contraction {x:.3g}": open_loop(config, model,
                                                         operating_point(config, model, x))
                   for x in shown}, folder,
                  f"onset: sampled open loop L = C P at q1 ({config.controller}, "
-                 f"K = {loop_gains(config, model)['stiffness_nm_rad']:.4g} N m/rad)")
+                 f"K = {gains['stiffness_nm_rad']:.4g} N m/rad)")
     _log_recording(config, model, trace, above, folder / "recording.rrd", spawn=spawn)
     controller = controller_summary(config, model, points + [below, above])
     onset_sim, onset_theory = sim["onset"], theory["onset"]
     both = onset_sim is not None and onset_theory is not None
     reasons = [r for r in (theory["reason"], sim["reason"]) if r]
+    onset_df = describing["onset"]
     return {
         "status": "ok" if both else "no_onset",
+        "device": device,
         "onset_sim": onset_sim,
         "onset_theory": onset_theory,
+        "onset_independent": predicted["independent"]["onset"],
+        "onset_df": onset_df,
         "onset_difference": onset_sim - onset_theory if both else None,
+        "onset_df_difference": (onset_sim - onset_df if onset_sim is not None
+                                and onset_df is not None else None),
         "reason": "; ".join(reasons) or None,
         "controller": config.controller,
         "controller_run": controller,
         "limb": config.limb,
         "points": points,
         "theory": theory,
+        "independent": predicted["independent"],
+        "describing": describing,
+        "df_existence": report["df_existence"],
+        "cycle_check": report["cycle_check"],
+        "small_start": report["small_start"],
         "simulation": sim,
         "trace_runs": {"below": below["level"], "above": above["level"]},
         "figure": "onset.png",
         "timings_s": {"sweep": sweep_s, "theory_bisection": theory["wall_time_s"],
                       "sim_bisection": sim["wall_time_s"],
+                      "predictions": report["predictions_s"], "checks": report["checks_s"],
                       "total": time.perf_counter() - start},
         "wall_time_s": time.perf_counter() - start,
     }
@@ -530,40 +565,6 @@ def controller_summary(config: OnsetConfig, model: mujoco.MjModel, runs: list[di
     return out
 
 
-def headline(summary: dict) -> list[Row]:
-    """The simulated and predicted onsets, their difference and the brackets."""
-    sim, theory = summary["simulation"], summary["theory"]
-    rows: list[Row] = [
-        ("limb, controller", f"{summary['limb']}, {summary['controller']}", ""),
-        ("onset, simulated", summary["onset_sim"], "co-contraction"),
-        ("onset, linearised theory", summary["onset_theory"], "co-contraction"),
-        ("difference (simulated - theory)", summary["onset_difference"], "co-contraction"),
-        ("simulated bracket", _bracket_text(sim["bracket"]), "co-contraction"),
-        ("theory bracket", _bracket_text(theory["bracket"]), "co-contraction"),
-        ("sweep points unstable (simulated)",
-         f"{sum(p['unstable'] for p in summary['points'])} of {len(summary['points'])}", ""),
-    ]
-    if summary.get("reason"):
-        rows.append(("no onset", summary["reason"], ""))
-    run = summary.get("controller_run")
-    if run and run["user"]:
-        rows += [("controller route", run["route"], ""),
-                 ("theory's K, B (linearised law)",
-                  f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
-                  "N m/rad, N m s/rad")]
-        if run.get("stateful"):
-            rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
-        timing = run["timing"]
-        rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
-                 ("real-time factor, built-in spring (compiled)",
-                  timing["builtin_spring_real_time_factor"], "x")]
-    return rows
-
-
-def _bracket_text(bracket) -> str:
-    return "-" if bracket is None else f"[{bracket[0]:.4g}, {bracket[1]:.4g}]"
-
-
 def _pair_trace(below: dict, above: dict) -> Trace:
     rb, ra = below["record"], above["record"]
     n = max(rb.time_s.size, ra.time_s.size)
@@ -580,57 +581,6 @@ def _pair_trace(below: dict, above: dict) -> Trace:
 
 
 # --- figure and recording ------------------------------------------------------------------
-
-
-def _finite(value) -> float:
-    return float(value) if value is not None and math.isfinite(value) else math.nan
-
-
-def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dict,
-                 path: Path) -> Path:
-    """Verdict and amplitude against co-contraction with both onsets; the spectral radius."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    x = [p["level"] for p in points]
-    amp = [_finite(p["amplitude_end_rad"]) for p in points]
-    colours = ["C3" if p["unstable"] else "C0" for p in points]
-    ax.scatter(x, np.maximum(amp, 1e-9), c=colours, zorder=3)
-    extra = sim["runs"]
-    if extra:
-        ax.scatter([r["level"] for r in extra],
-                   np.maximum([_finite(r["amplitude_end_rad"]) for r in extra], 1e-9),
-                   c=["C3" if r["unstable"] else "C0" for r in extra], marker="x", zorder=3)
-    ax.set_yscale("log")
-    ax.set_xlabel("co-contraction level")
-    ax.set_ylabel("q1 amplitude, last 10 % of the run [rad]")
-    ax.set_title("blue: stable, red: oscillating (o sweep, x bisection)", fontsize=9)
-    for a in (ax, ax2):  # theory wide and pale under the simulation's thin dashes: both show
-        if theory["onset"] is not None:
-            a.axvline(theory["onset"], color="C2", lw=5, alpha=0.45, zorder=1,
-                      label=f"onset theory {theory['onset']:.3f}")
-        if sim["onset"] is not None:
-            a.axvline(sim["onset"], color="C3", ls="--", lw=1.5, zorder=2,
-                      label=f"onset sim {sim['onset']:.3f}")
-        a.grid(alpha=0.3)
-    ax2.plot(x, [p["spectral_radius"] for p in points], "o-", color="k")
-    ax2.axhline(1.0, color="0.5", ls=":")
-    ax2.set_xlabel("co-contraction level")
-    ax2.set_ylabel("spectral radius of the sampled loop")
-    if sim["onset"] is not None or theory["onset"] is not None:
-        ax.legend(fontsize=8, loc="lower right")
-        ax2.legend(fontsize=8)
-    pad = ("weld" if config.pad_stiffness_n_m is None
-           else f"pad {config.pad_stiffness_n_m:g} N/m, {config.pad_damping_ns_m:g} N s/m")
-    gains = loop_gains(config, config.model()) if config.user_controller else {
-        "stiffness_nm_rad": config.stiffness_nm_rad, "damping_nms_rad": config.damping_nms_rad}
-    fig.suptitle(f"{config.limb}, {pad}: {config.controller} K={gains['stiffness_nm_rad']:.4g} "
-                 f"N m/rad, B={gains['damping_nms_rad']:.4g}, T={config.period_s * 1e3:g} ms, "
-                 f"d={config.delay_samples}", fontsize=10)
-    return save_figure(fig, path)
 
 
 GROUPS = {"q1": ["q1_below", "q1_above"], "command": ["command_below", "command_above"]}
