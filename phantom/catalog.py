@@ -14,8 +14,9 @@ __all__ = ["STUDIED_JOINTS", "DEFAULT_PAD_STIFFNESS_N_M", "DEFAULT_PAD_DAMPING_N
            "DEFAULT_PAD_MASS_KG", "DEFAULT_TIMESTEP_S", "available_limbs",
            "default_limb", "substeps_per_period"]
 
-#: The one hinge each limb model lets move; every other limb joint is splinted.
-STUDIED_JOINTS = {"elbow": "elbow", "wrist": "wrist_flexion", "finger": "mcp_flexion"}
+#: The one hinge each limb model lets move (every other limb joint is splinted): each
+#: :class:`humanarm.catalog.LimbInfo`'s ``joint``, so a limb added there is offered here too.
+STUDIED_JOINTS = {name: info.joint for name, info in LIMBS.items()}
 
 DEFAULT_PAD_STIFFNESS_N_M = 2000.0
 """Pad stiffness (N/m). *Assumption*: a foam-lined finger splint or thimble pad; the fingertip
@@ -40,7 +41,7 @@ DEFAULT_TIMESTEP_S = 0.0005
 
 def available_limbs() -> tuple[str, ...]:
     """The limbs a coupled scene can be built with: those of :data:`humanarm.catalog.LIMBS`."""
-    return tuple(name for name in LIMBS if name in STUDIED_JOINTS)
+    return tuple(STUDIED_JOINTS)
 
 
 def default_limb() -> str:
