@@ -132,8 +132,9 @@ class OnlineEstimator(_Estimating):
 
 # scheduled wall: its state and parameters after the estimator's
 (_K_NOW, _K_GOAL, _K_CRIT, _N_SCHEDULE_STATE) = range(4)
-(_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING, _K_SEARCH,
- _N_SCHEDULE_PARAMS) = range(10)
+# the row of identification.schedule_params
+(_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING,
+ _K_SEARCH) = range(9)
 
 
 def scheduled_wall_law(t, x, v, state, params):
@@ -205,28 +206,14 @@ class ScheduledWall(_Estimating):
                  start_stiffness: float = 0.0, every: int = 10, smoothing_s: float = 0.05,
                  initial=(1e-3, 0.0, 0.0), covariance=(1e2, 1e4, 1e8),
                  **estimator):
-        if not 0.0 <= margin < 1.0:
-            raise ValueError(f"margin={margin!r}: must be in [0, 1)")
-        if not stiffness > 0.0:
-            raise ValueError(f"stiffness={stiffness!r}: must be > 0")
-        upper = min(float(stiffness_upper), 1e3 * float(stiffness))
-        if not 0.0 <= start_stiffness <= upper:
-            raise ValueError(f"start_stiffness={start_stiffness!r}: must be in [0, "
-                             f"{upper:g}]")
-        if int(every) != every or every < 1:
-            raise ValueError(f"every={every!r}: must be a whole number >= 1")
-        if not smoothing_s > 0.0:
-            raise ValueError(f"smoothing_s={smoothing_s!r}: must be > 0")
+        schedule, start = ident.schedule_params(
+            stiffness, damping, position, period_s=period_s, margin=margin,
+            stiffness_upper=stiffness_upper, start_stiffness=start_stiffness, every=every,
+            smoothing_s=smoothing_s)
         self.stiffness, self.damping, self.position = float(stiffness), float(damping), \
             float(position)
-        self.margin, self.stiffness_upper = float(margin), upper
+        self.margin, self.stiffness_upper = float(margin), float(schedule[_K_UPPER])
         self.estimator_params = ident.estimator_params(period_s=period_s, **estimator)
-        schedule = np.zeros(_N_SCHEDULE_PARAMS)
-        schedule[[_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD]] = (
-            stiffness, damping, position, margin, upper, every, period_s)
-        schedule[_SMOOTHING] = 1.0 - math.exp(-period_s / smoothing_s)
-        schedule[_K_SEARCH] = upper / (1.0 - margin)
-        start = min(float(start_stiffness), float(stiffness))
         super().__init__(scheduled_wall_law, (*self.estimator_params, *schedule),
                          (*ident.estimator_state(initial, covariance), start, start, 0.0),
                          sources=(inspect.getsourcefile(ident.estimator_tick),))

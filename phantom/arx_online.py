@@ -67,7 +67,6 @@ N_ARX_STATE = A_RING + ident.MAX_DELAY + 1
 N_ARX_PARAMS = 12
 
 _LFSR_SEED = float(0xACE1)
-_LFSR_TAPS = 0xB400
 
 
 def arx_params(*, order: int = 4, gear: float = 1.0, delay_samples: int = 0,
@@ -192,11 +191,7 @@ def _arx_dither(state, q):
         state[A_DITHER] = 0.0
         return 0.0
     if int(state[A_TICKS]) % int(q[Q_BIT_TICKS]) == 0 or state[A_DITHER] == 0.0:
-        s = int(state[A_LFSR])
-        bit = s & 1
-        s >>= 1
-        if bit == 1:
-            s ^= _LFSR_TAPS
+        s, bit = ident.lfsr_step(int(state[A_LFSR]))
         state[A_LFSR] = float(s)
         state[A_DITHER] = q[Q_DITHER] if bit == 1 else -q[Q_DITHER]
     return state[A_DITHER]
@@ -253,6 +248,7 @@ def arx_critical_stiffness(theta, n, damping_v, period_s, delay, upper):
 
 # the wall's state and parameters after the estimator's
 (_K_NOW, _K_GOAL, _K_CRIT) = range(3)
+# the row of identification.schedule_params
 (_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING,
  _K_SEARCH) = range(9)
 
@@ -297,22 +293,11 @@ class ArxScheduledWall(ControlLaw):
                  start_stiffness: float = 0.0, every: int = 10, smoothing_s: float = 0.05,
                  order: int = 4, a_covariance: float = 1e12, b_covariance: float = 1e2,
                  **estimator):
-        if not 0.0 <= margin < 1.0:
-            raise ValueError(f"margin={margin!r}: must be in [0, 1)")
-        if not stiffness > 0.0:
-            raise ValueError(f"stiffness={stiffness!r}: must be > 0")
-        upper = min(float(stiffness_upper), 1e3 * float(stiffness))
-        if not 0.0 <= start_stiffness <= upper:
-            raise ValueError(f"start_stiffness={start_stiffness!r}: must be in [0, "
-                             f"{upper:g}]")
-        if int(every) != every or every < 1:
-            raise ValueError(f"every={every!r}: must be a whole number >= 1")
-        if not smoothing_s > 0.0:
-            raise ValueError(f"smoothing_s={smoothing_s!r}: must be > 0")
+        wall, start = ident.schedule_params(
+            stiffness, damping, position, period_s=period_s, margin=margin,
+            stiffness_upper=stiffness_upper, start_stiffness=start_stiffness, every=every,
+            smoothing_s=smoothing_s)
         self.estimator_params = arx_params(order=order, **estimator)
-        wall = np.array([stiffness, damping, position, margin, upper, every, period_s,
-                         1.0 - math.exp(-period_s / smoothing_s), upper / (1.0 - margin)])
-        start = min(float(start_stiffness), float(stiffness))
         super().__init__(arx_scheduled_wall_law, (*self.estimator_params, *wall),
                          (*arx_state(order, a_covariance, b_covariance), start, start, 0.0),
                          sources=(inspect.getsourcefile(ident.schur_stable),))

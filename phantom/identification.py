@@ -80,7 +80,8 @@ from phantom.laws import jitable
 
 __all__ = ["MAX_DELAY", "N_STATE", "N_PARAMS", "PARAMETERS", "estimator_params",
            "estimator_state", "estimator_tick", "estimator_dither", "estimator_push",
-           "estimate", "critical_stiffness", "held_plant", "schur_stable", "filter_matrices"]
+           "lfsr_step", "schedule_params", "estimate", "critical_stiffness", "held_plant",
+           "schur_stable", "filter_matrices"]
 
 MAX_DELAY = 8
 """Largest servo delay (samples) the estimator replays."""
@@ -296,6 +297,45 @@ def _k_relative_std(state, params):
 
 
 @jitable
+def lfsr_step(s):
+    """One step of the 16-bit Galois LFSR (taps ``x^16 + x^14 + x^13 + x^11 + 1``, maximal
+    length): the next register and the bit shifted out, the sign of the next dither bit."""
+    bit = s & 1
+    s >>= 1
+    if bit == 1:
+        s ^= _LFSR_TAPS
+    return s, bit
+
+
+def schedule_params(stiffness: float, damping: float, position: float, *, period_s: float,
+                    margin: float, stiffness_upper: float, start_stiffness: float,
+                    every: int, smoothing_s: float) -> tuple[np.ndarray, float]:
+    """A scheduled wall's parameter row and its start stiffness, checked in one line each.
+
+    The row is ``(K_target, B_v, x_wall, margin, K_upper, every, T, smoothing coefficient,
+    K_search)`` as :class:`phantom.adaptive.ScheduledWall` and
+    :class:`phantom.arx_online.ArxScheduledWall` read it; ``K_upper`` is ``stiffness_upper``
+    capped at 1000 times the target, ``K_search = K_upper / (1 - margin)`` the top of the
+    boundary's search.
+    """
+    if not 0.0 <= margin < 1.0:
+        raise ValueError(f"margin={margin!r}: must be in [0, 1)")
+    if not stiffness > 0.0:
+        raise ValueError(f"stiffness={stiffness!r}: must be > 0")
+    upper = min(float(stiffness_upper), 1e3 * float(stiffness))
+    if not 0.0 <= start_stiffness <= upper:
+        raise ValueError(f"start_stiffness={start_stiffness!r}: must be in [0, {upper:g}]")
+    if int(every) != every or every < 1:
+        raise ValueError(f"every={every!r}: must be a whole number >= 1")
+    if not smoothing_s > 0.0:
+        raise ValueError(f"smoothing_s={smoothing_s!r}: must be > 0")
+    row = np.array([stiffness, damping, position, margin, upper, every, period_s,
+                    1.0 - math.exp(-period_s / smoothing_s), upper / (1.0 - margin)],
+                   dtype=float)
+    return row, min(float(start_stiffness), float(stiffness))
+
+
+@jitable
 def estimator_dither(state, params):
     """This tick's excitation (command units): the binary sequence while exciting, else 0."""
     if state[S_EXCITING] == 0.0 or params[P_DITHER] == 0.0:
@@ -303,11 +343,7 @@ def estimator_dither(state, params):
         return 0.0
     ticks = int(state[S_TICKS])
     if ticks % int(params[P_BIT_TICKS]) == 0 or state[S_DITHER] == 0.0:
-        s = int(state[S_LFSR])
-        bit = s & 1
-        s >>= 1
-        if bit == 1:
-            s ^= _LFSR_TAPS
+        s, bit = lfsr_step(int(state[S_LFSR]))
         state[S_LFSR] = float(s)
         state[S_DITHER] = params[P_DITHER] if bit == 1 else -params[P_DITHER]
     return state[S_DITHER]
