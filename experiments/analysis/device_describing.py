@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from experiments.analysis.describing import quantiser_df
+from experiments.analysis.unit_crossings import unit_crossings
 from experiments.references.phantom import LimbLinear, LoopModel, continuous_plant
 
 __all__ = ["DeviceNonlinearities", "device_radius", "device_cycles", "start_oscillates",
@@ -147,20 +148,9 @@ def device_cycles(loop: LoopModel, limb: LimbLinear, device: DeviceNonlinearitie
     def radius(a):
         return device_radius(loop, limb, a, device, plant=plant)
 
-    grows = np.array([radius(a)[0] > 1.0 for a in amps])
-    out = []
-    for i in np.flatnonzero(grows[1:] != grows[:-1]):
-        lo, hi, up = float(amps[i]), float(amps[i + 1]), bool(grows[i + 1])
-        while hi / lo - 1.0 > rtol:
-            mid = math.sqrt(lo * hi)
-            if (radius(mid)[0] > 1.0) == up:
-                hi = mid
-            else:
-                lo = mid
-        a = math.sqrt(lo * hi)
-        out.append({"amplitude_rad": a, "frequency_hz": radius(a)[1],
-                    "stable": not up})
-    return out
+    _, crossings = unit_crossings(lambda a: radius(a)[0], amps, rtol=rtol)
+    return [{"amplitude_rad": a, "frequency_hz": radius(a)[1], "stable": not up}
+            for a, up in crossings]
 
 
 def start_oscillates(loop: LoopModel, limb: LimbLinear, amplitude_rad: float,

@@ -35,6 +35,7 @@ from dataclasses import replace
 import numpy as np
 
 from experiments.analysis.device_describing import start_oscillates
+from experiments.analysis.unit_crossings import unit_crossings
 from experiments.studies.onset import (
     OnsetConfig,
     OperatingPoint,
@@ -94,17 +95,8 @@ def critical_stiffness(config: OnsetConfig, model, point: OperatingPoint, *,
         return loop_spectral_radius(replace(config, stiffness_nm_rad=float(k)), model, point)
 
     ks = np.geomspace(scan[0], scan[1], int(scan[2]))
-    unstable = np.array([radius(k)[0] > 1.0 for k in ks])
-    crossings = []
-    for i in np.flatnonzero(unstable[1:] != unstable[:-1]):
-        lo, hi, up = float(ks[i]), float(ks[i + 1]), bool(unstable[i + 1])
-        while hi / lo - 1.0 > rtol:
-            mid = math.sqrt(lo * hi)
-            if (radius(mid)[0] > 1.0) == up:
-                hi = mid
-            else:
-                lo = mid
-        crossings.append([math.sqrt(lo * hi), "up" if up else "down"])
+    unstable, found = unit_crossings(lambda k: radius(k)[0], ks, rtol=rtol)
+    crossings = [[k, "up" if up else "down"] for k, up in found]
     out = {"stiffness_nm_rad": math.nan, "frequency_hz": math.nan, "crossings": crossings,
            "unstable_at_scan_start": bool(unstable[0]), "scan_nm_rad": list(scan[:2])}
     if not unstable[0] and crossings:
