@@ -220,9 +220,9 @@ def _shown_kwargs(kwargs: dict) -> str:
 
 @dataclass(frozen=True)
 class Linearisation:
-    """A controller's law linearised at ``x = 0, v = 0`` (:func:`linearise_controller`).
+    """A controller's law linearised at ``x = x0, v = v0`` (:func:`linearise_controller`).
 
-    ``force`` is ``F(0, 0)`` and ``dforce_dx``, ``dforce_dv`` its slopes, all in the
+    ``force`` is ``F(x0, v0)`` and ``dforce_dx``, ``dforce_dv`` its slopes, all in the
     controller's units (actuator ctrl units per joint unit); ``stateful``: the law's state
     changed under the probe, so the slopes are its instantaneous response from its initial
     state only, not its state's dynamics (an integrator, a filter, a passivity observer).
@@ -234,13 +234,16 @@ class Linearisation:
     stateful: bool
 
 
-def linearise_controller(controller, *, t: float = 0.0, x_step: float = 1e-6,
-                         v_step: float = 1e-4) -> Linearisation:
-    """The slopes of ``controller``'s force at ``x = 0, v = 0`` by central differences.
+def linearise_controller(controller, *, t: float = 0.0, x0: float = 0.0, v0: float = 0.0,
+                         x_step: float = 1e-6, v_step: float = 1e-4) -> Linearisation:
+    """The slopes of ``controller``'s force at ``x = x0, v = v0`` by central differences.
 
-    ``dF/dx = (F(h, 0) - F(-h, 0)) / 2h`` and ``dF/dv = (F(0, g) - F(0, -g)) / 2g``
-    (``h = x_step``, ``g = v_step``; exact for a linear law up to rounding, ``O(h^2)`` for a
-    smooth one; at a kink such as a wall's surface at 0 it is the mean of the two sides). Each
+    ``dF/dx = (F(x0 + h, v0) - F(x0 - h, v0)) / 2h`` and ``dF/dv = (F(x0, v0 + g) - F(x0,
+    v0 - g)) / 2g`` (``h = x_step``, ``g = v_step``; exact for a linear law up to rounding,
+    ``O(h^2)`` for a smooth one; at a kink such as a wall's surface it is the mean of the two
+    sides, so a start point inside a wall wants ``h`` below its depth). ``x0`` is the
+    operating point in the controller's own coordinates (the encoder's reading there), e.g.
+    a static equilibrium against a steady push. Each
     probe starts from the controller's initial state: a :class:`ControlLaw`'s law is called
     on a copy of :attr:`ControlLaw.initial_state` (``stateful`` if the law changed it); any
     other controller is ``reset()`` and called twice with the same input (``stateful`` if the
@@ -277,9 +280,10 @@ def linearise_controller(controller, *, t: float = 0.0, x_step: float = 1e-6,
                              f"x={x:g}, v={v:g}: not a finite number")
         return value
 
-    f0 = force(0.0, 0.0)
-    dx = (force(x_step, 0.0) - force(-x_step, 0.0)) / (2.0 * x_step)
-    dv = (force(0.0, v_step) - force(0.0, -v_step)) / (2.0 * v_step)
+    x0, v0 = float(x0), float(v0)
+    f0 = force(x0, v0)
+    dx = (force(x0 + x_step, v0) - force(x0 - x_step, v0)) / (2.0 * x_step)
+    dv = (force(x0, v0 + v_step) - force(x0, v0 - v_step)) / (2.0 * v_step)
     return Linearisation(f0, dx, dv, changed)
 
 

@@ -194,6 +194,31 @@ def test_linearised_pd_is_its_analytic_stiffness_and_damping():
                                                 ki=5.0)).stateful
 
 
+def test_linearised_at_a_start_point_is_the_analytic_slope_there():
+    """Away from 0 (``x0``, ``v0``: a static equilibrium inside a wall, say) the slopes of
+    ``F = -(kp e + kc e^3 + kd v)``, ``e = x - x_ref``, are ``-(kp + 3 kc e0^2)`` (plus the
+    central difference's ``-kc h^2``) and ``-kd``; the force is ``F(x0, v0)``. A unilateral
+    wall probed 1 mm inside has its one-sided slopes ``-K``, ``-B``, not the mean across the
+    surface it has at 0."""
+    from phantom.control_law import linearise_controller
+    from phantom.controllers import VirtualWall
+
+    kp, kd, kc, x_ref, x0, v0 = 900.0, 2.5, 4e7, 1e-3, 4e-3, 0.02
+    pid = load_controller(f"{_USER}:SaturatingPid", kp=kp, kd=kd, kc=kc, x_ref=x_ref)
+    lin = linearise_controller(pid, x0=x0, v0=v0)
+    e0 = x0 - x_ref
+    np.testing.assert_allclose(lin.dforce_dx, -(kp + 3 * kc * e0 ** 2 + kc * 1e-12), rtol=1e-9)
+    np.testing.assert_allclose(lin.dforce_dv, -kd, rtol=1e-9)
+    np.testing.assert_allclose(lin.force, -(kp * e0 + kc * e0 ** 3 + kd * v0), rtol=1e-12)
+    assert lin.dforce_dx < -(kp + 1000.0)  # the stiffening is visible: not the slope at x_ref
+    wall = VirtualWall(1000.0, 0.4)
+    inside = linearise_controller(wall, x0=1e-3)
+    np.testing.assert_allclose([inside.dforce_dx, inside.dforce_dv], [-1000.0, -0.4],
+                               rtol=1e-9)
+    at_surface = linearise_controller(wall)
+    np.testing.assert_allclose(at_surface.dforce_dx, -500.0, rtol=1e-9)
+
+
 def test_linearised_filter_is_its_first_tick():
     """With the velocity low-passed, ``v_f = (1 - a) v`` on the first tick from rest: the
     instantaneous damping is ``(1 - a) b``, ``a = exp(-2 pi f_c T)``, and the law is stateful;
