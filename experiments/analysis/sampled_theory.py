@@ -75,6 +75,7 @@ __all__ = [
     "COUPLINGS",
     "WallLoop",
     "CriticalStiffness",
+    "RHO_TOLERANCE",
     "continuous_plant",
     "discrete_plant",
     "wall_controller",
@@ -94,7 +95,7 @@ __all__ = [
 
 
 #: rho above 1 by more than this counts as unstable (eigenvalues are good to ~1e-14 here).
-_RHO_TOLERANCE = 1e-12
+RHO_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -320,7 +321,7 @@ def critical_stiffness(loop: WallLoop, *, k_min: float | None = None,
 
     def unstable(k: float) -> bool:
         a = closed_loop_matrix(loop, k, plant)
-        return bool(np.max(np.abs(np.linalg.eigvals(a))) > 1.0 + _RHO_TOLERANCE)
+        return bool(np.max(np.abs(np.linalg.eigvals(a))) > 1.0 + RHO_TOLERANCE)
 
     flags = [unstable(k) for k in ks]
     if flags[0]:

@@ -80,6 +80,8 @@ _PHANTOM_ONLY = ("limb", "controller", "controller_params", PHANTOM_K, "damping_
                  "pad_mass_kg", "device_friction_nm", "initial_offset_rad",
                  "min_amplitude_rad", "cocontraction", "operating_point_settle_s",
                  "controller_stiffness_key")
+#: the controller keys: the PHANToM map's (OnsetConfig's); a scene=1dof map refuses them
+_CONTROLLER_KEYS = ("controller", "controller_params", "controller_stiffness_key")
 #: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
            "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
@@ -257,10 +259,18 @@ class StabilityMapConfig(VirtualWallConfig):
             return
         mine = set(_SHARED) | set(_MAP_KEYS) | set(
             _PHANTOM_ONLY if self.scene == "phantom" else
-            (f.name for f in fields(VirtualWallConfig)))
+            (f.name for f in fields(VirtualWallConfig) if f.name not in _PHANTOM_ONLY))
         other = "1dof" if self.scene == "phantom" else "phantom"
         for f in fields(self):
             if f.name not in mine and getattr(self, f.name) != f.default:
+                if f.name in _CONTROLLER_KEYS and self.scene == "1dof":
+                    shown = (", ".join(f"controller.{k}={v!r}" for k, v in self.controller_params)
+                             if f.name == "controller_params"
+                             else f"{f.name}={getattr(self, f.name)}")
+                    raise ValueError(f"{shown}: a scene=1dof map "
+                                     f"renders the built-in wall only; a user's controller "
+                                     f"on the 1-DOF wall: testbed run virtual-wall, on the "
+                                     f"PHANToM: scene=phantom")
                 raise ValueError(f"{f.name}={getattr(self, f.name)}: a parameter of "
                                  f"scene={other} only (this map is scene={self.scene})")
 
@@ -294,7 +304,13 @@ class StabilityMapConfig(VirtualWallConfig):
         """The fixed parameters as a (resolved) :class:`VirtualWallConfig` (scene=1dof)."""
         cfg = self.resolved()
         return VirtualWallConfig(**{f.name: getattr(cfg, f.name)
-                                    for f in fields(VirtualWallConfig)})
+                                    for f in fields(VirtualWallConfig)
+                                    if f.name not in _CONTROLLER_KEYS})
+
+    def check_controller_keys(self) -> None:
+        """The map checks its controller keys itself: a ``scene=phantom`` map in
+        :meth:`__post_init__` (the stiffness axis and its keyword), a ``scene=1dof`` map
+        refuses them (:meth:`_check_scene_keys`); not the virtual-wall experiment's rules."""
 
     def onset_config(self, **changes) -> OnsetConfig:
         """The fixed parameters, and ``changes``, as an :class:`OnsetConfig` (scene=phantom)."""

@@ -16,7 +16,14 @@ from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
 from experiments.analysis.catalog import COUPLINGS
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.config import (
+    Size,
+    controller_param,
+    controller_params_field,
+    is_controller_spec,
+    param,
+    run_sizes,
+)
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import substeps_per_period
 
@@ -25,7 +32,15 @@ if TYPE_CHECKING:
 
     from experiments.analysis.sampled_theory import WallLoop
 
-__all__ = ["SHORT_NAMES", "VirtualWallConfig", "replace_unchecked"]
+__all__ = ["CONTROLLERS", "BUILTIN_WALL_KEYS", "SHORT_NAMES", "VirtualWallConfig",
+           "replace_unchecked"]
+
+CONTROLLERS = ("wall",)
+"""The built-in controller: the unilateral wall of :class:`phantom.controllers.VirtualWall`."""
+
+BUILTIN_WALL_KEYS = ("wall_damping_ns_m", "passivity_control", "passivity_max_damping_ns_m")
+"""Parameters of the built-in wall only: refused (set away from their defaults) with a user's
+controller, which takes its own from ``controller.KEY``."""
 
 SHORT_NAMES = {
     "device_mass": "device_mass_kg",
@@ -58,8 +73,17 @@ class VirtualWallConfig:
                               unit="N", ge=0)
     force_limit_n: float = param(10.0, "motor saturation |F| (actuator ctrlrange)", unit="N",
                                  gt=0)
+    controller: str = controller_param("wall", CONTROLLERS, "the controller rendering the "
+                                       "wall: the built-in unilateral wall F = -(K x + B v) "
+                                       "inside (K searched, B = wall_damping_ns_m)")
+    controller_params: tuple = controller_params_field()
+    controller_stiffness_key: str = param(
+        "stiffness", "constructor keyword of a package.module:Name controller that the search "
+        "sets (its stiffness, in its own units: N/m for F = -k x)")
     wall_stiffness_n_m: float | None = param(None, "also simulate the wall at this stiffness and "
-                                             "report it (auto: no)", unit="N/m", gt=0)
+                                             "report it (a package.module:Name controller: this "
+                                             "value of its stiffness keyword; auto: no)",
+                                             unit="N/m", gt=0)
     wall_damping_ns_m: float = param(0.0, "virtual damping B of the wall, on the estimated "
                                      "velocity", unit="N s/m")
     period_s: float = param(1e-3, "servo period T", unit="s", gt=0, le=0.1)
@@ -139,6 +163,59 @@ class VirtualWallConfig:
             raise ValueError(f"settle_s={cfg.settle_s}: must be < duration_s={cfg.duration_s}")
         if cfg.wall_stiffness_n_m is not None and not cfg.wall_stiffness_n_m > 0:
             raise ValueError(f"wall_stiffness_n_m={cfg.wall_stiffness_n_m}: must be > 0")
+        self.check_controller_keys()
+
+    def check_controller_keys(self) -> None:
+        """Refuse the built-in wall's own parameters with a user's controller, the stiffness
+        keyword among its ``controller.KEY`` values (the search sets it), and a stiffness
+        keyword with the built-in wall."""
+        defaults = {f.name: f.default for f in fields(self)}
+        if not self.user_controller:
+            key = self.controller_stiffness_key
+            if key != defaults["controller_stiffness_key"]:
+                raise ValueError(f"controller_stiffness_key={key}: names a keyword of a "
+                                 f"package.module:Name controller; the built-in wall's "
+                                 f"stiffness is what the search varies")
+            return
+        wall_damping = self.resolved().wall_damping_ns_m  # the short name folded in
+        for name in BUILTIN_WALL_KEYS:
+            value = wall_damping if name == "wall_damping_ns_m" else getattr(self, name)
+            if value != defaults[name]:
+                raise ValueError(f"{name}={value}: a parameter of the built-in "
+                                 f"wall; controller={self.controller} takes its own as "
+                                 f"controller.KEY=VALUE")
+        params = dict(self.controller_params)
+        if self.controller_stiffness_key in params:
+            raise ValueError(f"controller.{self.controller_stiffness_key}="
+                             f"{params[self.controller_stiffness_key]!r}: the search sets "
+                             f"{self.controller_stiffness_key} (controller_stiffness_key); "
+                             f"leave it out")
+
+    @property
+    def user_controller(self) -> bool:
+        """Whether the controller is a user's ``package.module:Name``."""
+        return is_controller_spec(self.controller)
+
+    def controller_arguments(self, stiffness: float | None = None) -> dict:
+        """The keyword arguments a user's controller is built with: its ``controller.KEY``
+        values and ``stiffness`` under ``controller_stiffness_key``. Without ``stiffness``
+        (validation, :func:`experiments.framework.config.check_controller`) the Gil-Hulin
+        scale ``b / (T (d + 1/2))`` with the limb's or pad's damping, where the search
+        starts looking. Refuses (``ValueError``, one line) a constructor that takes no such
+        keyword; imports the user's module."""
+        from phantom.control_law import accepts_keyword
+
+        cfg = self.resolved()
+        key = cfg.controller_stiffness_key
+        if not accepts_keyword(cfg.controller, key):
+            raise ValueError(f"controller_stiffness_key={key}: {cfg.controller} takes no "
+                             f"keyword argument {key!r}, which the search sets; name the one "
+                             f"it takes (--set controller_stiffness_key=NAME)")
+        if stiffness is None:
+            damping = cfg.device_damping_ns_m + {"none": 0.0, "rigid": cfg.limb_damping_ns_m,
+                                                 "pad": cfg.pad_damping_ns_m}[cfg.coupling]
+            stiffness = damping / (cfg.period_s * (cfg.delay_samples + 0.5))
+        return {**dict(cfg.controller_params), key: float(stiffness)}
 
     def sizes(self) -> list[Size]:
         """Steps, runs (each sweep point's search and its two limit-cycle runs) and memory
@@ -187,11 +264,12 @@ class VirtualWallConfig:
 
     @property
     def linear(self) -> bool:
-        """Whether the simulation is the theory's model: no friction, no quantisation, no
-        passivity controller."""
+        """Whether the simulation is the theory's model: no friction, no quantisation, the
+        built-in wall without the passivity controller (a user's law is linearised, so its
+        theory is exact only for a linear law)."""
         cfg = self.resolved()
         return (cfg.friction_n == 0.0 and cfg.encoder_resolution_m == 0.0
-                and not cfg.passivity_control)
+                and not cfg.passivity_control and not cfg.user_controller)
 
     @property
     def passivity_damping_cap(self) -> float:

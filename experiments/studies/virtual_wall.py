@@ -40,6 +40,15 @@ compliant pad). It reports:
     compliant pad the dependence is not monotonic (docs/design.md section 5): once the limb is much
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
+``controller=package.module:Name``
+    a user's controller renders the wall instead (:mod:`experiments.studies.wall_law`): the
+    search sets its constructor keyword ``controller_stiffness_key``, so ``k_crit_sim`` and
+    ``k_crit_theory`` are values of that keyword in its own units; each run starts at the
+    law's static equilibrium against the push, and the theory is the exact sampled loop with
+    the law linearised there (:func:`experiments.studies.wall_theory.critical_value`). The
+    bounds are the built-in wall's and are left out (a note); ``controller`` in the summary
+    records the law's linearised ``K`` and ``B`` at ``k_crit_theory``.
+
 Status: ``ok`` when the search brackets an onset; otherwise ``diverged`` (the simulation is
 unstable down to the smallest stiffness tried and diverges below it, e.g. with a negative wall
 damping, where the theory too is unstable at every stiffness: ``k_crit_theory`` 0) or
@@ -65,7 +74,6 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
 from experiments.configs.virtual_wall import SHORT_NAMES, VirtualWallConfig
 from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row
@@ -83,8 +91,10 @@ from experiments.studies.wall_search import (
     simulate_wall,
 )
 from experiments.studies.wall_theory import (
+    critical_value,
     open_loop,
     predict,
+    radius_at,
     search_start,
     sim_over_theory,
     theory_text,
@@ -135,11 +145,11 @@ def limb_sweep(config: VirtualWallConfig, *, checkpoint_dir: Path | None = None,
     results = run_jobs(_sweep_point, jobs, keys, workers=config.workers, checkpoints=store,
                        order=order, desc="virtual-wall sweep", progress=progress)
     points = [record for record, _ in results]
-    loop = config.loop()
     lo = max(min(stiffnesses), 1.0) / 3.0 if stiffnesses else 10.0
     hi = max(stiffnesses) * 3.0 if stiffnesses else 1e6
     curve_k = np.geomspace(lo, hi, 61)
-    curve = [critical_stiffness(loop.with_limb_stiffness(k)).stiffness_n_m for k in curve_k]
+    curve = [critical_value(replace(config, limb_stiffness_n_m=float(k))).stiffness_n_m
+             for k in curve_k]
     theory = [p["k_crit_theory"] for p in points]
     sim = [p["k_crit_sim"] for p in points]
     limit = (2.0 * (config.device_damping_ns_m + config.pad_damping_ns_m) / config.period_s
@@ -190,15 +200,19 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
         status = "diverged"
     else:
         status = "no_onset_found"
+    unit = stiffness_unit(config)
     summary = {
         "status": status,
         "cause": None if k_sim is not None else (
-            f"no onset of the oscillation: {theory_text(theory)}; simulation: "
-            f"{search['note']}, and {below.verdict.status} at {below.stiffness_n_m:.4g} N/m"),
+            f"no onset of the oscillation: {theory_text(theory, *_searched(config))}; "
+            f"simulation: {search['note']}, and {below.verdict.status} at "
+            f"{below.stiffness_n_m:.4g} {unit}".rstrip()),
         "k_crit_sim": k_sim,
         "k_crit_theory": k_theory,
         "ratio": ratio,
         "relative_error": None if ratio is None else ratio - 1.0,
+        "stiffness_unit": unit,
+        "controller": controller_summary(config, theory),
         "passivity_control": config.passivity_control,
         "linear_limit": config.linear,
         "linear_limit_agrees": (None if not config.linear or ratio is None
@@ -214,12 +228,12 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
     if extra is not None:
         summary["at_wall_stiffness"] = {
             **limit_cycle_summary(extra),
-            "spectral_radius_theory": spectral_radius(config.loop(), extra.stiffness_n_m)}
+            "spectral_radius_theory": radius_at(config, extra.stiffness_n_m)[0]}
     if sweep is not None:
         summary["sweep"] = sweep
     pair_trace(below, above).save(folder / "trace.npz")
     wall_figure(config, summary, below, above, folder / "virtual_wall.png")
-    loop_figures({f"K = {f:g} k_crit = {f * k_start:.4g} N/m": open_loop(config, f * k_start)
+    loop_figures({f"K = {f:g} k_crit = {f * k_start:.4g} {unit}": open_loop(config, f * k_start)
                   for f in (config.below_factor, 1.0, config.above_factor)}, folder,
                  "virtual wall: sampled open loop L = C P (wall engaged)")
     log_wall_recording(config, model, below, above, folder / "recording.rrd", spawn=spawn)
@@ -227,16 +241,57 @@ def run_virtual_wall(config: VirtualWallConfig, folder: Path, *, spawn: bool = F
     return summary
 
 
+def stiffness_unit(config: VirtualWallConfig) -> str:
+    """The unit of the stiffness searched: N/m for the built-in wall; a user's keyword is in
+    its own units (shown without one)."""
+    return "" if config.user_controller else "N/m"
+
+
+def _searched(config: VirtualWallConfig) -> tuple[str, str]:
+    if config.user_controller:
+        return f"controller.{config.controller_stiffness_key}", ""
+    return "wall stiffness", "N/m"
+
+
+def controller_summary(config: VirtualWallConfig, theory: dict) -> dict:
+    """Which controller rendered the wall: its name, arguments (without the searched keyword),
+    the keyword the search set, and for a user's the law linearised at ``k_crit_theory``."""
+    out = {"name": config.controller, "user": config.user_controller}
+    if config.user_controller:
+        out.update(arguments=dict(config.controller_params),
+                   stiffness_key=config.controller_stiffness_key,
+                   linearised_at_k_crit_theory=theory.get("linearised"))
+        if (theory.get("linearised") or {}).get("stateful"):
+            out["note"] = ("the law's state changed under the linearisation's probe: the "
+                           "theory closes the loop with its instantaneous response from its "
+                           "initial state only, not with its state's dynamics")
+    else:
+        out.update(damping_ns_m=config.wall_damping_ns_m)
+    return out
+
+
 def headline(summary: dict) -> list[Row]:
     """Both critical stiffnesses, their ratio, the limit cycle above and the sweep's range."""
     lc = summary["limit_cycle"]
-    rows: list[Row] = [
-        ("k_crit, simulated", summary["k_crit_sim"], "N/m"),
-        ("k_crit, exact sampled-data theory", summary["k_crit_theory"], "N/m"),
+    unit = summary.get("stiffness_unit", "N/m")
+    ctrl = summary.get("controller") or {}
+    if ctrl.get("user"):
+        name = f"{ctrl['name']} {ctrl['stiffness_key']}"
+        rows: list[Row] = [
+            (f"k_crit ({name}), simulated", summary["k_crit_sim"], unit),
+            (f"k_crit ({name}), linearised sampled-data theory", summary["k_crit_theory"],
+             unit),
+            ("its linearised K at k_crit, theory",
+             (ctrl.get("linearised_at_k_crit_theory") or {}).get("stiffness_n_m"), "N/m")]
+    else:
+        rows = [
+            ("k_crit, simulated", summary["k_crit_sim"], unit),
+            ("k_crit, exact sampled-data theory", summary["k_crit_theory"], unit)]
+    rows += [
         ("ratio simulated / theory", summary["ratio"], ""),
         ("frequency at k_crit, theory", summary["frequency_theory_hz"], "Hz"),
         ("frequency at k_crit, simulated", summary["frequency_sim_hz"], "Hz"),
-        (f"verdict at {lc['wall_stiffness_n_m']:.4g} N/m", lc["status"], ""),
+        (f"verdict at {lc['wall_stiffness_n_m']:.4g} {unit}".rstrip(), lc["status"], ""),
         ("limit cycle amplitude", lc.get("amplitude_m"), "m"),
         ("limit cycle frequency", lc.get("frequency_hz"), "Hz"),
     ]
@@ -246,7 +301,7 @@ def headline(summary: dict) -> list[Row]:
         rows.append(("cause", summary["cause"], ""))
     for p in (summary.get("sweep") or {}).get("points", []):
         rows.append((f"sweep: limb {p['limb_stiffness_n_m']:.4g} N/m, k_crit sim / theory",
-                     f"{_g(p.get('k_crit_sim'))} / {_g(p.get('k_crit_theory'))}", "N/m"))
+                     f"{_g(p.get('k_crit_sim'))} / {_g(p.get('k_crit_theory'))}", unit))
     return rows
 
 

@@ -13,6 +13,7 @@ from experiments.analysis.sampled_theory import spectral_radius
 from experiments.configs.virtual_wall import VirtualWallConfig
 from experiments.framework.plots import save_figure
 from experiments.studies.wall_search import WallRun, pair_trace
+from experiments.studies.wall_theory import plant_matrices, radius_at
 
 __all__ = ["wall_figure", "WALL_GROUPS", "log_wall_recording"]
 
@@ -38,12 +39,15 @@ def wall_figure(config: VirtualWallConfig, summary: dict, below: WallRun, above:
     f_cycle = above.verdict.frequency_hz
     cycles = f_cycle if np.isfinite(f_cycle) and f_cycle > 0 else 10.0
     span = min(8.0 / cycles, 0.5 * t_end)
+    name, unit = ((config.controller_stiffness_key, "") if config.user_controller
+                  else ("K", " N/m"))
     for run, label, colour in ((below, "below", "C0"), (above, "above", "C3")):
         r = run.record
         x_mm = _finite_or_nan(r.position[:, 0] * 1e3)
         for target in (ax, zoom):
             target.plot(r.time_s, x_mm, lw=0.7, color=colour,
-                        label=f"{label}: K = {run.stiffness_n_m:.4g} N/m ({run.verdict.status})")
+                        label=f"{label}: {name} = {run.stiffness_n_m:.4g}{unit} "
+                              f"({run.verdict.status})")
     for target in (ax, zoom):
         target.axhline(0.0, color="k", lw=0.8)
         target.grid(alpha=0.3)
@@ -58,21 +62,24 @@ def wall_figure(config: VirtualWallConfig, summary: dict, below: WallRun, above:
     centre = next(k for k in (k_t, k_s, below.stiffness_n_m, above.stiffness_n_m, 1.0)
                   if _positive(k))
     ks = np.geomspace(centre / 20.0, centre * 4.0, 240)
-    rho = _finite_or_nan(spectral_radius(config.loop(), ks))
+    plant = plant_matrices(config)
+    rho = _finite_or_nan(spectral_radius(config.loop(), ks) if not config.user_controller
+                         else [_radius(config, k, plant) for k in ks])
     ax.semilogx(ks, rho, color="k", lw=1.2)
     ax.axhline(1.0, color="0.5", lw=0.8, ls=":")
     if _positive(k_t):
-        ax.axvline(k_t, color="C2", lw=1.2, label=f"k_crit theory {k_t:.4g} N/m")
+        ax.axvline(k_t, color="C2", lw=1.2, label=f"k_crit theory {k_t:.4g}{unit}")
     if _positive(k_s):
-        ax.axvline(k_s, color="C3", lw=1.2, ls="--", label=f"k_crit sim {k_s:.4g} N/m")
-    bounds = summary["bounds"]
-    if _positive(bounds["passivity_n_m"]):
+        ax.axvline(k_s, color="C3", lw=1.2, ls="--", label=f"k_crit sim {k_s:.4g}{unit}")
+    bounds = summary["bounds"]  # the built-in wall's only (a user's controller: a note)
+    if _positive(bounds.get("passivity_n_m")):
         ax.axvline(bounds["passivity_n_m"], color="C0", lw=1, ls="-.",
                    label=f"passivity (Colgate-Schenkel) {bounds['passivity_n_m']:.4g}")
-    if _positive(bounds["gil_hulin_n_m"]):
+    if _positive(bounds.get("gil_hulin_n_m")):
         ax.axvline(bounds["gil_hulin_n_m"], color="C1", lw=1, ls=":",
                    label=f"Gil/Hulin estimate {bounds['gil_hulin_n_m']:.4g}")
-    ax.set_xlabel("wall stiffness K [N/m]")
+    ax.set_xlabel(f"controller.{config.controller_stiffness_key} (its law linearised at "
+                  f"the equilibrium)" if config.user_controller else "wall stiffness K [N/m]")
     ax.set_ylabel("spectral radius of the sampled loop")
     if np.nanmin(rho, initial=np.inf) < 1.0:       # else the whole curve lies above 1.05
         ax.set_ylim(top=min(1.05, ax.get_ylim()[1]))
@@ -93,14 +100,26 @@ def wall_figure(config: VirtualWallConfig, summary: dict, below: WallRun, above:
             ax.axhline(sweep["stiff_limb_limit_n_m"], color="C1", ls=":", lw=1,
                        label="2 (b + b_pad) / T")
         ax.set_xlabel("limb stiffness [N/m]")
-        ax.set_ylabel("critical wall stiffness [N/m]")
+        ax.set_ylabel(f"critical controller.{config.controller_stiffness_key}"
+                      if config.user_controller else "critical wall stiffness [N/m]")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3, which="both")
+    wall = (f"controller={config.controller}" if config.user_controller
+            else f"B={config.wall_damping_ns_m:g} N s/m")
     fig.suptitle(
         f"Virtual wall, {config.coupling} coupling: m={config.device_mass_kg:g} kg, "
-        f"b={config.device_damping_ns_m:g} N s/m, B={config.wall_damping_ns_m:g} N s/m, "
+        f"b={config.device_damping_ns_m:g} N s/m, {wall}, "
         f"T={config.period_s * 1e3:g} ms, d={config.delay_samples}", fontsize=10)
     return save_figure(fig, path)
+
+
+def _radius(config: VirtualWallConfig, value: float, plant: tuple) -> float:
+    """The linearised loop's spectral radius at a user's ``value`` (nan where its law has no
+    equilibrium)."""
+    try:
+        return radius_at(config, value, plant)[0]
+    except ValueError:
+        return math.nan
 
 
 def _positive(value) -> bool:

@@ -12,11 +12,10 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.analysis.sampled_theory import static_equilibrium
 from experiments.configs.virtual_wall import VirtualWallConfig
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
-from phantom.controllers import PassivityController, VirtualWall
+from experiments.studies.wall_law import make_controller, resting_wall
 from phantom.servo import ServoLoop, ServoRecord
 
 __all__ = ["WallRun", "is_unstable", "simulate_wall", "search_critical_stiffness", "long_run",
@@ -51,40 +50,41 @@ def is_unstable(verdict) -> bool:
     return verdict.status in ("limit_cycle", "diverged")
 
 
-def _initial_state(config: VirtualWallConfig, model, data, stiffness: float) -> float:
-    """Put the model at rest at the equilibrium with the device ``initial_offset_fraction``
-    deeper; the wall force at the equilibrium (the command the servo starts holding)."""
-    loop = config.loop()
-    x, xl = static_equilibrium(loop, stiffness, config.push_n)
+def _initial_state(config: VirtualWallConfig, model, data, stiffness: float,
+                   controller) -> float:
+    """Put the model at rest at the equilibrium (:func:`experiments.studies.wall_law.
+    resting_wall`) with the device ``initial_offset_fraction`` deeper; the controller's force
+    at the equilibrium (the command the servo starts holding)."""
+    rest = resting_wall(config, stiffness, controller)
     mujoco.mj_resetData(model, data)
-    x0 = x * (1.0 + config.initial_offset_fraction)
+    x0 = rest.x_device_m * (1.0 + config.initial_offset_fraction)
     data.qpos[model.joint("device").qposadr[0]] = x0
     if config.coupling == "pad":
-        data.qpos[model.joint("pad").qposadr[0]] = xl - x0
+        data.qpos[model.joint("pad").qposadr[0]] = rest.x_limb_m - x0
     mujoco.mj_forward(model, data)
-    return -stiffness * x
+    return rest.force_n
 
 
 def simulate_wall(config: VirtualWallConfig, stiffness_n_m: float, duration_s: float, *,
                   window: tuple[float, float] | None = None,
                   rate_tolerance_per_s: float | None = None,
                   model: mujoco.MjModel | None = None) -> WallRun:
-    """Run the servo-rendered wall at ``stiffness_n_m`` for ``duration_s``; the run and the
+    """Run the servo-rendered wall at ``stiffness_n_m`` (a user's controller: that value of its
+    stiffness keyword, :func:`experiments.studies.wall_law.make_controller`) for
+    ``duration_s``; the run and the
     verdict of :func:`detect_limit_cycle` on the device position over ``window`` (default
     ``[settle_s, end]``) with ``rate_tolerance_per_s`` (1/s; default the config's
     ``growth_rate_tolerance_per_s``)."""
     config = config.resolved()
     model = model if model is not None else config.model()
     data = mujoco.MjData(model)
-    controller = VirtualWall(stiffness_n_m, config.wall_damping_ns_m)
-    if config.passivity_control:
-        controller = PassivityController(controller, max_damping=config.passivity_damping_cap)
+    controller = make_controller(config, stiffness_n_m)
     servo = ServoLoop(model, controller, joints=["device"], actuators=["motor"],
                       period_s=config.period_s, delay_samples=config.delay_samples,
                       encoder_resolution=config.encoder_resolution_m,
                       velocity_cutoff_hz=config.velocity_cutoff_hz)
     start = time.perf_counter()
-    held = _initial_state(config, model, data, stiffness_n_m)
+    held = _initial_state(config, model, data, stiffness_n_m, controller)
     record = servo.run(data, duration_s, initial_command=held, max_abs_position=0.09)
     wall = time.perf_counter() - start
     t = record.time_s
@@ -124,6 +124,7 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
     config = config.resolved()
     model = config.model()
     f = config.search_bracket
+    unit = "" if config.user_controller else " N/m"  # a user's keyword: its own units
     runs = []
     unstable_at: dict[float, object] = {}
 
@@ -148,14 +149,14 @@ def search_critical_stiffness(config: VirtualWallConfig, k_start: float, *,
                 break
             hi, lo = lo, lo / f
         else:
-            note = f"unstable down to {lo:.4g} N/m"
+            note = f"unstable down to {lo:.4g}{unit}"
         if not note:
             for _ in range(max_widenings):
                 if unstable(hi):
                     break
                 lo, hi = hi, hi * f
             else:
-                note = f"stable up to {hi:.4g} N/m"
+                note = f"stable up to {hi:.4g}{unit}"
         if note:
             return {"k_crit_sim": None, "bracket": [lo, hi], "runs": runs, "frequency_hz": None,
                     "note": note, "wall_time_s": time.perf_counter() - start}

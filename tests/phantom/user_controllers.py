@@ -8,7 +8,8 @@ from fractions import Fraction
 
 from phantom.control_law import ControlLaw
 
-__all__ = ["SaturatingPid", "NotCompilable", "NotAController", "PythonSpring", "Anything"]
+__all__ = ["SaturatingPid", "NotCompilable", "NotAController", "PythonSpring", "Anything",
+           "PlainWall", "StiffeningWall"]
 
 
 def saturating_pid_law(t, x, v, state, params):
@@ -66,3 +67,34 @@ class Anything(PythonSpring):
     def __init__(self, k: float = 1.0, **options):
         super().__init__(k)
         self.options = options
+
+
+class PlainWall:
+    """A unilateral wall written from scratch as a plain Python object (not a ControlLaw):
+    ``F = -(k x + b v)`` while ``x > 0``, else 0 (the virtual-wall experiment's test that a
+    user's wall finds the built-in wall's onset)."""
+
+    def __init__(self, stiffness: float, damping: float = 0.0):
+        self.stiffness, self.damping = float(stiffness), float(damping)
+
+    def reset(self):
+        pass
+
+    def __call__(self, t, x, v):
+        x, v = float(x[0]), float(v[0])
+        return [-(self.stiffness * x + self.damping * v) if x > 0.0 else 0.0]
+
+
+def stiffening_wall_law(t, x, v, state, params):
+    """``F = -(k x + c x^3 + b v)`` while ``x > 0``, else 0; ``params = (k, c, b)``."""
+    if x > 0.0:
+        return -(params[0] * x + params[1] * x * x * x + params[2] * v)
+    return 0.0
+
+
+class StiffeningWall(ControlLaw):
+    """A wall that stiffens with depth (a nonlinear law: its linearised stiffness at depth
+    ``x`` is ``k + 3 c x^2``)."""
+
+    def __init__(self, k: float, c: float = 0.0, b: float = 0.0):
+        super().__init__(stiffening_wall_law, (k, c, b))
