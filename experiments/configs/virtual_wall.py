@@ -38,9 +38,10 @@ __all__ = ["CONTROLLERS", "BUILTIN_WALL_KEYS", "SHORT_NAMES", "VirtualWallConfig
 CONTROLLERS = ("wall",)
 """The built-in controller: the unilateral wall of :class:`phantom.controllers.VirtualWall`."""
 
-BUILTIN_WALL_KEYS = ("wall_damping_ns_m", "passivity_control", "passivity_max_damping_ns_m")
+BUILTIN_WALL_KEYS = ("wall_damping_ns_m", "passivity_control")
 """Parameters of the built-in wall only: refused (set away from their defaults) with a user's
-controller, which takes its own from ``controller.KEY``."""
+controller, which takes its own from ``controller.KEY`` (``passivity_max_damping_ns_m`` acts
+only with ``passivity_control``, and a run's ``config.toml`` carries its resolved value)."""
 
 SHORT_NAMES = {
     "device_mass": "device_mass_kg",

@@ -19,6 +19,7 @@ from experiments.analysis.sampled_theory import critical_stiffness, mass_damper_
 from experiments.cli import main
 from experiments.configs.stability_map import StabilityMapConfig
 from experiments.configs.virtual_wall import VirtualWallConfig
+from experiments.framework.config import build_config
 from experiments.studies.wall_law import force_at_rest, make_controller, resting_wall
 from experiments.studies.wall_search import search_critical_stiffness
 from experiments.studies.wall_theory import critical_value, predict, search_start
@@ -123,6 +124,8 @@ def test_the_example_through_the_cli_finds_the_closed_form(tmp_path):
     assert "note" not in ctrl and s["linear_limit"] is False
     assert "note" in s["bounds"] and "passivity_n_m" not in s["bounds"]
     assert (out / "virtual_wall.png").stat().st_size > 0
+    again = build_config(VirtualWallConfig, file=out / "config.toml")  # the run's own config
+    assert again.controller == "examples.own_controller:FilteredPD" and again.user_controller
 
 
 def test_a_stateful_law_is_said_to_be_linearised_in_its_first_tick():
