@@ -188,3 +188,19 @@ def test_a_1dof_map_refuses_a_controller_from_the_cli(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "scene=1dof map renders the built-in wall only" in err
     assert not out.exists()
+
+
+def test_the_limb_sweep_runs_a_users_wall():
+    """The sweep's points re-create the config at each limb stiffness (from its resolved
+    form): a user's wall sweeps, and its theory curve is the built-in wall's."""
+    from experiments.studies.virtual_wall import limb_sweep
+
+    common = dict(coupling="pad", limb_stiffness_sweep_n_m=(3000.0,), workers=1, **FAST)
+    user = limb_sweep(VirtualWallConfig(controller=f"{USER}:PlainWall", **common),
+                      progress=False)
+    builtin = limb_sweep(VirtualWallConfig(**common), progress=False)
+    np.testing.assert_allclose(user["theory_curve"]["k_crit_theory"],
+                               builtin["theory_curve"]["k_crit_theory"], rtol=1e-8)
+    (point,) = user["points"]
+    assert point["k_crit_sim"] == pytest.approx(builtin["points"][0]["k_crit_sim"],
+                                                rel=FAST["search_tolerance"])
