@@ -129,7 +129,8 @@ def limb_sweep(config: VirtualWallConfig, *, checkpoint_dir: Path | None = None,
                progress: bool = True) -> dict:
     """``k_crit`` against the limb's stiffness, theory and simulation (module docstring).
 
-    Returns the points, a fine theory curve, the stiff-limb limit ``2 (b + b_pad)/T`` and
+    Returns the points, a fine theory curve, the stiff-limb limit ``2 (b + b_pad)/T`` (the
+    built-in wall only) and
     whether each curve changes direction (``nonmonotonic_*``: at least one rise and one fall).
     """
     config = config.resolved()
@@ -152,8 +153,9 @@ def limb_sweep(config: VirtualWallConfig, *, checkpoint_dir: Path | None = None,
              for k in curve_k]
     theory = [p["k_crit_theory"] for p in points]
     sim = [p["k_crit_sim"] for p in points]
+    # the built-in wall's K (a user's keyword need not be a stiffness in N/m)
     limit = (2.0 * (config.device_damping_ns_m + config.pad_damping_ns_m) / config.period_s
-             if config.coupling == "pad" else None)
+             if config.coupling == "pad" and not config.user_controller else None)
     return {
         "points": points,
         "theory_curve": {"limb_stiffness_n_m": curve_k.tolist(), "k_crit_theory": curve},

@@ -201,6 +201,7 @@ def test_the_limb_sweep_runs_a_users_wall():
     builtin = limb_sweep(VirtualWallConfig(**common), progress=False)
     np.testing.assert_allclose(user["theory_curve"]["k_crit_theory"],
                                builtin["theory_curve"]["k_crit_theory"], rtol=1e-8)
+    assert builtin["stiff_limb_limit_n_m"] > 0 and user["stiff_limb_limit_n_m"] is None
     (point,) = user["points"]
     assert point["k_crit_sim"] == pytest.approx(builtin["points"][0]["k_crit_sim"],
                                                 rel=FAST["search_tolerance"])
