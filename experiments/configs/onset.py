@@ -17,13 +17,33 @@ from experiments.framework.config import (
 )
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import DEFAULT_PAD_MASS_KG, available_limbs, default_limb, substeps_per_period
+from phantom.params import PhantomParams
 
 if TYPE_CHECKING:
     import mujoco
 
-__all__ = ["CONTROLLERS", "OnsetConfig"]
+__all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "OnsetConfig"]
 
 CONTROLLERS = ("spring", "wall")
+DEVICES = ("realistic", "ideal")
+
+_P = PhantomParams()
+DEVICE_DEFAULTS = {
+    "realistic": {"device_friction_nm": _P.joint_friction_nm,
+                  "encoder_counts_per_rev": _P.encoder_counts_per_rev,
+                  "initial_offset_rad": 0.05},
+    "ideal": {"device_friction_nm": 0.0, "encoder_counts_per_rev": 0,
+              "initial_offset_rad": 0.002},
+}
+"""What ``device`` sets, key by key, where the key itself is ``none``
+(:mod:`experiments.studies.onset`): friction and encoder from
+:class:`phantom.params.PhantomParams` (Cavusoglu et al. 2002; Sensable's 1024-line encoders),
+the start's offset chosen per device (docs/theory.md)."""
+
+
+def _device_value(config, key: str):
+    value = getattr(config, key)
+    return DEVICE_DEFAULTS[config.device][key] if value is None else value
 
 
 @dataclass(frozen=True)
@@ -46,8 +66,19 @@ class OnsetConfig:
     pad_damping_ns_m: float = param(0.5, "pad damping", unit="N s/m", ge=0)
     pad_mass_kg: float = param(DEFAULT_PAD_MASS_KG, "mass of the pad", unit="kg",
                                gt=0)
-    device_friction_nm: float = param(0.0, "Coulomb friction of each device joint (0: the "
-                                      "linear limit)", unit="N m", ge=0)
+    device: str = param("realistic", "the PHANToM: realistic (its published Coulomb friction, "
+                        "4096-count encoders, motor torque limit) or ideal (frictionless, "
+                        "exact encoder: the linear device of the theory)", choices=DEVICES)
+    device_friction_nm: float | None = param(None, "Coulomb friction of each device joint "
+                                             "(none: the device's, 0.01 realistic, 0 ideal)",
+                                             unit="N m", ge=0, le=10)
+    encoder_counts_per_rev: int | None = param(None, "encoder counts a motor revolution (0: "
+                                               "exact; none: the device's, 4096 realistic, "
+                                               "0 ideal)", ge=0, le=2**31)
+    motor_torque_limit_nm: float | None = param(None, "limit of the motor command (none: "
+                                                "the model's ctrlrange, 0.129 N m, the motor's "
+                                                "peak torque, on both devices)", unit="N m",
+                                                gt=0, le=100)
     timestep_s: float = param(1e-3, "physics timestep (divides period_s); the default is "
                               "converged with rk4 (module docstring)", unit="s", gt=0, le=0.001)
     integrator: str = param("rk4", "MuJoCo integrator", choices=INTEGRATORS)
@@ -59,8 +90,13 @@ class OnsetConfig:
     duration_s: float = param(3.0, "length of each closed-loop run", unit="s", gt=0, le=600)
     verdict_settle_s: float = param(1.0, "start of each run left out of the verdict",
                                     unit="s", ge=0)
-    initial_offset_rad: float = param(0.002, "initial displacement of q1 from the operating "
-                                      "point (into the wall)", unit="rad", gt=0, le=0.2)
+    initial_offset_rad: float | None = param(None, "initial displacement of q1 from the "
+                                             "operating point, into the wall (none: the "
+                                             "device's, 0.05 realistic, 0.002 ideal)",
+                                             unit="rad", gt=0, le=0.2)
+    cycle_check_s: float = param(8.0, "length of the run at co-contraction 1 started beside "
+                                 "the predicted limit cycle, to check its amplitude and "
+                                 "frequency (0: none)", unit="s", ge=0, le=600)
     growth_rate_tolerance_per_s: float = param(0.001, "largest |growth rate| of an oscillation "
                                                "still counted as sustained (0.001 1/s: a "
                                                "spectral radius within 1e-6 of 1 per 1 ms "
@@ -98,7 +134,7 @@ class OnsetConfig:
 
     def sizes(self) -> list[Size]:
         """Steps, runs (coarse sweep and both bisections) and memory (:func:`check_sizes`)."""
-        steps = (self.settle_s + self.duration_s) / self.timestep_s
+        steps = (self.settle_s + max(self.duration_s, self.cycle_check_s)) / self.timestep_s
         runs = self.points + 2 * math.ceil(math.log2(max(2.0, 1.0 / self.tolerance)))
         return [*run_sizes(steps, steps, runs, ("settle_s", "duration_s", "timestep_s"),
                            workers=self.workers, point_keys=("points", "tolerance")),
@@ -112,4 +148,20 @@ class OnsetConfig:
             self.limb, pad_stiffness_n_m=self.pad_stiffness_n_m,
             pad_damping_ns_m=self.pad_damping_ns_m, pad_mass_kg=self.pad_mass_kg,
             integrator=self.integrator, timestep_s=self.timestep_s,
-            device_friction_nm=self.device_friction_nm)
+            device_friction_nm=self.friction_nm)
+
+    @property
+    def friction_nm(self) -> float:
+        """Coulomb friction of each device joint (N m): ``device_friction_nm``, else the
+        device's (:data:`DEVICE_DEFAULTS`)."""
+        return _device_value(self, "device_friction_nm")
+
+    @property
+    def counts_per_rev(self) -> int:
+        """Encoder counts a motor revolution (0: exact)."""
+        return int(_device_value(self, "encoder_counts_per_rev"))
+
+    @property
+    def offset_rad(self) -> float:
+        """Initial displacement of ``q1`` (rad)."""
+        return _device_value(self, "initial_offset_rad")

@@ -21,11 +21,14 @@ from experiments.studies.onset import (
     closed_loop,
     operating_point,
     run_onset,
+    simulate_level,
     spectral_radius,
+    start_closed_loop,
     theory_at,
 )
+from phantom.params import PhantomParams
 
-FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8)
+FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8, device="ideal")
 
 
 @pytest.fixture(scope="module")
@@ -184,9 +187,120 @@ def test_open_loop_closes_into_the_sampled_loop_and_figures_are_written(default_
     assert (folder / "bode.png").is_file() and (folder / "nyquist.png").is_file()
 
 
+# --- the realistic device (the default) ------------------------------------------------------
+
+REALISTIC = dict(points=3, duration_s=2.5, verdict_settle_s=0.8)
+
+
+@pytest.fixture(scope="module")
+def realistic_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("onset_realistic")
+    config = OnsetConfig(**REALISTIC)
+    return config, run_onset(config, folder), folder
+
+
+def test_the_default_device_is_the_realistic_one_and_the_summary_says_what_ran(realistic_run):
+    """The summary's device is read back from the model and the servo that ran: the published
+    friction and damping, 4096 counts a motor turn through the 13.3 capstan, the RE25's peak
+    torque; the run's encoder readings are whole counts."""
+    config, summary, _ = realistic_run
+    p = PhantomParams()
+    assert config.device == "realistic"
+    d = summary["device"]
+    assert d["device"] == "realistic"
+    assert d["joint_friction_nm"] == p.joint_friction_nm == 0.01
+    assert d["joint_damping_nms_rad"] == p.joint_damping_nms_per_rad
+    assert d["encoder_counts_per_rev"] == 4096
+    assert d["encoder_resolution_rad"] == pytest.approx(2 * np.pi / (4096 * 13.3), rel=1e-12)
+    assert d["motor_torque_limit_nm"] == p.motor_stall_torque_nm
+    assert d["initial_offset_rad"] == 0.05
+    model = config.model()
+    _, servo, _ = start_closed_loop(config, model, operating_point(config, model, 1.0))
+    assert servo["encoder_resolution"] == d["encoder_resolution_rad"]
+    run = simulate_level(config, model, 1.0)
+    counts = run["record"].measured[:, 0] / d["encoder_resolution_rad"]
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+    assert np.max(np.abs(run["record"].applied[:, 0])) <= d["motor_torque_limit_nm"]
+
+
+def test_realistic_summary_reports_simulation_both_linear_theories_and_describing_functions(
+        realistic_run):
+    """Friction holds the onset above the ideal device's linear theories (MuJoCo's and the
+    independent one, within 1 %), the describing functions predict an onset for the 0.05 rad
+    start and none for a 2 mrad one (and the simulation agrees at level 1 from 2 mrad)."""
+    _, summary, _ = realistic_run
+    ideal = summary["onset_theory"]
+    assert summary["onset_independent"] == pytest.approx(ideal, rel=0.01)
+    assert summary["onset_sim"] > ideal + 0.1
+    assert summary["onset_df"] is not None and summary["onset_df"] > ideal
+    by_offset = {o["offset_rad"]: o["onset"] for o in summary["describing"]["onset_by_offset"]}
+    assert by_offset[0.002] is None and by_offset[0.05] == summary["onset_df"]
+    small = summary["small_start"]
+    assert small["offset_rad"] == 0.002 and not small["unstable"] and not small["df_start_lasts"]
+    assert summary["df_existence"]["agreed"] == summary["df_existence"]["levels"] == 3
+
+
+# tolerances of the describing functions' stable cycle (motor limit with friction, wrist
+# behind the pad, co-contraction 1) against the simulated one: measured -1.3 % in amplitude
+# (the relay describing function of friction and the saturation's first harmonic) and
+# +0.43 % in frequency; a tolerance is at its edge when the error lies in (tol/2, tol]
+AMPLITUDE_TOLERANCE = 0.02
+FREQUENCY_TOLERANCE = 0.005
+
+
+def test_describing_functions_cycle_against_the_simulated_one_at_the_tolerance_edge(
+        realistic_run):
+    _, summary, _ = realistic_run
+    check = summary["cycle_check"]
+    assert check["checked"] and check["level"] == 1.0 and check["status"] == "limit_cycle"
+    # settled: the last second's amplitude within 0.2 % of the second before
+    assert check["sim_amplitude_rad"] == pytest.approx(check["sim_previous_amplitude_rad"],
+                                                       rel=2e-3)
+    for error, tol in ((check["amplitude_error"], AMPLITUDE_TOLERANCE),
+                       (check["frequency_error"], FREQUENCY_TOLERANCE)):
+        assert tol / 2 < abs(error) <= tol, (error, tol)
+
+
+def test_realistic_headline_shows_the_device_and_every_prediction(realistic_run):
+    from experiments.studies.onset import headline
+
+    rows = {q: v for q, v, _ in headline(realistic_run[1])}
+    assert rows["device"].startswith("realistic: friction 0.01 N m, 4096 counts/rev")
+    for key in ("onset, simulated on this device (start 0.05 rad)",
+                "onset, ideal device, MuJoCo linearisation",
+                "onset, ideal device, independent theory (Cavusoglu)",
+                "onset, describing functions (this device, start 0.05 rad)",
+                "cycle at 1: amplitude, DF / simulated", "cycle at 1: frequency, DF / simulated"):
+        assert key in rows, key
+
+
+def test_ideal_device_is_the_linear_device_of_before():
+    """``device=ideal`` builds today's device: no friction, an exact encoder, the servo's
+    own motor limit (ctrlrange), a 2 mrad start."""
+    config = OnsetConfig(device="ideal")
+    model = config.model()
+    assert np.all(model.dof_frictionloss[:3] == 0.0)
+    _, servo, _ = start_closed_loop(config, model, operating_point(config, model, 0.0))
+    assert servo["encoder_resolution"] == 0.0 and servo["force_limits"] is None
+    assert config.offset_rad == 0.002
+    # a key overrides the device's value
+    assert OnsetConfig(device="ideal", device_friction_nm=0.01).model().dof_frictionloss[0] == (
+        0.01)
+
+
+def test_bad_device_is_refused_in_one_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "onset", "--set", "device=bogus", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "device=bogus" in err and "realistic, ideal" in err
+    assert not out.exists()
+
+
 # --- a user's controller --------------------------------------------------------------------
 
-_QUICK = dict(points=3, duration_s=2.0, verdict_settle_s=0.6, settle_s=0.3)
+# on the ideal device: the built-in spring reads q1 itself, a user's law an encoder zeroed at
+# the operating point, so with 4096-count quantisation the two laws see different count grids
+_QUICK = dict(points=3, duration_s=2.0, verdict_settle_s=0.6, settle_s=0.3, device="ideal")
 
 
 def test_user_law_equal_to_the_builtin_spring_reproduces_its_points():
@@ -239,6 +353,58 @@ def test_python_controller_reports_both_real_time_factors():
     assert summary["arguments"] == {"stiffness": 1.0, "damping": 0.01}
 
 
+def test_a_users_controller_runs_on_the_realistic_device_by_default(realistic_run):
+    """A user's law on the default device: its encoder is zeroed at the operating point and
+    counts whole 4096-count steps of the capstan's joint, its command is clamped at the motor
+    limit, and it is the device's friction that stops a 2 mrad start at co-contraction 1
+    (where the same law is unstable from 0.05 rad, as the built-in spring is)."""
+    from experiments.studies.onset import loop_gains
+    from phantom import coupling
+
+    builtin, summary, _ = realistic_run
+    model = builtin.model()
+    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    user = dataclasses.replace(builtin, controller="examples.own_controller:FilteredPD",
+                               controller_params=(("stiffness", builtin.stiffness_nm_rad
+                                                   / gear),))
+    assert user.device == "realistic"
+    assert loop_gains(user, model)["stiffness_nm_rad"] == pytest.approx(17.0, rel=1e-12)
+    point = operating_point(user, model, 1.0)
+    _, servo, _ = start_closed_loop(user, model, point)
+    step = 2 * np.pi / (4096 * 13.3)
+    assert servo["encoder_resolution"] == pytest.approx(step, rel=1e-12)
+    assert servo["encoder_offset"] == point.q1_rad
+    run = simulate_level(user, model, 1.0, point)
+    counts = run["record"].measured[:, 0] / servo["encoder_resolution"]
+    assert np.allclose(counts, np.round(counts), atol=1e-6)
+    assert np.max(np.abs(run["record"].applied[:, 0])) <= summary["device"][
+        "motor_torque_limit_nm"]
+    assert run["unstable"] and run["route"] == "compiled"
+    small = simulate_level(dataclasses.replace(user, initial_offset_rad=0.002), model, 1.0,
+                           point)
+    assert not small["unstable"]
+    ideal = dataclasses.replace(user, device="ideal")
+    assert simulate_level(ideal, ideal.model(), 1.0)["unstable"]
+
+
+def test_the_results_discussion_names_the_device_and_every_prediction(realistic_run):
+    """``testbed paper``'s onset section: the device and its start, the simulated onset, both
+    linear ones and the describing functions', as the headline prints them; a summary from
+    before the device key keeps the linear device's sentence and rows."""
+    from experiments.framework.headline import format_value
+    from experiments.results_doc import SECTIONS
+    from experiments.studies.onset import headline
+
+    summary = realistic_run[1]
+    text = SECTIONS["onset"][2](summary, {})[0]
+    assert text.startswith("On the realistic device (started 0.05 rad off)")
+    for key in ("onset_sim", "onset_theory", "onset_independent", "onset_df"):
+        assert format_value(summary[key]) in text, key
+    old = {k: v for k, v in summary.items() if k not in ("device", "describing")}
+    assert "linearised sampled loop predicts" in SECTIONS["onset"][2](old, {})[0]
+    assert [r[0] for r in headline(old)][1:3] == ["onset, simulated", "onset, linearised theory"]
+
+
 def test_passivity_controller_by_name_keeps_a_buzzing_wall_stable():
     """The Hannaford-Ryu passivity controller on the PHANToM, named as on the command line:
     at co-contraction 1 with one sample of delay, the wall of K = 48 N m/rad (13.3 x 3.609 in
@@ -249,7 +415,8 @@ def test_passivity_controller_by_name_keeps_a_buzzing_wall_stable():
     from experiments.framework.config import build_config
     from experiments.studies.onset import loop_gains, simulate_level
 
-    k = ["controller.stiffness=3.609", "delay_samples=1", "duration_s=3"]
+    # on the ideal device, where the rates above were measured
+    k = ["controller.stiffness=3.609", "delay_samples=1", "duration_s=3", "device=ideal"]
     wall = build_config(OnsetConfig, sets=["controller=phantom.controllers:VirtualWall", *k])
     passive = build_config(OnsetConfig, sets=[
         "controller=phantom.controllers:PassiveWall", *k, "controller.max_damping=inf",
