@@ -83,6 +83,7 @@ __all__ = [
     "closed_loop",
     "spectral_radius",
     "critical_stiffness",
+    "first_instability",
     "reference_stiffness",
     "static_equilibrium",
     "effective_damping",
@@ -319,26 +320,47 @@ def critical_stiffness(loop: WallLoop, *, k_min: float | None = None,
     k_max = 1e4 * guess if k_max is None else k_max
     ks = np.geomspace(k_min, k_max, grid)
 
-    def unstable(k: float) -> bool:
-        a = closed_loop_matrix(loop, k, plant)
-        return bool(np.max(np.abs(np.linalg.eigvals(a))) > 1.0 + RHO_TOLERANCE)
+    def eigenvalue(k: float) -> complex:
+        return _dominant(closed_loop_matrix(loop, k, plant))
 
-    flags = [unstable(k) for k in ks]
+    return first_instability(eigenvalue, ks, period_s=T, rtol=rtol)
+
+
+def first_instability(eigenvalue, values: ArrayLike, *, period_s: float,
+                      rtol: float) -> CriticalStiffness:
+    """The smallest of ``values`` (positive, increasing) at which a sampled loop loses
+    stability, bisected in ``log`` to relative width ``rtol``.
+
+    ``eigenvalue(v)`` is the loop's dominant eigenvalue at ``v``; unstable means ``|z| > 1 +``
+    :data:`RHO_TOLERANCE`. The grid is scanned first, so the *first* crossing is found even
+    where ``|z|`` crosses 1 more than once. Unstable at the grid's start: ``0`` with the bracket
+    ``(0, values[0])``; stable over the whole grid: ``inf``.
+    """
+    values = np.asarray(values, dtype=float)
+
+    def unstable(v: float) -> bool:
+        return bool(abs(eigenvalue(v)) > 1.0 + RHO_TOLERANCE)
+
+    def frequency(z: complex) -> float:
+        return abs(np.angle(z)) / (2 * math.pi * period_s)
+
+    flags = [unstable(v) for v in values]
     if flags[0]:
-        z = _dominant(closed_loop_matrix(loop, ks[0], plant))
-        return CriticalStiffness(0.0, abs(np.angle(z)) / (2 * math.pi * T), z, (0.0, ks[0]))
+        z = eigenvalue(values[0])
+        return CriticalStiffness(0.0, frequency(z), z, (0.0, float(values[0])))
     if not any(flags):
-        return CriticalStiffness(math.inf, math.nan, complex("nan"), (ks[-1], math.inf))
+        return CriticalStiffness(math.inf, math.nan, complex("nan"),
+                                 (float(values[-1]), math.inf))
     i = flags.index(True)
-    lo, hi = float(ks[i - 1]), float(ks[i])
+    lo, hi = float(values[i - 1]), float(values[i])
     while hi / lo - 1.0 > rtol:
         mid = math.sqrt(lo * hi)
         if unstable(mid):
             hi = mid
         else:
             lo = mid
-    z = _dominant(closed_loop_matrix(loop, hi, plant))
-    return CriticalStiffness(0.5 * (lo + hi), abs(np.angle(z)) / (2 * math.pi * T), z, (lo, hi))
+    z = eigenvalue(hi)
+    return CriticalStiffness(0.5 * (lo + hi), frequency(z), z, (lo, hi))
 
 
 def static_equilibrium(loop: WallLoop, stiffness_n_m: float,

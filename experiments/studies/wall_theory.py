@@ -20,7 +20,6 @@ from dataclasses import replace
 import numpy as np
 
 from experiments.analysis.sampled_theory import (
-    RHO_TOLERANCE,
     CriticalStiffness,
     WallLoop,
     abbott_okamura_bound,
@@ -28,6 +27,7 @@ from experiments.analysis.sampled_theory import (
     critical_stiffness,
     discrete_plant,
     effective_damping,
+    first_instability,
     gil_hulin_bound,
     mass_critical_stiffness,
     mass_damper_critical_stiffness,
@@ -77,30 +77,8 @@ def critical_value(config: VirtualWallConfig, *, rtol: float = 1e-9,
     guess = reference_stiffness(loop)
     values = np.geomspace(1e-4 * guess, 1e4 * guess, grid)
     plant = plant_matrices(config)
-
-    def unstable(v: float) -> bool:
-        return radius_at(config, v, plant)[0] > 1.0 + RHO_TOLERANCE
-
-    def frequency(z: complex) -> float:
-        return abs(np.angle(z)) / (2 * math.pi * T)
-
-    flags = [unstable(v) for v in values]
-    if flags[0]:
-        z = radius_at(config, values[0], plant)[1]
-        return CriticalStiffness(0.0, frequency(z), z, (0.0, float(values[0])))
-    if not any(flags):
-        return CriticalStiffness(math.inf, math.nan, complex("nan"), (float(values[-1]),
-                                                                       math.inf))
-    i = flags.index(True)
-    lo, hi = float(values[i - 1]), float(values[i])
-    while hi / lo - 1.0 > rtol:
-        mid = math.sqrt(lo * hi)
-        if unstable(mid):
-            hi = mid
-        else:
-            lo = mid
-    z = radius_at(config, hi, plant)[1]
-    return CriticalStiffness(0.5 * (lo + hi), frequency(z), z, (lo, hi))
+    return first_instability(lambda v: radius_at(config, v, plant)[1], values,
+                             period_s=T, rtol=rtol)
 
 
 def predict(config: VirtualWallConfig) -> dict:
