@@ -130,13 +130,6 @@ class OnlineEstimator(_Estimating):
                                   *environment.sources))
 
 
-# scheduled wall: its state and parameters after the estimator's
-(_K_NOW, _K_GOAL, _K_CRIT, _N_SCHEDULE_STATE) = range(4)
-# the row of identification.schedule_params
-(_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING,
- _K_SEARCH) = range(9)
-
-
 def scheduled_wall_law(t, x, v, state, params):
     """:class:`ScheduledWall`'s law: ``state = (*estimator's, K_now, K_goal, K_crit)``,
     ``params = (*estimator's, K_target, B_v, x_wall, margin, K_upper, every, T, smoothing,
@@ -145,18 +138,14 @@ def scheduled_wall_law(t, x, v, state, params):
     s, q = state[N_STATE:], params[N_PARAMS:]
     estimator_tick(x, est, ep)
     ticks = int(est[ident.S_TICKS])
-    if (ticks > ep[ident.P_WARMUP] and ticks % int(q[_EVERY]) == 0
+    kc = math.nan
+    if (ticks > ep[ident.P_WARMUP] and ticks % int(q[ident.W_EVERY]) == 0
             and est[ident.S_EXCITING] == 0.0):
         kc = critical_stiffness(est[ident.S_THETA], est[ident.S_THETA + 1],
-                                est[ident.S_THETA + 2], q[_B_VIRTUAL], q[_PERIOD],
-                                int(ep[ident.P_DELAY]), q[_K_SEARCH])
-        s[_K_CRIT] = kc
-        s[_K_GOAL] = min(q[_K_TARGET], q[_K_UPPER], (1.0 - q[_MARGIN]) * kc)
-    s[_K_NOW] += q[_SMOOTHING] * (s[_K_GOAL] - s[_K_NOW])
-    p = x - q[_POSITION]
-    force = 0.0
-    if p > 0.0:
-        force = -(s[_K_NOW] * p + q[_B_VIRTUAL] * v) / ep[ident.P_GEAR]
+                                est[ident.S_THETA + 2], q[ident.W_B_VIRTUAL],
+                                q[ident.W_PERIOD], int(ep[ident.P_DELAY]),
+                                q[ident.W_K_SEARCH])
+    force = ident.scheduled_wall_force(x, v, s, q, ep[ident.P_GEAR], kc)
     force = force + estimator_dither(est, ep)
     force = min(max(force, ep[ident.P_LO]), ep[ident.P_HI])
     estimator_push(force, est, ep)
@@ -212,7 +201,8 @@ class ScheduledWall(_Estimating):
             smoothing_s=smoothing_s)
         self.stiffness, self.damping, self.position = float(stiffness), float(damping), \
             float(position)
-        self.margin, self.stiffness_upper = float(margin), float(schedule[_K_UPPER])
+        self.margin, self.stiffness_upper = float(margin), \
+            float(schedule[ident.W_K_UPPER])
         self.estimator_params = ident.estimator_params(period_s=period_s, **estimator)
         super().__init__(scheduled_wall_law, (*self.estimator_params, *schedule),
                          (*ident.estimator_state(initial, covariance), start, start, 0.0),
@@ -222,8 +212,8 @@ class ScheduledWall(_Estimating):
         """``K_now``, ``K_goal`` and ``K_c`` (N m/rad) of one law state (a row of
         :attr:`state` or ``CompiledServo.law_state``)."""
         s = np.asarray(state)[N_STATE:]
-        return {"stiffness": float(s[_K_NOW]), "goal": float(s[_K_GOAL]),
-                "critical": float(s[_K_CRIT])}
+        return {"stiffness": float(s[ident.W_K_NOW]), "goal": float(s[ident.W_K_GOAL]),
+                "critical": float(s[ident.W_K_CRIT])}
 
 
 # tank wall: state and parameters

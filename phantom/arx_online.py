@@ -246,13 +246,6 @@ def arx_critical_stiffness(theta, n, damping_v, period_s, delay, upper):
     return lo
 
 
-# the wall's state and parameters after the estimator's
-(_K_NOW, _K_GOAL, _K_CRIT) = range(3)
-# the row of identification.schedule_params
-(_K_TARGET, _B_VIRTUAL, _POSITION, _MARGIN, _K_UPPER, _EVERY, _PERIOD, _SMOOTHING,
- _K_SEARCH) = range(9)
-
-
 def arx_scheduled_wall_law(t, x, v, state, params):
     """:class:`ArxScheduledWall`'s law: ``state = (*ARX estimator's, K_now, K_goal, K_c)``,
     ``params = (*ARX estimator's, K_target, B_v, x_wall, margin, K_upper, every, T,
@@ -261,16 +254,13 @@ def arx_scheduled_wall_law(t, x, v, state, params):
     s, w = state[N_ARX_STATE:], params[N_ARX_PARAMS:]
     arx_tick(x, est, q)
     ticks = int(est[A_TICKS])
-    if ticks > q[Q_WARMUP] and ticks % int(w[_EVERY]) == 0 and est[A_EXCITING] == 0.0:
-        kc = arx_critical_stiffness(est[A_THETA:A_THETA + _NT], int(q[Q_ORDER]), w[_B_VIRTUAL],
-                                    w[_PERIOD], int(q[Q_DELAY]), w[_K_SEARCH])
-        s[_K_CRIT] = kc
-        s[_K_GOAL] = min(w[_K_TARGET], w[_K_UPPER], (1.0 - w[_MARGIN]) * kc)
-    s[_K_NOW] += w[_SMOOTHING] * (s[_K_GOAL] - s[_K_NOW])
-    p = x - w[_POSITION]
-    force = 0.0
-    if p > 0.0:
-        force = -(s[_K_NOW] * p + w[_B_VIRTUAL] * v) / q[Q_GEAR]
+    kc = math.nan
+    if (ticks > q[Q_WARMUP] and ticks % int(w[ident.W_EVERY]) == 0
+            and est[A_EXCITING] == 0.0):
+        kc = arx_critical_stiffness(est[A_THETA:A_THETA + _NT], int(q[Q_ORDER]),
+                                    w[ident.W_B_VIRTUAL], w[ident.W_PERIOD], int(q[Q_DELAY]),
+                                    w[ident.W_K_SEARCH])
+    force = ident.scheduled_wall_force(x, v, s, w, q[Q_GEAR], kc)
     force = force + _arx_dither(est, q)
     force = min(max(force, q[Q_LO]), q[Q_HI])
     _arx_push(force, est, q)
@@ -307,7 +297,7 @@ class ArxScheduledWall(ControlLaw):
         s = np.asarray(state)
         n = int(self.estimator_params[Q_ORDER])
         rest = s[N_ARX_STATE:]
-        return {"stiffness": float(rest[_K_NOW]), "goal": float(rest[_K_GOAL]),
-                "critical": float(rest[_K_CRIT]), "exciting": bool(s[A_EXCITING]),
+        return {"stiffness": float(rest[ident.W_K_NOW]), "goal": float(rest[ident.W_K_GOAL]),
+                "critical": float(rest[ident.W_K_CRIT]), "exciting": bool(s[A_EXCITING]),
                 "a": s[A_THETA:A_THETA + n].tolist(),
                 "b": s[A_THETA + n:A_THETA + 2 * n].tolist()}

@@ -80,7 +80,8 @@ from phantom.laws import jitable
 
 __all__ = ["MAX_DELAY", "N_STATE", "N_PARAMS", "PARAMETERS", "estimator_params",
            "estimator_state", "estimator_tick", "estimator_dither", "estimator_push",
-           "lfsr_step", "schedule_params", "estimate", "critical_stiffness", "held_plant",
+           "lfsr_step", "schedule_params", "scheduled_wall_force", "estimate",
+           "critical_stiffness", "held_plant",
            "schur_stable", "filter_matrices"]
 
 MAX_DELAY = 8
@@ -333,6 +334,30 @@ def schedule_params(stiffness: float, damping: float, position: float, *, period
                     1.0 - math.exp(-period_s / smoothing_s), upper / (1.0 - margin)],
                    dtype=float)
     return row, min(float(start_stiffness), float(stiffness))
+
+
+# a scheduled wall's state (after its estimator's) and its row of schedule_params
+(W_K_NOW, W_K_GOAL, W_K_CRIT) = range(3)
+(W_K_TARGET, W_B_VIRTUAL, W_POSITION, W_MARGIN, W_K_UPPER, W_EVERY, W_PERIOD, W_SMOOTHING,
+ W_K_SEARCH) = range(9)
+
+
+@jitable
+def scheduled_wall_force(x, v, s, w, gear, kc):
+    """A scheduled wall's tick after its estimator's: a new boundary ``kc`` (NaN: none this
+    tick) sets the goal ``min(K_target, K_upper, (1 - margin) kc)``, the rendered stiffness
+    ``s[W_K_NOW]`` follows the goal through the lag, and inside the wall (``p = x - x_wall >
+    0``) the command is ``-(K_now p + B_v v) / gear``; ``s`` the wall's state, ``w`` its row of
+    :func:`schedule_params`."""
+    if not math.isnan(kc):
+        s[W_K_CRIT] = kc
+        s[W_K_GOAL] = min(w[W_K_TARGET], w[W_K_UPPER], (1.0 - w[W_MARGIN]) * kc)
+    s[W_K_NOW] += w[W_SMOOTHING] * (s[W_K_GOAL] - s[W_K_NOW])
+    p = x - w[W_POSITION]
+    force = 0.0
+    if p > 0.0:
+        force = -(s[W_K_NOW] * p + w[W_B_VIRTUAL] * v) / gear
+    return force
 
 
 @jitable
