@@ -36,10 +36,11 @@ class AdaptiveComplianceConfig:
                         "summary says so)",
                         choices=DEVICES)
     strategies: tuple[str, ...] = param(STRATEGIES, "strategies compared", choices=STRATEGIES)
-    stiffness_nm_rad: float = param(100.0, "the task's wall stiffness K at q1", unit="N m/rad",
-                                    gt=0)
+    stiffness_nm_rad: float = param(100.0, "the task's wall stiffness K at q1 (at 1e4 the "
+                                    "motor's limit is reached 0.2 mrad, two encoder counts, "
+                                    "inside the wall)", unit="N m/rad", gt=0, le=1e4)
     damping_nms_rad: float = param(0.0, "the task's wall damping at q1", unit="N m s/rad",
-                                   ge=0)
+                                   ge=0, le=100)
     wall_preload_rad: float = param(0.05, "depth of the relaxed operating point inside the "
                                     "wall", unit="rad", gt=0, le=0.2)
     period_s: float = param(1e-3, "servo period T", unit="s", gt=0, le=0.01)
@@ -67,7 +68,7 @@ class AdaptiveComplianceConfig:
     margin: float = param(0.3, "scheduled: fraction of the estimated boundary kept in "
                           "reserve", ge=0, lt=1)
     start_stiffness_nm_rad: float = param(5.0, "scheduled: stiffness rendered until the "
-                                          "estimate is confident", unit="N m/rad", ge=0)
+                                          "estimate is confident", unit="N m/rad", ge=0, le=1e4)
     dither_nm: float = param(0.05, "scheduled: excitation amplitude at q1", unit="N m", ge=0)
     forgetting: float = param(0.999, "scheduled: the estimator's forgetting factor", gt=0,
                               le=1)

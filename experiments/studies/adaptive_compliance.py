@@ -360,7 +360,8 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
         **{f"estimate_{name}_median_nm_rad": (float(np.median(law[confident & m, 1]))
                                               if estimates and (confident & m).any() else None)
            for name, m in phases.items()},
-        **{f"boundary_{name}_nm_rad": float(np.median(k_lin[m])) for name, m in phases.items()},
+        **{f"boundary_{name}_nm_rad": float(np.median(k_lin[m])) if m.any() else None
+           for name, m in phases.items()},
         "task_error_rms_nm": float(np.sqrt(np.mean((tau - target) ** 2))),
         "windows": [{"start_s": a, "stop_s": b, "status": s, "amplitude_rad": amp,
                      "in_cycle": in_cycle(s)} for a, b, s, amp in windows],

@@ -20,6 +20,7 @@ import pytest
 
 from experiments.cli import main
 from experiments.configs.adaptive_compliance import STRATEGIES, AdaptiveComplianceConfig
+from experiments.framework.config import build_config
 from experiments.studies import adaptive_compliance as ac
 
 SHORT = dict(relaxed_s=2.5, ramp_s=1.0, hold_s=2.0, stiffness_nm_rad=110.0, theory_points=3)
@@ -113,12 +114,22 @@ def test_realistic_device_says_the_estimate_was_never_confident(tmp_path):
     assert "never confident" in text and "not judged" in text
 
 
+def test_the_stiffness_bounds_admit_their_edges():
+    config = build_config(AdaptiveComplianceConfig, sets=["stiffness_nm_rad=1e4",
+                                                          "start_stiffness_nm_rad=1e4",
+                                                          "damping_nms_rad=100"])
+    assert (config.stiffness_nm_rad, config.damping_nms_rad) == (1e4, 100.0)
+
+
 @pytest.mark.parametrize("args, fragment", [
     (["--set", "device=sticky"], "device=sticky: must be one of ideal, realistic"),
     (["--set", "limb=knee"], "limb=knee: must be one of"),
     (["--set", "strategies=fixed,magic"], "must be one of fixed, passivity, tank, scheduled"),
     (["--set", "margin=1"], "margin=1"),
     (["--set", "window_s=40"], "window_s=40.0: must be < the run's 15 s"),
+    (["--set", "stiffness_nm_rad=10001"], "stiffness_nm_rad=10001"),
+    (["--set", "start_stiffness_nm_rad=10001"], "start_stiffness_nm_rad=10001"),
+    (["--set", "damping_nms_rad=100.5"], "damping_nms_rad=100.5"),
 ])
 def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys, args, fragment):
     out = tmp_path / "run"
@@ -126,3 +137,13 @@ def test_bad_input_is_one_line_and_no_folder(tmp_path, capsys, args, fragment):
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and fragment in err, err
     assert not out.exists()
+
+
+def test_a_phase_too_short_for_a_sample_is_not_measured(tmp_path):
+    """A relaxed phase shorter than one co-contraction chunk has no sample: its boundary is
+    reported as not measured (None), not as the NaN median of nothing."""
+    config = AdaptiveComplianceConfig(relaxed_s=1e-9, ramp_s=0.5, hold_s=0.5, theory_points=2,
+                                      strategies=("fixed",), workers=1)
+    row = ac.run_adaptive_compliance(config, tmp_path)["strategies"][0]
+    assert row["boundary_relaxed_nm_rad"] is None
+    assert row["boundary_max_level_nm_rad"] > 0
