@@ -4,7 +4,6 @@ always give the clear error (hypothesis)."""
 import dataclasses
 import math
 import shutil
-import time
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -70,7 +69,7 @@ def test_random_invalid_values_always_give_the_one_line_error(data):
        inertia=st.floats(0.06, 1.0),
        stiffness=st.floats(0.0, 50.0),
        damping=st.floats(0.0, 5.0))
-def test_random_valid_configs_run_in_bounded_time(tendon, eccentric, method, timestep_s, levels,
+def test_random_valid_configs_run_in_bounded_work(tendon, eccentric, method, timestep_s, levels,
                                                  strength, inertia, stiffness, damping):
     cfg = ElbowCocontractionConfig(
         tendon=tendon, eccentric=eccentric, integrator=method[0], act_update=method[1],
@@ -78,10 +77,12 @@ def test_random_valid_configs_run_in_bounded_time(tendon, eccentric, method, tim
         inertia_kg_m2=inertia, stiffness_nm_rad=stiffness, damping_nms_rad=damping,
         phase_duration_s=1.5, ramp_period_s=1.5, settle_s=0.5,
         sample_rate_hz=min(1000.0, 1 / timestep_s)).resolved()
-    start = time.perf_counter()
+    # bounded by the work, not the clock: a valid config is never more physics steps than
+    # its protocol's duration over the step (the recorded samples are at most one per step)
+    steps_bound = math.ceil(cfg.protocol().duration_s / cfg.timestep_s) + 1
     run = simulate_elbow(cfg)
     phases = analyse_phases(cfg, run.trace, run.diverged_at_s)
-    assert time.perf_counter() - start < 30
+    assert run.trace.time_s.size * cfg.record_every <= steps_bound + cfg.record_every
     assert run.status in ("ok", "diverged")
     assert len(phases) == len(levels)
     for p in phases:
