@@ -4,9 +4,12 @@ the baselines kept in ``experiments/baselines/``.
 Each scenario is an experiment, its ``--set`` overrides, the summary key holding the onset, and
 a tolerance. A baseline file ``<scenario>.json`` records the value, the tolerance and where it
 came from. A scenario fails when its new value differs from the baseline by more than the
-tolerance, or when either says "no onset" (``null``) and the other does not; the message names
-the scenario, the baseline file, the new value and the tolerance. ``--update`` rewrites the
-baselines deliberately (commit them with the change that moved the onset, and say why).
+tolerance, or when either says "no onset" (``null``) and the other does not, or when the baseline
+records the simulated sweep's status (``onset``, ``unstable_at_lowest``, ``stable``:
+:mod:`experiments.framework.intervals`, the logic of the onset run itself) and the new run's
+differs; the message names the scenario, the baseline file, the new value and the tolerance.
+``--update`` rewrites the baselines deliberately (commit them with the change that moved the
+onset, and say why).
 
 A scenario with a ``theory_key`` is also checked against the independent reference its run
 computes beside the simulation (the linear theory's onset), whatever the baseline says: the
@@ -69,6 +72,7 @@ from pathlib import Path
 
 from experiments.framework.config import build_config
 from experiments.framework.errors import BadInput
+from experiments.framework.intervals import STATUSES
 from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
 
@@ -147,7 +151,7 @@ def _run(scenario: Scenario) -> dict:
     with tempfile.TemporaryDirectory(prefix="testbed-regress-") as tmp:
         summary = run_experiment(get_experiment(scenario.experiment), config,
                                  Path(tmp) / scenario.name)
-    if summary["status"] not in ("ok", "no_onset"):
+    if summary["status"] not in ("ok", "no_onset", "unstable_at_lowest"):
         raise RuntimeError(f"{scenario.name}: run ended {summary['status']}")
     return summary
 
@@ -191,7 +195,19 @@ def _against_theory(scenario: Scenario, new, theory) -> str:
     return _differs(scenario, new, theory, scenario.theory_key, scenario.theory_tolerance)
 
 
-def _compare(scenario: Scenario, new, baseline, path: Path) -> str:
+def _sweep_status(summary: dict) -> str | None:
+    """The simulated sweep's status (:func:`experiments.framework.intervals.onset_of`:
+    ``onset``, ``unstable_at_lowest`` or ``stable``), None for a run without one."""
+    return (summary.get("simulation") or {}).get("status")
+
+
+def _compare(scenario: Scenario, new, baseline, path: Path, status: str | None = None) -> str:
+    """Empty, or why ``new`` (and the sweep's ``status``, where the baseline records one) is
+    not the baseline's: an onset within tolerance of one at the lowest level swept is not the
+    same result as a loop already unstable there."""
+    if baseline.get("status") is not None and status != baseline["status"]:
+        return (f"{scenario.name}: the simulated sweep is {status} against baseline "
+                f"{baseline['status']} ({path})")
     return _differs(scenario, new, baseline["value"], "baseline", scenario.tolerance,
                     f" ({path})")
 
@@ -226,6 +242,9 @@ def load_baseline(path: Path) -> dict:
                               or not math.isfinite(value)):
         raise BaselineError(f"baseline {path}: key 'value' is {value!r}, must be a number or "
                             "null")
+    if record.get("status") is not None and record["status"] not in STATUSES:
+        raise BaselineError(f"baseline {path}: key 'status' is {record['status']!r}, must be "
+                            f"one of {', '.join(STATUSES)}")
     return record
 
 
@@ -263,6 +282,8 @@ def regress(*, update: bool = False, names: list[str] | None = None,
                       "abs_tolerance": scenario.abs_tolerance,
                       "rel_tolerance": scenario.rel_tolerance,
                       "description": scenario.description}
+            if _sweep_status(summary) is not None:
+                record["status"] = _sweep_status(summary)
             if scenario.theory_key:
                 record.update(theory_key=scenario.theory_key, theory_value=theory,
                               theory_abs_tolerance=scenario.theory_abs_tolerance,
@@ -275,7 +296,8 @@ def regress(*, update: bool = False, names: list[str] | None = None,
             problems.append(f"{scenario.name}: no baseline at {path} (run testbed regress "
                             "--update)")
         else:
-            problems.append(_compare(scenario, new, load_baseline(path), path))
+            problems.append(_compare(scenario, new, load_baseline(path), path,
+                                     _sweep_status(summary)))
         problems = [m for m in problems if m]
         failures += problems
         if not problems and not update:

@@ -165,9 +165,16 @@ def _map(s: dict, runs: dict) -> list[str]:
     return lines
 
 
+#: statuses that are a result, not a failure: the run's discussion is written
+RESULT_STATUSES = ("no_onset", "unstable_at_lowest")
+
+
 def _onset(s: dict, runs: dict) -> list[str]:
+    verdict = [f"Verdict: {s['verdict']}."] if s.get("verdict") else []
+    if s.get("status") == "unstable_at_lowest":
+        return verdict
     if s.get("onset_sim") is None:
-        return [f"No onset: {s.get('reason') or 'none found in the sweep'}."]
+        return [*verdict, f"No onset: {s.get('reason') or 'none found in the sweep'}."]
     if "device" not in s:
         return [f"The {s['limb']} under the {s['controller']} starts a limit cycle at "
                 f"co-contraction {_v(s['onset_sim'])} in simulation; the linearised sampled "
@@ -175,7 +182,8 @@ def _onset(s: dict, runs: dict) -> list[str]:
                 f"{_v(s['onset_difference'])})."]
     d = s["device"]
     df = s.get("onset_df")
-    return [f"On the {d['device']} device (started {_v(d['initial_offset_rad'], 'rad')} off), "
+    return [*verdict,
+            f"On the {d['device']} device (started {_v(d['initial_offset_rad'], 'rad')} off), "
             f"the {s['limb']} under the {s['controller']} starts a limit cycle at "
             f"co-contraction {_v(s['onset_sim'])} in simulation. The ideal device's linearised "
             f"sampled loop predicts {_v(s['onset_theory'])} (MuJoCo's linearisation) and "
@@ -317,7 +325,7 @@ def render_results(paper: dict, figure: Callable[[str, str], str | None]) -> str
         lines += [f"Run `{sub}` (`testbed run {summary['experiment']}"
                   + "".join(f" --set {s}" for s in summary.get("set", [])) + f"`): status "
                   f"**{status}**.", ""]
-        if not str(status).startswith("ok"):
+        if not str(status).startswith("ok") and status not in RESULT_STATUSES:
             lines += [f"The run {status.replace('_', ' ')}; it has no results to report.", ""]
             continue
         lines += [*_table(get_experiment(summary["experiment"]).headline(summary)), ""]

@@ -23,6 +23,7 @@ from numpy.typing import ArrayLike
 
 from experiments.analysis.describing import quantiser_df
 from experiments.analysis.unit_crossings import unit_crossings
+from experiments.framework.intervals import sweep_intervals
 from experiments.references.phantom import LimbLinear, LoopModel, continuous_plant
 
 __all__ = ["DeviceNonlinearities", "device_radius", "device_cycles", "start_oscillates",
@@ -194,31 +195,21 @@ def device_onset(loop: LoopModel, limb_name: str, device: DeviceNonlinearities,
                  tolerance: float = 1e-3) -> dict:
     """Lowest co-contraction in [0, 1] at which an oscillation started at ``amplitude_rad``
     lasts on the real device (:func:`start_oscillates`): a grid of ``points`` levels, then
-    bisection of its first stable-to-unstable step to ``tolerance``. ``onset`` None (with
-    ``reason``) when there is none. With friction the onset depends on the amplitude
-    (friction's threshold falls with the level above the linear onset); this is the one a run
-    started ``amplitude_rad`` off sees (the start's offset taken as the oscillation's
-    amplitude).
+    bisection of every end of its unstable intervals to ``tolerance``
+    (:func:`experiments.framework.intervals.sweep_intervals`; ``onset`` 0 when the start lasts
+    with the person relaxed, None with ``reason`` when it lasts nowhere). With friction the
+    onset depends on the amplitude (friction's threshold falls with the level above the linear
+    onset); this is the one a run started ``amplitude_rad`` off sees (the start's offset taken
+    as the oscillation's amplitude).
     """
     def grows(level):
         return start_oscillates(loop, loop.limb(limb_name, level, preset), amplitude_rad,
                                 device)
 
     levels = np.linspace(0.0, 1.0, points)
-    unstable = [grows(x) for x in levels]
-    i = next((k for k in range(1, points) if unstable[k] and not unstable[k - 1]), None)
-    if i is None:
-        reason = ("lasts already at co-contraction 0" if unstable[0] else
-                  "decays up to co-contraction 1" if not any(unstable) else
-                  "no stable-to-unstable transition")
-        return {"onset": None, "bracket": None, "reason": reason,
-                "amplitude_rad": amplitude_rad}
-    lo, hi = float(levels[i - 1]), float(levels[i])
-    while hi - lo > tolerance:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if grows(mid) else (mid, hi)
-    return {"onset": 0.5 * (lo + hi), "bracket": [lo, hi], "reason": None,
-            "amplitude_rad": amplitude_rad}
+    found = sweep_intervals(levels, [grows(x) for x in levels], grows, tolerance,
+                            "describing functions")
+    return {**found, "amplitude_rad": amplitude_rad}
 
 
 def envelope(t, y, start_s: float, stop_s: float) -> tuple[float, float]:

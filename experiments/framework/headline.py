@@ -90,8 +90,11 @@ def format_table(rows: list[Row]) -> str:
 
 
 def result_text(name: str, summary: dict, folder: Path, rows: list[Row]) -> str:
-    """The lines a run prints on stdout: status, the headline table, the run folder."""
-    lines = [f"{name}: status {summary.get('status', '?')}"]
+    """The lines a run prints on stdout: status (and the summary's one-line ``verdict``, where
+    it has one), the headline table, the run folder."""
+    verdict = summary.get("verdict")
+    lines = [f"{name}: status {summary.get('status', '?')}" + (f": {verdict}" if verdict
+                                                                else "")]
     table = format_table(rows)
     if table:
         lines.append(table)

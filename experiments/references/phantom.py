@@ -56,6 +56,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from experiments.framework.intervals import sweep_intervals
 from humanarm.dynamics import filter_pole
 from humanarm.hill import hill_slope_at_zero
 from humanarm.tendon import tendon_stiffness
@@ -308,31 +309,22 @@ def spectral_radius(loop: LoopModel, limb_name: str, level: float,
 
 def independent_onset(loop: LoopModel, limb_name: str, preset=None, *, points: int = 41,
                       tolerance: float = 1e-5) -> dict:
-    """Lowest co-contraction in [0, 1] at which the loop's spectral radius crosses 1.
+    """Lowest co-contraction in [0, 1] at which the loop's spectral radius exceeds 1.
 
-    A grid of ``points`` levels finds the first stable-to-unstable change, bisection narrows
-    it to ``tolerance``. Returns ``onset`` (None without such a crossing, with ``reason``),
-    ``bracket``, ``frequency_hz`` of the critical pole just above the onset and the grid.
+    A grid of ``points`` levels finds every unstable interval, bisection narrows each end to
+    ``tolerance`` (:func:`experiments.framework.intervals.sweep_intervals`: ``status``,
+    ``onset``, ``bracket``, ``reason``, ``intervals``; the onset is 0 when the loop is unstable
+    with the person relaxed). Also ``frequency_hz`` of the critical pole at the onset's unstable
+    end and the grid.
     """
     levels = np.linspace(0.0, 1.0, points)
     grid = [spectral_radius(loop, limb_name, x, preset) for x in levels]
-    unstable = [rho > 1.0 for rho, _ in grid]
+    found = sweep_intervals(levels, [rho > 1.0 for rho, _ in grid],
+                            lambda x: spectral_radius(loop, limb_name, x, preset)[0] > 1.0,
+                            tolerance, "independent theory")
     out = {"levels": levels.tolist(), "spectral_radius": [g[0] for g in grid],
-           "frequency_hz_grid": [g[1] for g in grid], "onset": None, "bracket": None,
-           "frequency_hz": None, "reason": None}
-    crossing = next((i for i in range(1, points) if unstable[i] and not unstable[i - 1]), None)
-    if crossing is None:
-        out["reason"] = ("unstable already at co-contraction 0" if unstable[0] else
-                         "stable up to co-contraction 1" if not any(unstable) else
-                         "no stable-to-unstable transition")
-        return out
-    lo, hi = float(levels[crossing - 1]), float(levels[crossing])
-    while hi - lo > tolerance:
-        mid = 0.5 * (lo + hi)
-        if spectral_radius(loop, limb_name, mid, preset)[0] > 1.0:
-            hi = mid
-        else:
-            lo = mid
-    out.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
-               frequency_hz=spectral_radius(loop, limb_name, hi, preset)[1])
+           "frequency_hz_grid": [g[1] for g in grid], **found, "frequency_hz": None}
+    if found["onset"] is not None:
+        first = found["onset"] if found["bracket"] is None else found["bracket"][1]
+        out["frequency_hz"] = spectral_radius(loop, limb_name, first, preset)[1]
     return out

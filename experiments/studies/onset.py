@@ -113,13 +113,14 @@ import numpy as np
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.configs.onset import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
 from experiments.framework.config import config_to_dict
+from experiments.framework.intervals import sweep_intervals
 from experiments.framework.plots import loop_figures
 from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.scenes.operating_point import STATE
 from experiments.studies.onset_device import device_of, device_report
-from experiments.studies.onset_report import headline, onset_figure
+from experiments.studies.onset_report import headline, onset_figure, safe_up_to, verdict_text
 from experiments.studies.onset_theory import (
     OperatingPoint,
     closed_loop,
@@ -247,36 +248,7 @@ def _run_trace(rec, q1_0: float, suffix: str = "") -> Trace:
     return tr
 
 
-# --- the bisections ------------------------------------------------------------------------
-
-
-def _bracket(levels, unstable) -> tuple[float, float] | None:
-    """``(last stable, first unstable)`` of the coarse sweep, or None if no such pair."""
-    for i in range(1, len(levels)):
-        if not unstable[i - 1] and unstable[i]:
-            return levels[i - 1], levels[i]
-    return None
-
-
-def _no_onset_reason(unstable, what: str) -> str:
-    if not any(unstable):
-        return f"{what}: stable up to co-contraction 1"
-    if all(unstable):
-        return f"{what}: unstable already at co-contraction 0"
-    return f"{what}: no stable-to-unstable transition on the sweep"
-
-
-def _bisect(fn, lo: float, hi: float, tol: float) -> tuple[float, float, list]:
-    tried = []
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        bad = fn(mid)
-        tried.append((mid, bad))
-        if bad:
-            hi = mid
-        else:
-            lo = mid
-    return lo, hi, tried
+# --- the sweep and its bisections --------------------------------------------------------
 
 
 def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
@@ -298,43 +270,41 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     model = config.model()
 
     with _progress("onset bisections", unit="run") as bar:
-        # theory: bisection on the spectral radius
+        # theory: bisection of every change of the spectral radius across 1
         t0 = time.perf_counter()
-        th_unstable = [p["spectral_radius"] > 1.0 for p in points]
-        th_bracket = _bracket(levels, th_unstable)
-        theory = {"onset": None, "bracket": None, "reason": None, "evaluations": []}
-        if th_bracket is None:
-            theory["reason"] = _no_onset_reason(th_unstable, "linear theory")
-        else:
-            def th_bad(x):
-                r = theory_at(config, model, x)
-                bar.update()
-                theory["evaluations"].append({"level": x, **r})
-                return r["spectral_radius"] > 1.0
-            lo, hi, _ = _bisect(th_bad, *th_bracket, config.tolerance)
-            theory.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
-                          spectral_radius_bracket=[theory_at(config, model, lo)["spectral_radius"],
-                                                   theory_at(config, model, hi)["spectral_radius"]])
+        evaluations = []
+
+        def th_bad(x):
+            r = theory_at(config, model, x)
+            bar.update()
+            evaluations.append({"level": x, **r})
+            return r["spectral_radius"] > 1.0
+
+        theory = sweep_intervals(levels, [p["spectral_radius"] > 1.0 for p in points], th_bad,
+                                 config.tolerance, "linear theory")
+        theory["evaluations"] = evaluations
+        if theory["bracket"] is not None:
+            theory["spectral_radius_bracket"] = [theory_at(config, model, x)["spectral_radius"]
+                                                 for x in theory["bracket"]]
         theory["wall_time_s"] = time.perf_counter() - t0
 
-        # simulation: bisection on the verdict
+        # simulation: bisection of every change of the verdict
         t0 = time.perf_counter()
-        sim_unstable = [p["unstable"] for p in points]
-        sim_bracket = _bracket(levels, sim_unstable)
-        sim = {"onset": None, "bracket": None, "reason": None, "runs": []}
-        runs = {levels[i]: None for i in range(len(levels))}
+        runs, sim_runs = {}, []
+
+        def sim_bad(x):
+            r = simulate_level(config, model, x)
+            bar.update()
+            runs[x] = r
+            sim_runs.append({k: v for k, v in r.items() if k != "record"})
+            return r["unstable"]
+
+        sim = sweep_intervals(levels, [p["unstable"] for p in points], sim_bad,
+                              config.tolerance, "simulation")
+        sim["runs"] = sim_runs
         below = above = None
-        if sim_bracket is None:
-            sim["reason"] = _no_onset_reason(sim_unstable, "simulation")
-        else:
-            def sim_bad(x):
-                r = simulate_level(config, model, x)
-                bar.update()
-                runs[x] = r
-                sim["runs"].append({k: v for k, v in r.items() if k != "record"})
-                return r["unstable"]
-            lo, hi, _ = _bisect(sim_bad, *sim_bracket, config.tolerance)
-            sim.update(onset=0.5 * (lo + hi), bracket=[lo, hi])
+        if sim["bracket"] is not None:
+            lo, hi = sim["bracket"]
             below = runs.get(lo) or simulate_level(config, model, lo)
             above = runs.get(hi) or simulate_level(config, model, hi)
         sim["wall_time_s"] = time.perf_counter() - t0
@@ -361,8 +331,12 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     both = onset_sim is not None and onset_theory is not None
     reasons = [r for r in (theory["reason"], sim["reason"]) if r]
     onset_df = describing["onset"]
+    safe = safe_up_to(sim, theory, predicted["independent"], describing, levels[-1])
     return {
-        "status": "ok" if both else "no_onset",
+        "status": ("unstable_at_lowest" if sim["status"] == "unstable_at_lowest" else
+                   "ok" if both else "no_onset"),
+        "verdict": verdict_text(sim, safe, device["initial_offset_rad"]),
+        "safe_up_to": safe,
         "device": device,
         "onset_sim": onset_sim,
         "onset_theory": onset_theory,

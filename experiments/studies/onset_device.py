@@ -150,7 +150,8 @@ def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = 
     nl = nonlinearities(device)
     start = time.perf_counter()
     independent = independent_onset(loop, config.limb, tolerance=1e-4)
-    independent = {k: independent[k] for k in ("onset", "bracket", "frequency_hz", "reason")}
+    independent = {k: independent[k] for k in ("status", "onset", "bracket", "frequency_hz",
+                                                "reason", "intervals")}
     onset = dfm.device_onset(loop, config.limb, nl, config.offset_rad, tolerance=1e-3)
     by_offset = [{"offset_rad": a, **{k: v for k, v in dfm.device_onset(
         loop, config.limb, nl, a, tolerance=1e-3).items() if k in ("onset", "reason")}}

@@ -9,10 +9,45 @@ import numpy as np
 
 from experiments.configs.onset import OnsetConfig
 from experiments.framework.headline import Row
+from experiments.framework.intervals import conservative, interval_text
 from experiments.framework.plots import save_figure
 from experiments.studies.onset_device import device_text
 
-__all__ = ["headline", "onset_figure"]
+__all__ = ["headline", "onset_figure", "safe_up_to", "verdict_text", "PREDICTIONS"]
+
+#: the onsets the conservative headline takes the lowest of: summary key to its name
+PREDICTIONS = {"simulation": "simulation (this device)",
+               "theory": "linear theory (ideal device, MuJoCo linearisation)",
+               "independent": "independent theory (ideal device, Cavusoglu)",
+               "describing": "describing functions (this device)"}
+
+
+def safe_up_to(sim: dict, theory: dict, independent: dict, describing: dict,
+               highest: float) -> dict:
+    """The most conservative of the simulation and the three predictions
+    (:func:`experiments.framework.intervals.conservative`, the simulation the reference for
+    the predictions on its unsafe side), keyed by the names of :data:`PREDICTIONS`."""
+    parts = dict(zip(PREDICTIONS.values(), (sim, theory, independent, describing),
+                     strict=True))
+    return conservative(parts, highest, PREDICTIONS["simulation"])
+
+
+def verdict_text(sim: dict, safe: dict, offset_rad: float) -> str:
+    """The run's answer in one line: unstable with the person relaxed, or safe up to a level
+    and which prediction set it."""
+    if sim["status"] == "unstable_at_lowest":
+        return ("UNSTABLE with the person relaxed: the loop oscillates at co-contraction 0, "
+                "the lowest level swept (simulated)")
+    if safe["level"] is None:
+        return (f"not shown safe at any level: {' and '.join(safe['set_by'])} unstable with "
+                f"the person relaxed (simulated from {offset_rad:g} rad: "
+                + ("stable throughout)" if sim["status"] == "stable"
+                   else f"onset {sim['onset']:.4g})"))
+    return (f"safe up to co-contraction {safe['level']:.4g} (set by "
+            f"{' and '.join(safe['set_by'])})")
+
+
+
 
 
 def headline(summary: dict) -> list[Row]:
@@ -20,9 +55,10 @@ def headline(summary: dict) -> list[Row]:
     that ran, the ideal device's two linear onsets, the describing functions' and their checks
     (a summary written before the ``device`` key has the linear device's rows only)."""
     rows: list[Row] = [("limb, controller", f"{summary['limb']}, {summary['controller']}", "")]
+    rows += _safe_rows(summary)
     rows += (_device_rows(summary) if "device" in summary else _linear_rows(summary))
     if summary.get("reason"):
-        rows.append(("no onset", summary["reason"], ""))
+        rows.append(("note", summary["reason"], ""))
     run = summary.get("controller_run")
     if run and run["user"]:
         rows += [("controller route", run["route"], ""),
@@ -35,6 +71,26 @@ def headline(summary: dict) -> list[Row]:
         rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
                  ("real-time factor, built-in spring (compiled)",
                   timing["builtin_spring_real_time_factor"], "x")]
+    return rows
+
+
+def _safe_rows(summary: dict) -> list[Row]:
+    """The conservative headline: safe up to, set by whom, the unstable intervals and the
+    predictions on the unsafe side of the simulation (none in a summary from before them)."""
+    safe = summary.get("safe_up_to")
+    if safe is None:
+        return []
+    levels = [p["level"] for p in summary["points"]]
+    rows: list[Row] = [
+        ("safe up to (most conservative)", safe["level"] if safe["level"] is not None
+         else "none: unstable at the lowest level", "co-contraction"),
+        ("set by", ", ".join(safe["set_by"]), ""),
+        ("unstable intervals, simulated", interval_text(summary["simulation"]["intervals"],
+                                                       levels), "co-contraction"),
+        ("unstable intervals, linear theory", interval_text(summary["theory"]["intervals"],
+                                                           levels), "co-contraction")]
+    if safe["unsafe_side"]:
+        rows.append(("UNSAFE SIDE of the simulation", ", ".join(safe["unsafe_side"]), ""))
     return rows
 
 

@@ -93,6 +93,7 @@ from experiments.configs.stability_map import (
 )
 from experiments.framework.config import config_to_dict, field_kind
 from experiments.framework.headline import Row
+from experiments.framework.intervals import sweep_intervals
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.studies import phantom_map
 from experiments.studies.map_figure import STATUS_CODES, cell_edges, log_map_recording, map_figure
@@ -375,8 +376,25 @@ def _summary(config: StabilityMapConfig, xs, ys, points, curve) -> dict:
                 margin))} for p in disagree],
         },
         "theory_curve": curve,
+        "onset_by_line": _onset_by_line(xs, ys, xp, yp, points),
         "points": points,
     }
+
+
+def _onset_by_line(xs, ys, xp: str, yp: str, points: list[dict]) -> list[dict] | None:
+    """For each value of the other axis, the simulated and the predicted unstable intervals
+    and onset along the co-contraction axis, on the map's own points (the onset experiment's
+    logic, :func:`experiments.framework.intervals.sweep_intervals`); None without that axis."""
+    if "cocontraction" not in (xp, yp):
+        return None
+    along_x = xp == "cocontraction"
+    levels, others = (xs, ys) if along_x else (ys, xs)
+    grid = {(p["i"], p["j"]) if along_x else (p["j"], p["i"]): p for p in points}
+    return [{"value": other, **{name: sweep_intervals(levels, [grid[(n, k)][key] for n in
+                                                              range(len(levels))], what=name)
+                                for name, key in (("simulation", "sim_unstable"),
+                                                  ("theory", "predicted_unstable"))}}
+            for k, other in enumerate(others)]
 
 
 def _save_npz(path: Path, summary: dict, points: list[dict]) -> None:
@@ -456,6 +474,18 @@ def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
     return out
 
 
+def _lowest_rows(summary: dict) -> list[Row]:
+    """Which lines of the map are unstable already at the lowest co-contraction (simulated)."""
+    lines = summary.get("onset_by_line")
+    if not lines:
+        return []
+    other = next(p for p in (summary["x_param"], summary["y_param"]) if p != "cocontraction")
+    bad = [f"{e['value']:.4g}" for e in lines if e["simulation"]["status"] ==
+           "unstable_at_lowest"]
+    return [(f"{other} unstable at the lowest co-contraction (simulated)",
+             ", ".join(bad) if bad else "none", "")]
+
+
 def headline(summary: dict) -> list[Row]:
     """The grid, the verdict counts and the agreement with the theory."""
     a, c = summary["agreement"], summary["counts"]
@@ -481,6 +511,7 @@ def headline(summary: dict) -> list[Row]:
          f"{len(summary['x_values'])} x {len(summary['y_values'])}", ""),
         ("stable / limit cycle / diverged",
          f"{c['stable']} / {c['limit_cycle']} / {c['diverged']}", "points"),
+        *_lowest_rows(summary),
         ("agree with the ideal device's linear theory", a["agree_fraction"], "fraction"),
         *df,
         ("disagree", a["disagree"], "points"),

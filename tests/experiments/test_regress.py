@@ -66,10 +66,39 @@ def test_every_onset_scenario_runs_on_both_devices_and_friction_delays_the_onset
         assert record["onset_independent"] == pytest.approx(record["onset_theory"], rel=0.1)
 
 
-def _summary(scenario, value, theory="same"):
-    if scenario.theory_key is None:
-        return {scenario.key: value}
-    return {scenario.key: value, scenario.theory_key: value if theory == "same" else theory}
+def _summary(scenario, value, theory="same", status="onset"):
+    out = {scenario.key: value}
+    if scenario.experiment == "onset":
+        out["simulation"] = {"status": status}
+    if scenario.theory_key is not None:
+        out[scenario.theory_key] = value if theory == "same" else theory
+    return out
+
+
+def test_a_loop_unstable_at_the_lowest_level_fails_against_an_onset_within_tolerance(
+        tmp_path, monkeypatch):
+    """The status is compared before the value: an onset 0.005 above the sweep's lowest level
+    and a loop already unstable there are within the 0.01 tolerance of each other, and are not
+    the same result."""
+    folder = tmp_path / "baselines"
+    shutil.copytree(BASELINES, folder)
+    onset = SCENARIOS[0]
+    path = folder / f"{onset.name}.json"
+    record = json.loads(path.read_text())
+    assert record["status"] == "onset"
+    path.write_text(json.dumps({**record, "value": 0.005}))
+    lines = []
+    monkeypatch.setattr(regress_module, "_run",
+                        lambda s: _summary(s, 0.0, status="unstable_at_lowest"))
+    assert regress(names=[onset.name], baselines=folder, log=lines.append) == 1
+    assert lines[-1] == (f"regress: FAIL {onset.name}: the simulated sweep is "
+                         f"unstable_at_lowest against baseline onset ({path})")
+    monkeypatch.setattr(regress_module, "_run", lambda s: _summary(s, 0.0))
+    assert regress(names=[onset.name], baselines=folder, log=lines.append) == 0
+    path.write_text(json.dumps({**record, "status": "fine"}))
+    with pytest.raises(regress_module.BaselineError, match="key 'status' is 'fine', must be "
+                       "one of onset, unstable_at_lowest, stable"):
+        regress(names=[onset.name], baselines=folder, log=lines.append)
 
 
 def test_a_moved_onset_fails_naming_scenario_baseline_value_and_tolerance(tmp_path,

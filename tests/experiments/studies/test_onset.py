@@ -47,7 +47,7 @@ def test_theory_spectral_radius_crosses_one_between_the_bracket(default_run):
     assert r_lo < 1.0 < r_hi
     model = config.model()
     assert theory_at(config, model, lo)["spectral_radius"] == pytest.approx(r_lo)
-    assert lo <= summary["onset_theory"] <= hi
+    assert summary["onset_theory"] == 0.5 * (lo + hi)  # the midpoint, not an end
 
 
 def test_simulated_onset_matches_theory(default_run):
@@ -397,12 +397,15 @@ def test_the_results_discussion_names_the_device_and_every_prediction(realistic_
     from experiments.studies.onset import headline
 
     summary = realistic_run[1]
-    text = SECTIONS["onset"][2](summary, {})[0]
+    verdict, text = SECTIONS["onset"][2](summary, {})
+    assert verdict == f"Verdict: {summary['verdict']}."
+    assert verdict.startswith("Verdict: safe up to co-contraction ")
     assert text.startswith("On the realistic device (started 0.05 rad off)")
     for key in ("onset_sim", "onset_theory", "onset_independent", "onset_df"):
         assert format_value(summary[key]) in text, key
-    old = {k: v for k, v in summary.items() if k not in ("device", "describing")}
-    assert "linearised sampled loop predicts" in SECTIONS["onset"][2](old, {})[0]
+    old = {k: v for k, v in summary.items()
+           if k not in ("device", "describing", "safe_up_to", "verdict")}
+    assert "linearised sampled loop predicts" in SECTIONS["onset"][2](old, {})[-1]
     assert [r[0] for r in headline(old)][1:3] == ["onset, simulated", "onset, linearised theory"]
 
 
@@ -446,3 +449,29 @@ def test_the_gains_bounds_admit_their_edges_and_refuse_beyond(tmp_path, capsys, 
     assert main(["run", "onset", "--set", f"{key}={beyond}", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and f"{key}={beyond}" in err and not out.exists()
+
+
+def test_a_loop_unstable_with_the_person_relaxed_is_never_ok(tmp_path, capsys):
+    """The wrist under a spring 1.5 times the default (25.5 N m/rad) on the ideal device: the
+    linear theory's critical K is 18.1 relaxed, 25.6 near co-contraction 0.5 and 16.4 past 0.6,
+    so the loop is unstable relaxed, stable in a window around 0.5 and unstable again. The
+    onset is co-contraction 0 with a status of its own, both intervals are reported, the
+    simulation's brackets agree with the theory's, and the first line says so."""
+    out = tmp_path / "k255"
+    assert main(["run", "onset", "--quiet", "--set", "device=ideal", "--set",
+                 "stiffness_nm_rad=25.5", "--set", "points=6", "--set", "duration_s=2.5",
+                 "--set", "verdict_settle_s=0.8", "--out", str(out)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith("onset: status unstable_at_lowest: UNSTABLE with the person "
+                            "relaxed")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "unstable_at_lowest"
+    assert summary["onset_sim"] == 0.0 and summary["simulation"]["bracket"] is None
+    assert summary["safe_up_to"]["level"] is None
+    sim, theory = summary["simulation"]["intervals"], summary["theory"]["intervals"]
+    assert len(sim) == len(theory) == 2
+    assert sim[0]["from_bracket"] is None and sim[1]["to_bracket"] is None
+    tol = OnsetConfig().tolerance
+    for a, b in ((sim[0]["to_bracket"], theory[0]["to_bracket"]),
+                 (sim[1]["from_bracket"], theory[1]["from_bracket"])):
+        assert 0.4 < a[0] < 0.7 and abs(a[0] - b[0]) <= tol
