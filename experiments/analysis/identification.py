@@ -122,7 +122,7 @@ def first_step_time(t, torque) -> float:
 
 
 def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s=None,
-             origin_ratio=0.1, estimator="ls") -> ArxIdentification:
+             origin_ratio=0.1, estimator="ls", anti_alias=False) -> ArxIdentification:
     """Fit an ARX model of angle against torque over a window and read its poles.
 
     Parameters
@@ -142,11 +142,11 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
         ARX orders (see :func:`experiments.analysis.arx.fit_arx`). Default 2, 2, 1.
     sample_time_s : float, optional
         Sample period of the model: an integer multiple ``m`` of the record's, the record
-        being decimated by keeping every ``m``-th sample from the window's start (no
-        anti-alias filter: a zero-order-hold torque held over whole model periods is
-        sampled exactly, and a filter would change the model's structure). Default: the
-        record's period. A slower rate spreads the poles away from ``z = 1`` and lowers the
-        sensitivity to measurement noise.
+        being decimated by keeping every ``m``-th sample from the window's start. A torque
+        held over whole model periods is sampled exactly by the zero-order hold; one that
+        changes within a model period is refused (decimating it would alias the input)
+        unless ``anti_alias``. Default: the record's period. A slower rate spreads the poles
+        away from ``z = 1`` and lowers the sensitivity to measurement noise.
     origin_ratio : float, optional
         Passed to :func:`experiments.analysis.second_order.second_order_parameters`.
     estimator : {"ls", "iv", "oe"}, optional
@@ -154,6 +154,14 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
         least squares (:func:`experiments.analysis.arx.fit_arx`, default), instrumental
         variables, or output error.
         Noise on the angle biases least squares; the other two are consistent.
+    anti_alias : bool, optional
+        With ``sample_time_s`` longer than the record's period, take the torque's mean over
+        each model period (a boxcar filter matched to the period, the same values for a
+        held torque) instead of refusing a torque that is not held: for a signal that is not
+        an input held by the servo, such as an estimate of friction sampled every tick. The
+        zero-order-hold model is then an approximation whose error acts on least squares as
+        coloured equation noise (biased); instrumental variables and output error are far
+        less affected (``tests/experiments/analysis/test_estimators.py``). Default False.
 
     Returns
     -------
@@ -166,7 +174,8 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     ValueError
         If the arrays are not finite 1-D arrays of one length, ``t`` is not strictly
         increasing and uniform, ``window_s`` is not an ordered pair overlapping the record,
-        ``sample_time_s`` is not a positive integer multiple of the record's period, the window
+        ``sample_time_s`` is not a positive integer multiple of the record's period or the
+        torque is not held over each of its periods, the window
         holds too few samples, the torque is 0 throughout it, or an order is out of range.
 
     Examples
@@ -223,7 +232,12 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
     if not np.any(torque[index]):
         raise ValueError(f"torque is 0 throughout window_s ({start:.9g}, {stop:.9g}) s: "
                          f"there is no input to identify a model from")
-    fit = fit_model(estimator, torque[index], angle[index], na=na, nb=nb, nk=nk)
+    u = torque[index]
+    if m > 1 and anti_alias:
+        u = _period_means(torque, index, m)
+    elif m > 1:
+        _check_held(t, torque, index, m, T)
+    fit = fit_model(estimator, u, angle[index], na=na, nb=nb, nk=nk)
     rows = index[lag:]
     zd = fit.discrete_poles()
     with np.errstate(divide="ignore"):
@@ -239,6 +253,31 @@ def identify(t, torque, angle, *, window_s=None, na=2, nb=2, nk=1, sample_time_s
                              window_s=(float(t[rows[0]]), float(t[rows[-1]])),
                              discrete_poles=zd, continuous_poles=sc, dc_gain=dc,
                              second_order=second)
+
+
+def _period_means(torque: np.ndarray, index: np.ndarray, m: int) -> np.ndarray:
+    """The torque's mean over ``[index[k], index[k] + m)`` (the record's end cuts the last)."""
+    c = np.concatenate([[0.0], np.cumsum(torque)])
+    stop = np.minimum(index + m, torque.size)
+    return (c[stop] - c[index]) / (stop - index)
+
+
+def _check_held(t: np.ndarray, torque: np.ndarray, index: np.ndarray, m: int, T: float):
+    """Refuse a decimation whose input is not held over each model period: the ARX model at
+    ``T`` is the zero-order-hold sampling of the plant only when the torque is constant over
+    ``[t[index[k]], t[index[k]] + T)``; otherwise keeping every ``m``-th sample aliases the
+    input's content above the model's Nyquist frequency into the fit."""
+    blocks = index[:, None] + np.arange(m)[None, :]
+    blocks = blocks[blocks[:, -1] < torque.size]
+    moved = np.flatnonzero(np.any(torque[blocks] != torque[blocks[:, :1]], axis=1))
+    if moved.size:
+        k = int(blocks[moved[0], 0])
+        raise ValueError(
+            f"sample_time_s={T:.9g} is {m} record periods, but the torque is not held over "
+            f"each model period (it changes within the one starting at t = {t[k]:.9g} s, "
+            f"{moved.size} of {blocks.shape[0]} periods): decimating it would alias the input; "
+            "hold the input over whole model periods aligned with the window's start, fit at "
+            "the record's period, or pass anti_alias=True")
 
 
 def _high_frequency_gain(b: np.ndarray, z: np.ndarray, T: float) -> float:

@@ -337,8 +337,9 @@ def _fit(t, torque, angle, window, sample_time, compensation, device_jb, estimat
     """One window's ARX fit as a JSON-friendly dict (poles nearer the origin first)."""
     try:
         with np.errstate(divide="ignore", invalid="ignore"):   # z = 0 or a Nyquist pole
+            # the friction estimate changes within a model period: its mean over each
             idn = identify(t, torque, angle, window_s=window, sample_time_s=sample_time,
-                           estimator=estimator)
+                           estimator=estimator, anti_alias=compensation != "none")
     except ValueError as exc:
         return {"status": "failed", "cause": str(exc)}
     poles = np.asarray(idn.continuous_poles)

@@ -71,3 +71,62 @@ def test_sysid_takes_the_estimator_by_name():
     assert build_config(SysidConfig, sets=["estimator=iv"]).estimator == "iv"
     with pytest.raises(ValueError, match="estimator"):
         build_config(SysidConfig, sets=["estimator=ml"])
+
+
+# --- the model period longer than the record's (a 1 ms servo, a 10 ms model) ---------------
+
+_J, _B, _K, _T = 3e-3, 0.05, 1.0, 1e-3
+_TRUTH = np.sort_complex(np.roots([_J, _B, _K]))
+
+
+def _prbs_record(hold_ticks: int, n: int = 20000, seed: int = 3):
+    """A +-0.1 N m PRBS held ``hold_ticks`` ticks of 1 ms through the exact zero-order hold of
+    ``1 / (J s^2 + B s + K)`` (python-control, at the 1 ms tick)."""
+    import control
+
+    rng = np.random.default_rng(seed)
+    u = np.repeat(np.where(rng.random(n // hold_ticks) < 0.5, -0.1, 0.1), hold_ticks)
+    t = np.arange(u.size) * _T
+    plant = control.sample_system(control.tf([1.0], [_J, _B, _K]), _T, method="zoh")
+    return t, u, control.forced_response(plant, t, u).outputs
+
+
+def _pole_error(poles) -> float:
+    return float(np.max(np.abs(np.sort_complex(poles) - _TRUTH) / np.abs(_TRUTH)))
+
+
+@pytest.mark.parametrize("estimator", ["ls", "iv", "oe"])
+def test_a_1ms_input_is_refused_at_a_10ms_model_and_a_held_one_is_exact(estimator):
+    """Decimating a PRBS that changes every tick aliases it: refused in one line naming the
+    condition. The same plant driven by a PRBS held over 10 ms is identified at 10 ms to
+    rounding by every estimator (the zero-order hold at 10 ms is then exact)."""
+    t, u, y = _prbs_record(1)
+    with pytest.raises(ValueError, match=r"sample_time_s=0.01 is 10 record periods, but the "
+                       r"torque is not held over each model period \(it changes within the "
+                       r"one starting at t = 0 s"):
+        identify(t, u, y, sample_time_s=0.01, estimator=estimator)
+    t, u, y = _prbs_record(10)
+    assert _pole_error(identify(t, u, y, sample_time_s=0.01,
+                                estimator=estimator).continuous_poles) < 1e-9
+
+
+def test_one_tick_off_the_hold_is_refused_and_names_its_period():
+    """The check's edge: a 10 ms-held input with one tick changed inside one period."""
+    t, u, y = _prbs_record(10)
+    u = u.copy()
+    u[4003] += 1e-9
+    with pytest.raises(ValueError, match=r"the one starting at t = 4 s, 1 of"):
+        identify(t, u, y, sample_time_s=0.01)
+    identify(t, u, y, sample_time_s=0.001)          # at the record's own period: no hold
+
+
+@pytest.mark.parametrize(("estimator", "low", "high"),
+                         [("ls", 0.03, 0.2), ("iv", 0.0, 0.01), ("oe", 0.0, 0.01)])
+def test_anti_alias_means_of_a_1ms_input_at_a_10ms_model(estimator, low, high):
+    """``anti_alias``: the input's mean over each model period. The within-period content
+    left out acts as coloured equation noise: least squares is biased by it (3-20 %),
+    instrumental variables and output error stay within 1 % of the true poles."""
+    t, u, y = _prbs_record(1)
+    error = _pole_error(identify(t, u, y, sample_time_s=0.01, estimator=estimator,
+                                 anti_alias=True).continuous_poles)
+    assert low < error < high
