@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from phantom.laws import jitable
 
 __all__ = ["ControlLaw", "load_controller", "accepts_keyword", "compilable", "law_stamp",
-           "Linearisation", "linearise_controller"]
+           "Linearisation", "linearise_controller", "KINK_TOLERANCE"]
 
 
 class ControlLaw:
@@ -222,32 +222,56 @@ def _shown_kwargs(kwargs: dict) -> str:
 class Linearisation:
     """A controller's law linearised at ``x = x0, v = v0`` (:func:`linearise_controller`).
 
-    ``force`` is ``F(x0, v0)`` and ``dforce_dx``, ``dforce_dv`` its slopes, all in the
-    controller's units (actuator ctrl units per joint unit); ``stateful``: the law's state
-    changed under the probe, so the slopes are its instantaneous response from its initial
-    state only, not its state's dynamics (an integrator, a filter, a passivity observer).
+    ``force`` is ``F(x0, v0)`` and ``dforce_dx``, ``dforce_dv`` its instantaneous slopes (the
+    feed-through ``D``), in the controller's units (actuator ctrl units per joint unit).
+    ``stateful``: the law's state changed under the probe. ``state_space``: for a
+    :class:`ControlLaw` whose state moves and reaches the force, its linear dynamics about the
+    initial state, ``(A, B, C)`` with ``s_{k+1} = A s_k + B [x_k, v_k]`` and ``F_k = C s_k +
+    D [x_k, v_k]`` (numpy arrays ``(n, n)``, ``(n, 2)``, ``(n,)``), so a theory closes the
+    loop with the law as it is; None without such a state (or for a controller whose state
+    is not visible: then the slopes are its instantaneous response only). ``kink``: where
+    the force's slope in ``x`` or ``v`` differs on the two sides of the point (a wall's
+    surface), which side's slope was taken (``"x+"``, ``"x-"``, ``"v+"``, ``"v-"``: the side
+    of the larger magnitude, the engaged one), else None.
     """
 
     force: float
     dforce_dx: float
     dforce_dv: float
     stateful: bool
+    state_space: tuple | None = None
+    kink: str | None = None
+
+    @property
+    def states(self) -> int:
+        """The number of controller states the linearisation carries."""
+        return 0 if self.state_space is None else int(self.state_space[0].shape[0])
+
+
+#: relative difference of the two one-sided slopes above which a point is a kink
+KINK_TOLERANCE = 1e-3
 
 
 def linearise_controller(controller, *, t: float = 0.0, x0: float = 0.0, v0: float = 0.0,
                          x_step: float = 1e-6, v_step: float = 1e-4) -> Linearisation:
-    """The slopes of ``controller``'s force at ``x = x0, v = v0`` by central differences.
+    """The law of ``controller`` linearised at ``x = x0, v = v0``, with its state.
 
-    ``dF/dx = (F(x0 + h, v0) - F(x0 - h, v0)) / 2h`` and ``dF/dv = (F(x0, v0 + g) - F(x0,
-    v0 - g)) / 2g`` (``h = x_step``, ``g = v_step``; exact for a linear law up to rounding,
-    ``O(h^2)`` for a smooth one; at a kink such as a wall's surface it is the mean of the two
-    sides, so a start point inside a wall wants ``h`` below its depth). ``x0`` is the
-    operating point in the controller's own coordinates (the encoder's reading there), e.g.
-    a static equilibrium against a steady push. Each
-    probe starts from the controller's initial state: a :class:`ControlLaw`'s law is called
-    on a copy of :attr:`ControlLaw.initial_state` (``stateful`` if the law changed it); any
-    other controller is ``reset()`` and called twice with the same input (``stateful`` if the
-    two forces differ), and ``reset()`` again after.
+    Slopes by differences of steps ``h = x_step`` and ``g = v_step``: the one-sided slopes on
+    both sides of the point; where they agree (within :data:`KINK_TOLERANCE`, relative) their
+    mean, the central difference (exact for a linear law up to rounding, ``O(h^2)`` for a
+    smooth one); where they do not, the point is a kink (a wall's surface), and the slope is
+    the engaged side's, the one of larger magnitude (the stiffer, less stable side; the
+    central difference would average it to half). ``x0`` is the operating point in the
+    controller's own coordinates (the encoder's reading there), e.g. a static equilibrium
+    against a steady push.
+
+    Each probe starts from the controller's initial state: a :class:`ControlLaw`'s law is
+    called on a copy of :attr:`ControlLaw.initial_state` (``stateful`` if the law changed
+    it), and its state's own dynamics are linearised by central differences of the state it
+    returns and of its force in each state component, ``x`` and ``v``
+    (:attr:`Linearisation.state_space`). Any other controller is ``reset()`` and called twice
+    with the same input (``stateful`` if the two forces differ), and ``reset()`` again after;
+    its state is not visible, and the slopes are its instantaneous response only.
 
     Raises
     ------
@@ -258,33 +282,80 @@ def linearise_controller(controller, *, t: float = 0.0, x0: float = 0.0, v0: flo
     --------
     >>> lin = linearise_controller(ControlLaw(lambda t, x, v, s, p: -p[0] * x - p[1] * v,
     ...                                       params=(900.0, 2.0)))
-    >>> round(lin.dforce_dx, 9), round(lin.dforce_dv, 9), lin.stateful
-    (-900.0, -2.0, False)
+    >>> round(lin.dforce_dx, 9), round(lin.dforce_dv, 9), lin.stateful, lin.kink
+    (-900.0, -2.0, False, None)
+    >>> wall = ControlLaw(lambda t, x, v, s, p: -p[0] * x if x > 0.0 else 0.0, params=(900.0,))
+    >>> lin = linearise_controller(wall)
+    >>> round(lin.dforce_dx, 6), lin.kink
+    (-900.0, 'x+')
     """
     changed = False
+    law = isinstance(controller, ControlLaw)
 
-    def force(x: float, v: float) -> float:
+    def run(x: float, v: float, state=None) -> tuple[float, np.ndarray | None]:
         nonlocal changed
-        if isinstance(controller, ControlLaw):
-            state = controller.initial_state.copy()
-            out = controller.law(float(t), float(x), float(v), state, controller.params)
-            changed |= not np.array_equal(state, controller.initial_state)
+        if law:
+            start = controller.initial_state if state is None else state
+            after = start.copy()
+            out = controller.law(float(t), float(x), float(v), after, controller.params)
+            changed |= not np.array_equal(after, start)
         else:
             controller.reset()
             out = _first(controller(float(t), np.array([x]), np.array([v])))
             changed |= _first(controller(float(t), np.array([x]), np.array([v]))) != out
             controller.reset()
+            after = None
         value = float(_first(out))
         if not math.isfinite(value):
             raise ValueError(f"controller {type(controller).__name__}: force {value} at "
                              f"x={x:g}, v={v:g}: not a finite number")
-        return value
+        return value, after
+
+    def force(x: float, v: float) -> float:
+        return run(x, v)[0]
 
     x0, v0 = float(x0), float(v0)
     f0 = force(x0, v0)
-    dx = (force(x0 + x_step, v0) - force(x0 - x_step, v0)) / (2.0 * x_step)
-    dv = (force(x0, v0 + v_step) - force(x0, v0 - v_step)) / (2.0 * v_step)
-    return Linearisation(f0, dx, dv, changed)
+    dx, kink_x = _slope(lambda h: force(x0 + h, v0), f0, x_step, "x")
+    # at a kink in x, the velocity's slope and the state's dynamics on the engaged side
+    side = x0 + {None: 0.0, "x+": x_step, "x-": -x_step}[kink_x]
+    dv, kink_v = _slope(lambda g: force(side, v0 + g), force(side, v0), v_step, "v")
+    space = None
+    if law and controller.initial_state.size:
+        space = _state_space(run, controller.initial_state, side, v0, x_step, v_step)
+    return Linearisation(f0, dx, dv, changed, space, kink_x or kink_v)
+
+
+def _slope(f, f0: float, step: float, name: str) -> tuple[float, str | None]:
+    """The slope of ``f`` at 0 from steps of ``step``: central, or the engaged side's at a
+    kink (:func:`linearise_controller`)."""
+    up, down = f(step), f(-step)
+    right, left = (up - f0) / step, (f0 - down) / step
+    if abs(right - left) <= KINK_TOLERANCE * max(abs(right), abs(left)) + 1e-12:
+        return (up - down) / (2.0 * step), None
+    return (right, f"{name}+") if abs(right) >= abs(left) else (left, f"{name}-")
+
+
+def _state_space(run, s0: np.ndarray, x0: float, v0: float, x_step: float,
+                 v_step: float) -> tuple | None:
+    """``(A, B, C)`` of the law's state map about ``s0`` at ``(x0, v0)`` by central
+    differences; None when the state does not reach the force or does not move."""
+    n = s0.size
+    a, b, c = np.zeros((n, n)), np.zeros((n, 2)), np.zeros(n)
+    for i in range(n):
+        h = 1e-6 * max(1.0, abs(float(s0[i])))
+        up, down = s0.copy(), s0.copy()
+        up[i] += h
+        down[i] -= h
+        (fu, su), (fd, sd) = run(x0, v0, up), run(x0, v0, down)
+        a[:, i], c[i] = (su - sd) / (2 * h), (fu - fd) / (2 * h)
+    for j, (x, v, h) in enumerate(((x0 + x_step, v0, x_step), (x0, v0 + v_step, v_step))):
+        su = run(x, v, s0)[1]
+        sd = run(2 * x0 - x, 2 * v0 - v, s0)[1]
+        b[:, j] = (su - sd) / (2 * h)
+    if not np.any(c) or not (np.any(a) or np.any(b)):
+        return None
+    return a, b, c
 
 
 def _first(value) -> float:

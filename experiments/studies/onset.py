@@ -382,12 +382,20 @@ def controller_summary(config: OnsetConfig, model: mujoco.MjModel, runs: list[di
     factors = [r["real_time_factor"] for r in runs if math.isfinite(r["real_time_factor"])]
     out = {"name": config.controller, "user": config.user_controller,
            "arguments": config.controller_arguments() if config.user_controller else {},
-           "route": runs[0]["route"], **gains,
+           "route": runs[0]["route"],
+           **{k: v for k, v in gains.items() if k != "state_space"},
            "real_time_factor_median": statistics.median(factors) if factors else None}
-    if gains.get("stateful"):
+    if gains.get("states"):
+        out["theory_law"] = (f"linearised with its {gains['states']} state(s) about its "
+                             "initial state (MuJoCo linearisation); the independent theory "
+                             "and the describing functions take its instantaneous K, B only")
+    elif gains.get("stateful"):
         out["note"] = ("the law's state changed under the linearisation's probe: the linear "
                        "theory closes the loop with its instantaneous response from its "
                        "initial state only, not with its state's dynamics")
+    if gains.get("kink"):
+        out["theory_side"] = (f"the law has a kink at the operating point: the theory takes "
+                              f"the engaged side's slopes ({gains['kink']})")
     if config.user_controller:
         duration = min(TIMING_DURATION_S, config.duration_s)
         point = operating_point(config, model, 0.0)

@@ -65,8 +65,13 @@ def headline(summary: dict) -> list[Row]:
                  ("theory's K, B (linearised law)",
                   f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
                   "N m/rad, N m s/rad")]
-        if run.get("stateful"):
+        if run.get("states"):
+            rows.append(("theory's law", f"with its {run['states']} state(s) (MuJoCo "
+                         "linearisation); K, B only in the others", ""))
+        elif run.get("stateful"):
             rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
+        if run.get("kink"):
+            rows.append(("theory's side of the kink", f"engaged ({run['kink']})", ""))
         timing = run["timing"]
         rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
                  ("real-time factor, built-in spring (compiled)",

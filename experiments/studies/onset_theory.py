@@ -58,14 +58,20 @@ def operating_point(config: OnsetConfig, model: mujoco.MjModel, level: float) ->
 
 
 def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gear: float,
-                stiffness: float, damping: float, period_s: float, delay_samples: int
-                ) -> np.ndarray:
+                stiffness: float, damping: float, period_s: float, delay_samples: int,
+                controller_state: tuple | None = None) -> np.ndarray:
     """The servo-period map of the linearised scene closed by the sampled spring-damper.
 
     State ``(x_k, y_{k-1}, c_{k-1}, ..., c_{k-d})``: ``x`` the scene's, ``y = x[output]`` (q1),
     ``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear`` the command computed at tick ``k`` and
-    applied, held, over ``[k + d, k + d + 1)``.
+    applied, held, over ``[k + d, k + d + 1)``. With ``controller_state`` ``(A, B, C)`` (a
+    law's own linear dynamics, :attr:`phantom.control_law.Linearisation.state_space`, in
+    command units) the law's state ``s`` joins the loop's after ``y_{k-1}``: ``s_{k+1} = A s_k
+    + B [y_k, v_k]`` and ``c_k`` gains ``C s_k`` (``v_k = (y_k - y_{k-1}) / T``).
     """
+    if controller_state is not None:
+        return _closed_loop_with_state(a, b, output, substeps, gear, stiffness, damping,
+                                       period_s, int(delay_samples), controller_state)
     nx = a.shape[0]
     phi = np.linalg.matrix_power(a, substeps)
     gamma = np.zeros(nx)
@@ -94,13 +100,54 @@ def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gea
     return m
 
 
+def _hold(a: np.ndarray, b: np.ndarray, substeps: int) -> tuple[np.ndarray, np.ndarray]:
+    """``Phi = A^n`` and ``Gamma = sum_{i<n} A^i b``: the scene over one servo period."""
+    gamma, power = np.zeros(a.shape[0]), np.eye(a.shape[0])
+    for _ in range(substeps):
+        gamma += power @ b
+        power = a @ power
+    return np.linalg.matrix_power(a, substeps), gamma
+
+
+def _closed_loop_with_state(a, b, output, substeps, gear, stiffness, damping, period_s, d,
+                            controller_state) -> np.ndarray:
+    """:func:`closed_loop` with the law's state (its docstring)."""
+    ac, bc, cc = (np.atleast_2d(controller_state[0]), np.atleast_2d(controller_state[1]),
+                  np.ravel(controller_state[2]))
+    nx, ns = a.shape[0], ac.shape[0]
+    phi, gamma = _hold(a, b, substeps)
+    c = np.zeros(nx)
+    c[output] = 1.0
+    kc = -(stiffness + damping / period_s) / gear * c       # c_k from x_k ...
+    kp = damping / period_s / gear                            # ... and from y_{k-1}
+    iy, i_s, ic = nx, slice(nx + 1, nx + 1 + ns), nx + 1 + ns
+    n = ic + d
+    m = np.zeros((n, n))
+    command = np.zeros(n)                                     # c_k as a row of the state
+    command[:nx], command[iy], command[i_s] = kc, kp, cc
+    m[iy, :nx] = c
+    m[i_s, :nx] = np.outer(bc[:, 0] + bc[:, 1] / period_s, c)
+    m[i_s, iy] = -bc[:, 1] / period_s
+    m[i_s, i_s] = ac
+    m[:nx, :nx] = phi
+    if d == 0:
+        m[:nx] += np.outer(gamma, command)
+        return m
+    m[:nx, ic + d - 1] = gamma
+    m[ic] = command
+    for j in range(1, d):
+        m[ic + j, ic + j - 1] = 1.0
+    return m
+
+
 def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint):
     """The sampled open loop ``L(z) = C(z) P(z)`` at ``point``, a discrete ``control`` system.
 
     ``P``: the linearised scene over one servo period, from the held motor command (ctrl
     units) to ``q1`` (``Phi = A^n``, ``Gamma = sum A^i b``, ``n`` physics steps per period);
     ``C(z) = z^-d (K + B (1 - z^-1) / T) / gear``, the controller with its delay (``K``, ``B``
-    of :func:`loop_gains`). The closed
+    of :func:`loop_gains`; a law's own state subtracts ``C_s (zI - A_s)^-1 (B_x + B_v (1 -
+    z^-1) / T)``). The closed
     loop ``1 / (1 + L)`` is the map of :func:`closed_loop`.
     """
     import control
@@ -116,8 +163,12 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     z = control.tf([1.0, 0.0], [1.0], config.period_s)
     gains = loop_gains(config, model)
     k, b_d, T = gains["stiffness_nm_rad"], gains["damping_nms_rad"], config.period_s
-    controller = (k + b_d * (1 - z ** -1) / T) * z ** (-int(config.delay_samples)) / (
-        layout.yaw_gear)
+    law = (k + b_d * (1 - z ** -1) / T) / layout.yaw_gear
+    if gains.get("state_space") is not None:     # minus the state's part of the command
+        ac, bc, cc = gains["state_space"]
+        part = [control.ss(ac, bc[:, j:j + 1], cc[None, :], [[0.0]], T) for j in (0, 1)]
+        law = control.ss(law) - part[0] - part[1] * control.ss((1 - z ** -1) / T)
+    controller = law * z ** (-int(config.delay_samples))
     # kept in state space: the product as one transfer function of this order (~30) has
     # polynomial coefficients too ill-conditioned to evaluate on the unit circle
     return control.ss(controller) * plant
@@ -125,14 +176,16 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
 
 def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
     """The stiffness ``K`` (N m/rad) and damping ``B`` (N m s/rad) at ``q1`` the linear theory
-    closes the loop with.
+    closes the loop with, and the law's own state.
 
     A built-in controller: ``stiffness_nm_rad`` and ``damping_nms_rad``. A user's: its law
     linearised at ``x = 0, v = 0`` from its initial state
-    (:func:`phantom.control_law.linearise_controller`), ``K = -gear dF/dx`` and ``B = -gear
-    dF/dv`` with the yaw gear (the law's force is the motor's command); ``stateful`` says the
-    law's state moved under the probe (the theory then has its instantaneous part only) and
-    ``force_at_zero_nm`` is its motor command at the operating point (0 for a law that holds
+    (:func:`phantom.control_law.linearise_controller`; at a kink such as a wall's surface the
+    engaged side's slopes, ``kink``), ``K = -gear dF/dx`` and ``B = -gear dF/dv`` with the yaw
+    gear (the law's force is the motor's command), its state's linear dynamics
+    ``state_space`` (``states`` of them; None for a law without one, or whose state is not
+    visible: ``stateful`` then says the theory has its instantaneous part only) and
+    ``force_at_zero_nm``, its motor command at the operating point (0 for a law that holds
     it).
     """
     if not config.user_controller:
@@ -142,7 +195,8 @@ def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
     lin = linearise_controller(load_controller(config.controller,
                                                **config.controller_arguments()))
     return {"stiffness_nm_rad": -gear * lin.dforce_dx, "damping_nms_rad": -gear * lin.dforce_dv,
-            "linearised": True, "stateful": lin.stateful, "force_at_zero_nm": lin.force}
+            "linearised": True, "stateful": lin.stateful, "force_at_zero_nm": lin.force,
+            "states": lin.states, "kink": lin.kink, "state_space": lin.state_space}
 
 
 def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
@@ -155,7 +209,8 @@ def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: Operating
                     substeps=substeps_per_period(config.period_s, model.opt.timestep),
                     gear=layout.yaw_gear, stiffness=gains["stiffness_nm_rad"],
                     damping=gains["damping_nms_rad"], period_s=config.period_s,
-                    delay_samples=config.delay_samples)
+                    delay_samples=config.delay_samples,
+                    controller_state=gains.get("state_space"))
     eig = np.linalg.eigvals(m)
     z = eig[np.argmax(np.abs(eig))]
     return float(abs(z)), float(abs(np.angle(z)) / (2.0 * math.pi * config.period_s))

@@ -215,8 +215,10 @@ def test_linearised_at_a_start_point_is_the_analytic_slope_there():
     inside = linearise_controller(wall, x0=1e-3)
     np.testing.assert_allclose([inside.dforce_dx, inside.dforce_dv], [-1000.0, -0.4],
                                rtol=1e-9)
-    at_surface = linearise_controller(wall)
-    np.testing.assert_allclose(at_surface.dforce_dx, -500.0, rtol=1e-9)
+    at_surface = linearise_controller(wall)       # the engaged side's, not the mean of both
+    np.testing.assert_allclose([at_surface.dforce_dx, at_surface.dforce_dv], [-1000.0, -0.4],
+                               rtol=1e-9)
+    assert at_surface.kink == "x+" and inside.kink is None
 
 
 def test_linearised_filter_is_its_first_tick():

@@ -423,3 +423,13 @@ def test_encoder_resolution_and_quantisation():
     np.testing.assert_array_equal(reading, encoder.encoder_counts(q, cpr) / cpr)
     with pytest.raises(ValueError):
         encoder.quantise(0.1, 0.0)
+
+
+def test_the_motor_limit_at_each_joint_is_the_stall_torque_through_its_capstan():
+    """Pinned to the data sheets: the RE25's 129 mNm stall through the capstans (13.3 at the
+    base, 11.2 at the arms) is 1.716 N m at q1 and 1.445 N m at q2, q3; Sensable's peak tip
+    force is 8.5 N. A limit taken at the motor without the capstan would be 13.3 times low."""
+    np.testing.assert_allclose(PARAMS.joint_stall_torque_nm, (1.7157, 1.4448, 1.4448), atol=1e-4)
+    np.testing.assert_allclose(PARAMS.joint_continuous_torque_nm, (0.38038, 0.32032, 0.32032),
+                               atol=1e-5)
+    assert PUBLISHED_DEVICE_FIGURES["peak_force_n"] == 8.5

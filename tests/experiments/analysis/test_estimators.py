@@ -130,3 +130,16 @@ def test_anti_alias_means_of_a_1ms_input_at_a_10ms_model(estimator, low, high):
     error = _pole_error(identify(t, u, y, sample_time_s=0.01, estimator=estimator,
                                  anti_alias=True).continuous_poles)
     assert low < error < high
+
+
+def test_an_unstable_iterate_is_reflected_from_just_outside_the_unit_circle():
+    """The output-error and IV iterations simulate the last model with its unstable roots
+    reflected inside (``z -> 1 / conj(z)``), from any radius above 1: 1.02 becomes 1/1.02, and
+    a root inside is kept."""
+    from experiments.analysis.estimators import _stabilised
+
+    a = np.poly([1.02, 0.5])
+    roots = np.sort(np.roots(_stabilised(a)).real)
+    np.testing.assert_allclose(roots, [0.5, 1 / 1.02], rtol=1e-12)
+    inside = np.poly([0.99, 0.5])
+    np.testing.assert_array_equal(_stabilised(inside), inside)

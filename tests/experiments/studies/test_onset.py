@@ -27,7 +27,11 @@ from experiments.studies.onset import (
     start_closed_loop,
     theory_at,
 )
+from experiments.studies.onset_report import headline
+from experiments.studies.onset_theory import loop_gains
+from phantom.coupling import CoupledLayout
 from phantom.params import PhantomParams
+from phantom.servo import substeps_per_period
 
 FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8, device="ideal")
 
@@ -475,3 +479,33 @@ def test_a_loop_unstable_with_the_person_relaxed_is_never_ok(tmp_path, capsys):
     for a, b in ((sim[0]["to_bracket"], theory[0]["to_bracket"]),
                  (sim[1]["from_bracket"], theory[1]["from_bracket"])):
         assert 0.4 < a[0] < 0.7 and abs(a[0] - b[0]) <= tol
+
+
+def test_the_theory_closes_the_loop_with_the_laws_own_state(tmp_path):
+    """A PD whose velocity is low-passed at 20 Hz (examples/own_controller.py), on the ideal
+    device: linearised with its filter's state, the theory's onset is the simulation's (the
+    same bracket); its instantaneous response alone (12 % of the damping, no lag: how the
+    theory took it before) calls co-contraction 0.6 unstable, where the simulation and the
+    law with its state are stable. The table says which law the theory used."""
+    config = build_config(OnsetConfig, sets=[
+        "device=ideal", "controller=examples.own_controller:FilteredPD",
+        "controller.stiffness=1.278", "controller.damping=0.0002", "controller.cutoff_hz=20",
+        *(f"{k}={v}" for k, v in FAST.items() if k != "device")])
+    summary = run_onset(config, tmp_path)
+    assert summary["controller_run"]["states"] == 1
+    assert abs(summary["onset_theory"] - summary["onset_sim"]) <= config.tolerance
+    model = config.model()
+    point = operating_point(config, model, 0.6)
+    gains = loop_gains(config, model)
+    assert spectral_radius(config, model, point)[0] < 1.0
+    assert not next(p for p in summary["points"] if p["level"] == pytest.approx(0.6))["unstable"]
+    layout = CoupledLayout.from_model(model)
+    instantaneous = closed_loop(point.a, point.b_q1, layout.yaw_dof,
+                                substeps=substeps_per_period(config.period_s,
+                                                             model.opt.timestep),
+                                gear=layout.yaw_gear, stiffness=gains["stiffness_nm_rad"],
+                                damping=gains["damping_nms_rad"], period_s=config.period_s,
+                                delay_samples=config.delay_samples)
+    assert max(abs(np.linalg.eigvals(instantaneous))) > 1.0
+    rows = dict((q, v) for q, v, _ in headline(summary))
+    assert rows["theory's law"].startswith("with its 1 state(s)")
