@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from experiments.studies.onset import OnsetConfig, operating_point, start_closed_loop
+from experiments.onset.run import OnsetConfig, operating_point, start_closed_loop
 from humanarm import HillMuscleCallbacks
 from phantom.compiled_servo import CompiledServo
 from phantom.control_law import ControlLaw

@@ -1,6 +1,6 @@
 """The adaptive-compliance comparison in the dm_control environment, strategy by strategy.
 
-The suite's ``adaptive_compliance`` task (``experiments.studies.adaptive_env``) is the scenario
+The suite's ``adaptive_compliance`` task (``experiments.adaptive_compliance.env``) is the scenario
 of ``testbed run adaptive-compliance``: the PHANToM on the splinted finger or wrist, a virtual
 wall the person is held inside, the person's co-contraction ramping 0 -> 1 -> 0. Each strategy
 (fixed wall, passivity controller, energy tank, online-scheduled wall) runs as a policy in an
@@ -21,10 +21,10 @@ import time
 
 import numpy as np
 
-from experiments.configs.adaptive_compliance import DEVICES, STRATEGIES
+from experiments.adaptive_compliance.config import DEVICES, STRATEGIES
 from experiments.scenes import haptic_suite
-from experiments.studies.adaptive_compliance import boundary_levels, run_strategy, score
-from experiments.studies.adaptive_env import rollout, strategy_policy
+from experiments.adaptive_compliance.run import boundary_levels, run_strategy, score
+from experiments.adaptive_compliance.env import rollout, strategy_policy
 
 
 def main(argv=None) -> None:

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from experiments.framework import executors
-from experiments.studies.onset import OnsetConfig, run_onset
+from experiments.onset.run import OnsetConfig, run_onset
 
 
 def main(argv=None) -> int:

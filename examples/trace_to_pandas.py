@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-from experiments.studies.elbow_cocontraction import ElbowCocontractionConfig, simulate_elbow
+from experiments.elbow_cocontraction.run import ElbowCocontractionConfig, simulate_elbow
 
 
 def phase_table(frame, phase_duration_s: float, phases: int):

@@ -32,8 +32,8 @@ for the reader); and on the ideal device (``<name>-ideal``, ``device=ideal``: th
 of the theory, the baselines from before the realistic default, reproduced exactly), checked
 against its baseline and its own linear theory.
 
-The onset scenarios (``experiments.studies.onset``, spring on ``q1``, 1 kHz, one sample of delay,
-RK4 at 1 ms: converged, see ``experiments.studies.onset``) and why co-contraction destabilises each
+The onset scenarios (``experiments.onset.run``, spring on ``q1``, 1 kHz, one sample of delay,
+RK4 at 1 ms: converged, see ``experiments.onset.run``) and why co-contraction destabilises each
 (critical K of the linear theory, relaxed -> full co-contraction, in N m/rad):
 
 ``onset-wrist-spring-pad``

@@ -21,9 +21,9 @@ from pathlib import Path
 
 from experiments.framework.headline import Row, format_value, load_summary
 from experiments.registry import get_experiment
-from experiments.results_adaptive import adaptive_account
-from experiments.results_direction import pole_direction_account
-from experiments.results_seed import (
+from experiments.adaptive_compliance.results import adaptive_account
+from experiments.pole_direction.results import pole_direction_account
+from experiments.seed_map.results import (
     direction_account,
     noise_account,
     seed_map_account,

@@ -8,7 +8,7 @@ sampled loop together (:func:`device_radius`), and from the quasi-linear loop's 
 against the oscillation's amplitude come the predicted cycles (:func:`device_cycles`), whether
 a start of a given amplitude lasts (:func:`start_oscillates`) and the co-contraction at which
 it starts to (:func:`device_onset`), the predictions the onset experiment reports for the
-realistic device (:mod:`experiments.studies.onset_device`; Gelb and Vander Velde 1968, ch. 2).
+realistic device (:mod:`experiments.onset.device`; Gelb and Vander Velde 1968, ch. 2).
 :func:`envelope` and :func:`crossing_frequency` read a simulated cycle's amplitude and frequency.
 """
 
@@ -58,7 +58,7 @@ def _quasi_radius(plant, loop: LoopModel, gain: float, extra_damping: float
     through the modes of ``A``, ``V exp(Lambda T) V^-1`` and ``V ((exp(Lambda T) - 1) /
     Lambda) V^-1 b``, which assumes ``A`` diagonalisable, as a damped plant's is; the loop's
     state ``(x, y_{k-1}, c_{k-1}
-    ... c_{k-d})`` as in :func:`experiments.studies.onset.closed_loop`)."""
+    ... c_{k-d})`` as in :func:`experiments.onset.run.closed_loop`)."""
     a, b, c, iv = plant
     a = a.copy()
     a[:, iv] -= extra_damping * b

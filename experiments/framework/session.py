@@ -12,14 +12,14 @@ from experiments.framework.mjlog import warnings_to
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.sweep import checkpoint_folder
 from experiments.framework.version import testbed_version
-from experiments.registry import Experiment
+from experiments.framework.experiment import Experiment
 
-__all__ = ["Experiment", "is_resumable", "run_experiment", "testbed_version"]
+__all__ = ["is_resumable", "run_experiment"]
 
 
 def is_resumable(experiment: Experiment) -> bool:
     """Whether ``experiment`` keeps finished points across an interrupted run: its declaration
-    (:attr:`experiments.registry.Experiment.resumable`)."""
+    (:attr:`experiments.framework.experiment.Experiment.resumable`)."""
     return experiment.resumable
 
 

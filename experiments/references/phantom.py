@@ -1,6 +1,6 @@
 """An onset theory of the PHANToM holding a co-contracting limb that shares nothing with MuJoCo.
 
-:mod:`experiments.studies.onset` predicts the onset from a finite-difference linearisation of
+:mod:`experiments.onset.run` predicts the onset from a finite-difference linearisation of
 the same MuJoCo step it simulates: their agreement shows that servo, integrator and detector are
 consistent, not that device and limb are modelled right. This module builds the same loop from
 the published equations instead, as ``python-control`` state space, and calls no MuJoCo
@@ -37,7 +37,7 @@ Coupling
 Servo
     The plant from joint torque to q1 is sampled with a zero-order hold at the servo period
     ``T`` (``control.sample_system(..., "zoh")``) and closed by the spring-damper of
-    :mod:`experiments.studies.onset`, ``tau_k = -z^-d (K + B (1 - z^-1) / T) q1_k``
+    :mod:`experiments.onset.run`, ``tau_k = -z^-d (K + B (1 - z^-1) / T) q1_k``
     (``control.feedback``). The onset is the co-contraction at which the closed loop's spectral
     radius crosses 1 (:func:`independent_onset`).
 

@@ -25,7 +25,7 @@ A domain is the scene of :func:`phantom.coupling.coupled_spec` for one limb: ``p
     sinusoidal target in ``q1`` while the person co-contracts and stiffens against it.
 
 ``adaptive_compliance``
-    :mod:`experiments.studies.adaptive_env`: the scenario of ``testbed run
+    :mod:`experiments.adaptive_compliance.env`: the scenario of ``testbed run
     adaptive-compliance`` (finger and wrist only, ``device`` ideal or realistic, the study's
     parameters as keywords); its strategies run in it as policies and reproduce the study's
     runs bit for bit.
@@ -39,7 +39,7 @@ Time
 The control step is a whole number of physics steps (``environment_kwargs={"control_timestep":
 ...}``, default the 1 kHz servo period, 1 ms; dm_control's ``compute_n_steps`` refuses a step
 that is not a multiple). The physics default, RK4 at 1 ms, is the step the onset experiment
-found converged for this closed loop (``experiments.studies.onset``). The episode lasts the task's
+found converged for this closed loop (``experiments.onset.run``). The episode lasts the task's
 ``time_limit_s``, a whole number of control steps.
 
 Parts
@@ -62,7 +62,7 @@ import dataclasses
 import numpy as np
 from dm_control.rl import control
 
-from experiments.configs.adaptive_compliance import AdaptiveComplianceConfig
+from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
 from experiments.scenes.suite_physics import HapticPhysics
 from experiments.scenes.suite_tasks import CocontractionSchedule, CoupledTask, HoldWall, TrackTarget
 from phantom import coupling
@@ -159,9 +159,9 @@ def track(limb: str = "wrist", *, time_limit_s: float = 4.0,
 
 def adaptive_compliance(limb: str = "finger", **task_kwargs) -> control.Environment:
     """The adaptive-compliance study's scenario on ``limb`` (``finger`` or ``wrist``):
-    :func:`experiments.studies.adaptive_env.environment` (``device``, ``random``,
+    :func:`experiments.adaptive_compliance.env.environment` (``device``, ``random``,
     ``environment_kwargs`` and the study's parameters, ``relaxed_s``, ``ramp_s``, ...)."""
-    from experiments.studies.adaptive_env import environment
+    from experiments.adaptive_compliance.env import environment
 
     return environment(limb, **task_kwargs)
 

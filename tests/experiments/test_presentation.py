@@ -217,7 +217,7 @@ def test_every_experiment_has_its_own_headline():
 def test_noise_study_headline_is_the_pole_error_per_estimator_at_its_condition():
     """The rows hold each estimator's median at 1e-4 rad and 1 s, in percent; with neither in
     the run, the condition nearest in log (1e-3 rad of 1e-6 and 1e-3; 0.5 s of 0.1 and 0.5)."""
-    from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, headline, summarise
+    from experiments.arx_noise_study.run import ArxNoiseStudyConfig, headline, summarise
 
     config = ArxNoiseStudyConfig()
     errors = {(e, w, n): [0.01 * i, 0.01 * i + 0.02, 0.01 * i + 0.04]
@@ -239,7 +239,7 @@ def test_noise_study_headline_is_the_pole_error_per_estimator_at_its_condition()
 def test_seed_map_headline_says_whether_a_set_satisfies_every_statement(strengths, found):
     """At F_max 200 N, k 1e6, 20 rad/s every statement holds (test_seed_map); 5000 N alone
     gives none."""
-    from experiments.studies.seed_map import (
+    from experiments.seed_map.run import (
         STATEMENTS,
         SeedMapConfig,
         choose_default,

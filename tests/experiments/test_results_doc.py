@@ -260,7 +260,7 @@ def _leaves(node):
 def _derived(run: dict) -> list[float]:
     """The numbers the discussion computes from a run's: ratios of its phases' stiffnesses
     (the stiffening), the damping ratio of each condition's true pair."""
-    from experiments.results_seed import damping_ratio
+    from experiments.seed_map.results import damping_ratio
 
     k = [p.get("effective_stiffness_nm_rad") for p in run.get("phases", [])]
     out = [a / b for a in k for b in k if a is not None and b]

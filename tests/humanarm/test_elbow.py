@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from experiments.references.elbow import elbow_reference
-from experiments.studies.elbow_cocontraction import (
+from experiments.elbow_cocontraction.run import (
     ElbowCocontractionConfig,
     analyse_phases,
     simulate_elbow,

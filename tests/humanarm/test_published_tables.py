@@ -104,7 +104,7 @@ def test_elbow_preset_and_its_compiled_model_are_table1():
     _check_table1(elbow_model(p))
 
 def test_elbow_experiment_defaults_are_table1():
-    from experiments.studies.elbow_cocontraction import ElbowCocontractionConfig
+    from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
     c = ElbowCocontractionConfig()
     t = SEED_TABLE1
     assert (c.inertia_kg_m2, c.stiffness_nm_rad, c.damping_nms_rad, c.hill_af,
@@ -157,7 +157,7 @@ def test_wrist_is_inside_published_ranges(source):
     assert _inside(k, WRIST_RANGES["relaxed_stiffness_nm_rad"])
 
 def test_limb_stiffness_literature_is_the_published_table():
-    from experiments.studies.limb_stiffness import LITERATURE
+    from experiments.limb_stiffness.run import LITERATURE
     w, f, e = LITERATURE["wrist"], LITERATURE["finger"], LITERATURE["elbow"]
     assert w["relaxed_stiffness_nm_rad"] == WRIST_RANGES["relaxed_stiffness_nm_rad"]
     assert w["cocontracted_stiffness_nm_rad"] == WRIST_RANGES["cocontracted_stiffness_nm_rad"]

@@ -2,7 +2,7 @@
 
 The scene of the onset experiment (wrist, pad 2000 N/m, rk4 at 1 ms, servo 1 kHz with one
 sample of delay) with the device's friction off and an ideal encoder, so that its linearised
-sampled loop (:func:`experiments.studies.onset.closed_loop`, MuJoCo's own linearisation held
+sampled loop (:func:`experiments.onset.run.closed_loop`, MuJoCo's own linearisation held
 over the period, sharing nothing with the estimator) is the reference: its boundary at full
 co-contraction is 19.43 N m/rad. A fixed wall of 90 N m/rad falls into a limit cycle (0.048
 rad at 27 Hz, measured); the ARX-scheduled wall, from its own dithered data, is confident
@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 
 from experiments.analysis.limit_cycle import detect_limit_cycle
-from experiments.configs.adaptive_compliance import AdaptiveComplianceConfig
-from experiments.configs.onset import OnsetConfig
+from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
+from experiments.onset.config import OnsetConfig
 from experiments.scenes.operating_point import STATE, excitations
-from experiments.studies.adaptive_compliance import device_of
-from experiments.studies.onset import closed_loop, operating_point
+from experiments.adaptive_compliance.run import device_of
+from experiments.onset.run import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.arx_online import ArxScheduledWall

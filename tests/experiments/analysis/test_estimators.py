@@ -3,7 +3,7 @@
 Truth: a mass-spring-damper ``J th'' + B th' + K th = T`` (J = 3e-3 kg m^2, B = 0.05 N m s/rad,
 K = 1 N m/rad: poles ``-8.33 +- 16.24j`` rad/s) sampled exactly with a zero-order hold
 (python-control), driven by the seed's random torque steps of 0.01 N m (angle about 1e-2 rad),
-white Gaussian noise added to the angle (:mod:`experiments.studies.arx_noise_study`).
+white Gaussian noise added to the angle (:mod:`experiments.arx_noise_study.run`).
 """
 
 import numpy as np
@@ -13,7 +13,7 @@ from scipy import signal
 from experiments.analysis.arx import fit_model
 from experiments.analysis.estimators import ESTIMATORS
 from experiments.analysis.identification import identify
-from experiments.studies.arx_noise_study import ArxNoiseStudyConfig, study
+from experiments.arx_noise_study.run import ArxNoiseStudyConfig, study
 
 
 def _median_errors(noise_rad, window_s, seeds=5):
@@ -66,7 +66,7 @@ def test_unknown_estimator_is_a_clear_error():
 
 def test_sysid_takes_the_estimator_by_name():
     from experiments.framework.config import build_config
-    from experiments.studies.sysid.trials import SysidConfig
+    from experiments.sysid.trials import SysidConfig
 
     assert build_config(SysidConfig, sets=["estimator=iv"]).estimator == "iv"
     with pytest.raises(ValueError, match="estimator"):

@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 
 from experiments.cli import main
 from experiments.framework.config import ConfigError, build_config
-from experiments.studies.elbow_cocontraction import (
+from experiments.elbow_cocontraction.run import (
     ElbowCocontractionConfig,
     analyse_phases,
     simulate_elbow,
 )
-from experiments.studies.integrator_study import IntegratorStudyConfig
+from experiments.integrator_study.run import IntegratorStudyConfig
 from humanarm.paths import model_path
 
 NUMERIC = {f.name: f for f in dataclasses.fields(ElbowCocontractionConfig)

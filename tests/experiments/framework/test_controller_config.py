@@ -8,8 +8,8 @@ import pytest
 
 from experiments.cli import _param_help, main
 from experiments.framework.config import ConfigError, build_config, config_to_toml
-from experiments.studies.onset import OnsetConfig
-from experiments.studies.stability_map import StabilityMapConfig
+from experiments.onset.run import OnsetConfig
+from experiments.stability_map.run import StabilityMapConfig
 
 USER = "tests.phantom.user_controllers"
 

@@ -11,9 +11,9 @@ from experiments.cli import main
 from experiments.framework import executors
 from experiments.framework.config import build_config
 from experiments.framework.sweep import Checkpoints, run_jobs
-from experiments.studies.integrator_study import IntegratorStudyConfig, study_rows
-from experiments.studies.stability_map import StabilityMapConfig, _map_point, map_points
-from experiments.studies.virtual_wall import VirtualWallConfig, limb_sweep
+from experiments.integrator_study.run import IntegratorStudyConfig, study_rows
+from experiments.stability_map.run import StabilityMapConfig, _map_point, map_points
+from experiments.virtual_wall.run import VirtualWallConfig, limb_sweep
 
 distributed = pytest.importorskip("dask.distributed",
                                   reason="dask[distributed] is not installed (pip install "

@@ -27,7 +27,7 @@ from experiments.framework.runfolder import RunFolder
 from experiments.framework.sweep import Checkpoints, run_jobs
 from experiments.framework.trace import Trace
 from experiments.regress import SCENARIOS, BaselineError, load_baseline, regress
-from experiments.studies.elbow_cocontraction import ElbowCocontractionConfig
+from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
 
 TESTBED = [sys.executable, "-m", "experiments.cli"]
 

@@ -1,0 +1,86 @@
+"""The discussion of ``results.md``'s adaptive-compliance sections, from their summaries.
+
+Every number is formatted from the run's own ``summary.json``
+(:mod:`experiments.adaptive_compliance.run`); which strategies entered a limit cycle and
+which stayed out, the most transparent of those that stayed out, and whether the online
+estimate followed the co-contraction are read off its ``strategies`` table, not written in.
+"""
+
+from __future__ import annotations
+
+from experiments.seed_map.results import value_text
+
+__all__ = ["adaptive_account"]
+
+_v = value_text
+
+
+def _cycle(row: dict) -> str:
+    return (f"{row['strategy']} ({_v(row['time_in_cycle_s'], 's')} in a cycle, largest "
+            f"{_v(1e3 * row['largest_cycle_amplitude_rad'], 'mrad')})")
+
+
+def _out(row: dict) -> str:
+    mean = row["transparency_mean"]
+    at = "" if mean is None else f" at K/K_lin {_v(mean)} on average"
+    if row["strategy"] == "passivity" and mean is not None:
+        at += " (its wall's K; the damping it adds is not counted)"
+    judged = row["windows_judged"]
+    total = judged + row["windows_not_judged"]
+    return f"{row['strategy']}{at}" + ("" if judged == total else
+                                       f" ({judged} of {total} windows judged)")
+
+
+def _estimate(row: dict) -> list[str]:
+    fraction = row.get("estimate_confident_fraction")
+    if fraction is None:
+        return []
+    if fraction == 0.0:
+        return [f"The online estimate of the {row['strategy']} wall was never confident: it "
+                f"stayed at {_v(row['rendered_stiffness_end_nm_rad'], 'N m/rad')} and does not "
+                f"schedule on this device."]
+    lo, hi = row["estimate_relaxed_median_nm_rad"], row["estimate_max_level_median_nm_rad"]
+    b_lo, b_hi = row["boundary_relaxed_nm_rad"], row["boundary_max_level_nm_rad"]
+    text = (f"The online estimate was confident {_v(100 * fraction, '%')} of the run, its "
+            f"median error against the boundary "
+            f"{_v(100 * row['estimate_boundary_error_median'], '%')}")
+    if None not in (lo, hi, b_lo, b_hi):
+        follows = abs(hi - lo) >= 0.5 * abs(b_hi - b_lo)
+        text += (f"; it reads {_v(lo, 'N m/rad')} relaxed and {_v(hi, 'N m/rad')} at the top "
+                 f"where the boundary is {_v(b_lo, 'N m/rad')} and {_v(b_hi, 'N m/rad')}: it "
+                 + ("follows the co-contraction" if follows else
+                    "does not follow the co-contraction"))
+    return [text + "."]
+
+
+def adaptive_account(s: dict, runs: dict) -> list[str]:
+    """Which strategies entered a limit cycle, which stayed out and at what transparency, and
+    what the online estimate did."""
+    rows = {r["strategy"]: r for r in s["strategies"]}
+    ok = [rows[n] for n in s["ranking"] if rows[n]["status"] == "ok"]
+    cycled = [r for r in ok if r["limit_cycle"]]
+    out = [r for r in ok if not r["limit_cycle"] and r["windows_judged"]]
+    lines = []
+    bounds = [p["linear_boundary_nm_rad"] for p in s["theory"]]
+    lines.append(f"The {s['limb']} on the {s['device']} device: the wall of "
+                 f"{_v(s['stiffness_nm_rad'], 'N m/rad')} against a linear boundary of "
+                 f"{_v(bounds[0], 'N m/rad')} relaxed and {_v(bounds[-1], 'N m/rad')} fully "
+                 f"co-contracted. " + ("Entered a limit cycle: " + "; ".join(map(_cycle, cycled))
+                                       if cycled else "No strategy entered a limit cycle")
+                 + ". " + ("Stayed out: " + "; ".join(map(_out, out)) if out
+                           else "None was judged to stay out") + ".")
+    best = max(out, key=lambda r: r["transparency_mean"] or 0.0, default=None)
+    if best is not None and best["transparency_mean"] is not None:
+        lines.append(f"Of those that stayed out, {best['strategy']} rendered the stiffest "
+                     f"wall (K/K_lin {_v(best['transparency_mean'])} on average, task error "
+                     f"{_v(best['task_error_rms_nm'], 'N m')} RMS).")
+    if s.get("task") == "target":
+        lines.append("Following the moving target: " + "; ".join(
+            f"{r['strategy']} {_v(1e3 * r['target_error_rms_rad'], 'mrad')} RMS" for r in ok
+            if r.get("target_error_rms_rad") is not None) + ".")
+    not_ok = [n for n in s["ranking"] if rows[n]["status"] != "ok"]
+    if not_ok:
+        lines.append(f"Diverged: {', '.join(not_ok)}.")
+    for row in ok:
+        lines += _estimate(row)
+    return lines

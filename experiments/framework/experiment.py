@@ -1,0 +1,76 @@
+"""What an experiment declares: its name, its config class, its run and headline functions.
+
+Each experiment is one package ``experiments/<name>/`` whose ``__init__`` sets ``EXPERIMENT``
+to an :class:`Experiment`; :mod:`experiments.registry` finds them. The config, run and headline
+are named by dotted path (``module:attribute``) and imported only when asked for, so that
+``testbed list`` and ``testbed run NAME --help`` load none of the simulation's heavy modules.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+__all__ = ["Experiment"]
+
+
+def _load(path: str):
+    module, _, attr = path.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """An experiment: a typed config and a function that runs it into a folder.
+
+    ``run(config, folder, spawn=...)`` writes the experiment's own files (traces, figures,
+    ``recording.rrd``) into ``folder`` and returns the headline numbers for ``summary.json``,
+    including ``"status"``; ``headline(summary)`` gives the rows ``(quantity, value, unit)``
+    printed after a run and by ``testbed show`` (:mod:`experiments.framework.headline`).
+    ``sweeps``: its points run through :func:`experiments.framework.sweep.run_jobs`, so
+    ``--executor`` applies. ``resumable``: its run function takes ``checkpoint_dir`` (the store
+    :func:`experiments.framework.sweep.checkpoint_folder` names beside the run folder) and keeps
+    finished points there, so an interrupted run resumes where it stopped
+    (:func:`experiments.framework.sweep.checkpoint_store` builds the store); the declaration is
+    held to the run function's signature by ``tests/experiments/test_registry.py``.
+    ``config``, ``runner`` and ``headliner`` are ``module:attribute`` paths, imported when first
+    used.
+    """
+
+    name: str
+    description: str
+    config: str
+    runner: str
+    headliner: str
+    sweeps: bool = False
+    resumable: bool = False
+
+    @property
+    def config_cls(self) -> type:
+        return _load(self.config)
+
+    @property
+    def run(self):
+        return _load(self.runner)
+
+    @property
+    def headline(self):
+        """``headline(summary) -> [(quantity, value, unit), ...]``, next to the run function;
+        :func:`experiments.framework.headline.scalar_rows` for a study without one."""
+        from experiments.framework.headline import failure_rows, scalar_rows
+
+        try:
+            rows = _load(self.headliner)
+        except AttributeError:
+            rows = scalar_rows
+        return lambda summary: failure_rows(summary) or rows(summary)
+
+
+def study(name: str, description: str, config: str, run: str, sweeps: bool = False,
+          resumable: bool = False) -> Experiment:
+    """The declaration of the experiment in package ``experiments.<name with _>``: its config
+    class ``config`` in its ``config`` module, its run function ``run`` and ``headline`` in its
+    ``run`` module."""
+    package = f"experiments.{name.replace('-', '_')}"
+    return Experiment(name, description, f"{package}.config:{config}", f"{package}.run:{run}",
+                      f"{package}.run:headline", sweeps, resumable)

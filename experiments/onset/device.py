@@ -1,0 +1,246 @@
+"""The device an onset run uses, and what theory predicts for it without simulating.
+
+The device (``device`` of :class:`experiments.onset.config.OnsetConfig`):
+
+``realistic`` (default)
+    the PHANToM with its published nonlinearities: Coulomb friction 0.01 N m and viscous
+    damping 0.0005 N m s/rad at each joint (the model's own values, Cavusoglu et al. 2002 as
+    transcribed in :class:`phantom.params.PhantomParams`); the encoders' 4096 counts a motor
+    revolution (Sensable's 1024-line quadrature encoders) through the capstans (13.3 at the
+    yaw joint ``q1``, 11.2 at shoulder and elbow), a count of ``2 pi / (4096 x 13.3)`` =
+    1.153e-4 rad at ``q1``, read as the incremental counter does (rounded down, the servo's
+    ``encoder_resolution``); the motor's torque limit, the model's ``ctrlrange`` of 0.129 N m
+    (the Maxon RE25's stall torque: the peak the amplifier drives in a tick; the continuous
+    0.0286 N m is a thermal rating over minutes, settable through ``motor_torque_limit_nm``).
+    A run starts 0.05 rad off.
+``ideal``
+    the linear device the theory describes, as before this key existed: the same viscous
+    damping and motor limit, no friction, an exact encoder, a start 2 mrad off.
+
+``device_friction_nm``, ``encoder_counts_per_rev``, ``motor_torque_limit_nm`` and
+``initial_offset_rad`` override the device's value one by one (``none``: the device's). The
+servo runs on ``q1`` alone, so its encoder and motor limit are ``q1``'s; friction is on every
+device joint.
+
+Why the realistic device starts 0.05 rad off: friction makes the onset depend on how large the
+disturbance is. Friction's describing function is a damper ``4 f_c / (pi w A)`` that weakens as
+the amplitude ``A`` grows, so above the linear onset an oscillation decays below a threshold
+amplitude and grows above it (to the motor limit's stable cycle); the threshold falls with the
+co-contraction (DF: 73 mrad at 0.7, 48 mrad at 1 for the default wrist). From 2 mrad no onset
+is found up to co-contraction 1 (small disturbances stick); 0.05 rad (about 11 mm at the
+thimble) is the smallest of :data:`DF_OFFSETS_RAD` from which the default wrist shows one. The
+summary gives the describing functions' onset for each of :data:`DF_OFFSETS_RAD`, and the
+simulated verdict at the top level from 2 mrad, so the offset's effect is in every run.
+
+What the summary reports beside the simulation (:func:`device_report`), for the spring: the
+ideal device's linear onset by the independent model of :mod:`experiments.references.phantom`
+(Cavusoglu's PHANToM and the limb's analytic linearisation, no MuJoCo: ``onset_independent``;
+MuJoCo's own linearisation is :func:`experiments.onset.run.theory_at`), and the describing
+functions of the device that runs, on that independent loop
+(:func:`experiments.analysis.device_describing.device_radius`: friction, encoder and motor limit
+together): the onset for the run's start (``onset_df``) and for each of
+:data:`DF_OFFSETS_RAD`, at each sweep level whether the start lasts (``df_existence`` against
+the simulated verdicts) and the predicted cycles, and (``cycle_check``) the stable cycle at the
+top level against a run of ``cycle_check_s`` started beside it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import mujoco
+
+from experiments.analysis import device_describing as dfm
+from experiments.onset.config import OnsetConfig
+from experiments.references.phantom import LoopModel, independent_onset
+from phantom import coupling
+from phantom.encoder import counts_per_rad
+
+__all__ = ["DF_OFFSETS_RAD", "device_of", "device_text", "loop_model", "nonlinearities",
+           "predictions", "start_lasts", "existence", "cycle_check", "device_report"]
+
+#: start offsets (rad) at which the describing functions' onset is reported: where the
+#: simulated onset (at one offset) holds and where not
+DF_OFFSETS_RAD = (0.002, 0.01, 0.02, 0.05, 0.1, 0.2)
+
+
+def device_of(config: OnsetConfig, model: mujoco.MjModel) -> dict:
+    """The device that runs, as read back from ``model`` and the servo's settings (SI, at
+    ``q1`` unless named for the motor).
+
+    ``joint_friction_nm`` and ``joint_damping_nms_rad``: the model's ``dof_frictionloss`` and
+    ``dof_damping`` of ``q1`` (Cavusoglu et al. 2002 as transcribed: 0.01 N m, 0.0005 N m
+    s/rad, on both devices for the damping, which is linear); ``encoder_resolution_rad``:
+    one count at the joint, ``2 pi / (counts x gear)`` (Sensable: 1024-line encoders, 4096
+    counts a motor turn, through the 13.3 capstan: 1.153e-4 rad), 0 for an exact encoder;
+    ``motor_torque_limit_nm``: the command's clamp, by default the actuator's ``ctrlrange``
+    (0.129 N m, the Maxon RE25's stall torque, the peak the amplifier can drive; the
+    continuous rating, 0.0286 N m, is thermal, a limit over minutes, not per tick), and
+    ``joint_torque_limit_nm`` the same times the gear.
+    """
+    layout = coupling.CoupledLayout.from_model(model)
+    gear = float(layout.yaw_gear)
+    counts = config.counts_per_rev
+    limit = (float(model.actuator_ctrlrange[layout.yaw_actuator, 1])
+             if config.motor_torque_limit_nm is None else float(config.motor_torque_limit_nm))
+    return {"device": config.device,
+            "joint_friction_nm": float(model.dof_frictionloss[layout.yaw_dof]),
+            "joint_damping_nms_rad": float(model.dof_damping[layout.yaw_dof]),
+            "encoder_counts_per_rev": counts,
+            "encoder_resolution_rad": 1.0 / counts_per_rad(gear, counts) if counts else 0.0,
+            "motor_torque_limit_nm": limit, "joint_torque_limit_nm": limit * gear,
+            "gear": gear, "initial_offset_rad": config.offset_rad}
+
+
+def device_text(device: dict) -> str:
+    """One line naming the device of :func:`device_of`."""
+    enc = (f"{device['encoder_counts_per_rev']} counts/rev" if device["encoder_counts_per_rev"]
+           else "exact encoder")
+    return (f"{device['device']}: friction {device['joint_friction_nm']:g} N m, {enc}, "
+            f"motor limit {device['motor_torque_limit_nm']:g} N m")
+
+
+def loop_model(config: OnsetConfig, gains: dict | None = None) -> LoopModel:
+    """The independent loop (:mod:`experiments.references.phantom`, no MuJoCo) with the
+    experiment's servo, pad and the device's joint damping; the law's ``K`` and ``B`` from
+    ``gains`` (:func:`experiments.onset.run.loop_gains`, a user's controller linearised)
+    or the config's."""
+    gains = gains or {"stiffness_nm_rad": config.stiffness_nm_rad,
+                      "damping_nms_rad": config.damping_nms_rad}
+    return LoopModel(stiffness_nm_rad=gains["stiffness_nm_rad"],
+                     damping_nms_rad=gains["damping_nms_rad"], period_s=config.period_s,
+                     delay_samples=config.delay_samples,
+                     pad_stiffness_n_m=config.pad_stiffness_n_m,
+                     pad_damping_ns_m=config.pad_damping_ns_m, pad_mass_kg=config.pad_mass_kg)
+
+
+def nonlinearities(device: dict) -> dfm.DeviceNonlinearities:
+    """The describing functions' device (joint side of q1) from :func:`device_of`."""
+    return dfm.DeviceNonlinearities(friction_nm=device["joint_friction_nm"],
+                                    torque_limit_nm=device["joint_torque_limit_nm"],
+                                    resolution_rad=device["encoder_resolution_rad"])
+
+
+def start_lasts(config: OnsetConfig, device: dict, level: float, offset_rad: float,
+                gains: dict | None = None) -> bool:
+    """Whether the describing functions say a start ``offset_rad`` off lasts at ``level``
+    (:func:`experiments.analysis.device_describing.start_oscillates`)."""
+    loop = loop_model(config, gains)
+    return dfm.start_oscillates(loop, loop.limb(config.limb, level), offset_rad,
+                                nonlinearities(device))
+
+
+def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = None) -> dict:
+    """What theory says without simulating, for the summary.
+
+    ``independent``: the onset of the ideal device's linear loop built from the published
+    equations (:func:`experiments.references.phantom.independent_onset`, no MuJoCo).
+    ``describing``: the describing functions of the device that runs (friction, encoder, motor
+    limit together, :func:`experiments.analysis.device_describing.device_radius`) on the same
+    independent loop: the onset for a start of ``offset_rad`` (``onset``) and for each of
+    :data:`DF_OFFSETS_RAD` (``onset_by_offset``), and at each sweep level whether that start
+    lasts (grows, or decays onto a stable cycle: :func:`start_lasts`) and the predicted cycles
+    (unstable: friction's threshold; stable: the motor limit's,
+    :func:`experiments.analysis.device_describing.device_cycles`).
+    The theory is the spring's (for ``controller=wall``: its engaged side, a bound; for a
+    user's controller the spring of its linearised law, ``gains``).
+    """
+    loop = loop_model(config, gains)
+    nl = nonlinearities(device)
+    start = time.perf_counter()
+    independent = independent_onset(loop, config.limb, tolerance=1e-4)
+    independent = {k: independent[k] for k in ("onset", "bracket", "frequency_hz", "reason")}
+    onset = dfm.device_onset(loop, config.limb, nl, config.offset_rad, tolerance=1e-3)
+    by_offset = [{"offset_rad": a, **{k: v for k, v in dfm.device_onset(
+        loop, config.limb, nl, a, tolerance=1e-3).items() if k in ("onset", "reason")}}
+        for a in DF_OFFSETS_RAD]
+    per_level = []
+    for x in levels:
+        limb = loop.limb(config.limb, x)
+        rho, freq = dfm.device_radius(loop, limb, config.offset_rad, nl)
+        per_level.append({"level": x,
+                          "start_lasts": dfm.start_oscillates(loop, limb, config.offset_rad, nl),
+                          "start_radius": rho, "start_frequency_hz": freq,
+                          "cycles": dfm.device_cycles(loop, limb, nl)})
+    return {"independent": independent,
+            "describing": {"nonlinearities": {"friction_nm": nl.friction_nm,
+                                              "torque_limit_nm": nl.torque_limit_nm,
+                                              "resolution_rad": nl.resolution_rad},
+                           "offset_rad": config.offset_rad, **onset,
+                           "onset_by_offset": by_offset, "levels": per_level},
+            "wall_time_s": time.perf_counter() - start}
+
+
+def existence(points: list[dict], describing: dict) -> dict:
+    """The describing functions' verdict on the start (lasts or not) against the simulation's
+    (unstable or not) at each sweep level."""
+    pairs = [(p["unstable"], d["start_lasts"]) for p, d in zip(points, describing["levels"],
+                                                               strict=True)]
+    return {"agreed": sum(a == b for a, b in pairs), "levels": len(pairs),
+            "disagreeing_levels": [p["level"] for p, (a, b) in zip(points, pairs, strict=True)
+                                   if a != b]}
+
+
+def cycle_check(config: OnsetConfig, model: mujoco.MjModel, describing: dict,
+                simulate) -> dict:
+    """The describing functions' stable cycle at the sweep's top level against the simulation.
+
+    ``simulate(config, model, level)`` is the run
+    (:func:`experiments.onset.run.simulate_level`). The run starts ``q1`` 10 % beyond the
+    predicted amplitude (so it settles onto the cycle within the run) and lasts
+    ``cycle_check_s``; the simulated amplitude is half the peak-to-peak of ``q1`` over the last
+    second (and the second before, to show it has settled), the frequency from the mean
+    crossings of the last three seconds.
+    """
+    top = describing["levels"][-1]
+    stable = [c for c in top["cycles"] if c["stable"]]
+    out = {"level": top["level"], "checked": False, "reason": None}
+    if config.cycle_check_s <= 0:
+        return {**out, "reason": "cycle_check_s = 0"}
+    if not stable:
+        return {**out, "reason": f"no stable cycle predicted at co-contraction "
+                                 f"{top['level']:g}"}
+    df = stable[-1]
+    offset = min(0.2, 1.1 * df["amplitude_rad"])
+    cfg = replace(config, initial_offset_rad=offset, duration_s=config.cycle_check_s,
+                  verdict_settle_s=0.5 * config.cycle_check_s)
+    run = simulate(cfg, model, top["level"])
+    rec = run.pop("record")
+    t, y = rec.time_s, rec.position[:, 0] - run["q1_0"]
+    end = float(t[-1])
+    amp = dfm.envelope(t, y, end - 1.0, end + 1.0)[0]
+    freq = dfm.crossing_frequency(t, y, max(0.0, end - 3.0), end + 1.0)
+    return {**out, "checked": run["status"] != "diverged", "offset_rad": offset,
+            "duration_s": config.cycle_check_s, "status": run["status"],
+            "df_amplitude_rad": df["amplitude_rad"], "df_frequency_hz": df["frequency_hz"],
+            "sim_amplitude_rad": amp,
+            "sim_previous_amplitude_rad": dfm.envelope(t, y, end - 2.0, end - 1.0)[0],
+            "sim_frequency_hz": freq,
+            "amplitude_error": df["amplitude_rad"] / amp - 1.0,
+            "frequency_error": df["frequency_hz"] / freq - 1.0}
+
+
+def device_report(config: OnsetConfig, model: mujoco.MjModel, levels, points: list[dict],
+                  simulate, gains: dict | None = None) -> dict:
+    """The summary's device part: the device, the predictions (the law's ``K`` and ``B`` from
+    ``gains``, else the config's), their existence verdicts against the sweep's ``points``, the
+    cycle check and the top level from a 2 mrad start (``small_start``, when the run's own
+    start is another), with their wall times."""
+    device = device_of(config, model)
+    predicted = predictions(config, device, levels, gains)
+    describing = predicted["describing"]
+    t0 = time.perf_counter()
+    check = cycle_check(config, model, describing, simulate)
+    small = None
+    if config.offset_rad != DF_OFFSETS_RAD[0]:   # the same top level from a small start
+        run = simulate(replace(config, initial_offset_rad=DF_OFFSETS_RAD[0]), model,
+                       levels[-1])
+        small = {"level": levels[-1], "offset_rad": DF_OFFSETS_RAD[0], "status": run["status"],
+                 "unstable": run["unstable"], "growth_rate_per_s": run["growth_rate_per_s"],
+                 "df_start_lasts": start_lasts(config, device, levels[-1], DF_OFFSETS_RAD[0],
+                                               gains)}
+    return {"device": device, "predicted": predicted, "describing": describing,
+            "df_existence": existence(points, describing), "cycle_check": check,
+            "small_start": small, "predictions_s": predicted["wall_time_s"],
+            "checks_s": time.perf_counter() - t0}

@@ -1,0 +1,172 @@
+"""The onset run's headline table and figure (:mod:`experiments.onset.run`)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from experiments.onset.config import OnsetConfig
+from experiments.framework.headline import Row
+from experiments.framework.plots import save_figure
+from experiments.onset.device import device_text
+
+__all__ = ["headline", "onset_figure"]
+
+
+def headline(summary: dict) -> list[Row]:
+    """The simulated and predicted onsets, their difference and the brackets; with the device
+    that ran, the ideal device's two linear onsets, the describing functions' and their checks
+    (a summary written before the ``device`` key has the linear device's rows only)."""
+    rows: list[Row] = [("limb, controller", f"{summary['limb']}, {summary['controller']}", "")]
+    rows += (_device_rows(summary) if "device" in summary else _linear_rows(summary))
+    if summary.get("reason"):
+        rows.append(("no onset", summary["reason"], ""))
+    run = summary.get("controller_run")
+    if run and run["user"]:
+        rows += [("controller route", run["route"], ""),
+                 ("theory's K, B (linearised law)",
+                  f"{run['stiffness_nm_rad']:.4g}, {run['damping_nms_rad']:.4g}",
+                  "N m/rad, N m s/rad")]
+        if run.get("stateful"):
+            rows.append(("theory covers", "the law's instantaneous part (it has state)", ""))
+        timing = run["timing"]
+        rows += [("real-time factor, this controller", timing["real_time_factor"], "x"),
+                 ("real-time factor, built-in spring (compiled)",
+                  timing["builtin_spring_real_time_factor"], "x")]
+    return rows
+
+
+def _linear_rows(summary: dict) -> list[Row]:
+    sim, theory = summary["simulation"], summary["theory"]
+    return [("onset, simulated", summary["onset_sim"], "co-contraction"),
+            ("onset, linearised theory", summary["onset_theory"], "co-contraction"),
+            ("difference (simulated - theory)", summary["onset_difference"], "co-contraction"),
+            ("simulated bracket", _bracket_text(sim["bracket"]), "co-contraction"),
+            ("theory bracket", _bracket_text(theory["bracket"]), "co-contraction"),
+            ("sweep points unstable (simulated)",
+             f"{sum(p['unstable'] for p in summary['points'])} of {len(summary['points'])}",
+             "")]
+
+
+def _device_rows(summary: dict) -> list[Row]:
+    sim = summary["simulation"]
+    device, df = summary["device"], summary["describing"]
+    offset = device["initial_offset_rad"]
+    rows: list[Row] = [
+        ("device", device_text(device), ""),
+        (f"onset, simulated on this device (start {offset:g} rad)", summary["onset_sim"],
+         "co-contraction"),
+        ("onset, ideal device, MuJoCo linearisation", summary["onset_theory"],
+         "co-contraction"),
+        ("onset, ideal device, independent theory (Cavusoglu)", summary["onset_independent"],
+         "co-contraction"),
+        (f"onset, describing functions (this device, start {offset:g} rad)",
+         summary["onset_df"] if summary["onset_df"] is not None else f"none ({df['reason']})",
+         "co-contraction"),
+        ("difference (simulated - linearisation)", summary["onset_difference"],
+         "co-contraction"),
+        ("simulated bracket", _bracket_text(sim["bracket"]), "co-contraction"),
+        ("describing-function onset by start",
+         ", ".join(f"{o['offset_rad']:g}: " + ("none" if o["onset"] is None
+                                               else f"{o['onset']:.3g}")
+                   for o in df["onset_by_offset"]), "rad: co-contraction"),
+        ("sweep points unstable (simulated)",
+         f"{sum(p['unstable'] for p in summary['points'])} of {len(summary['points'])}", ""),
+        ("start lasts or not: describing functions agree",
+         f"{summary['df_existence']['agreed']} of {summary['df_existence']['levels']} levels",
+         ""),
+    ]
+    check = summary["cycle_check"]
+    if check["checked"]:
+        rows += [(f"cycle at {check['level']:g}: amplitude, DF / simulated",
+                  f"{check['df_amplitude_rad']:.4g} / {check['sim_amplitude_rad']:.4g} "
+                  f"({100 * check['amplitude_error']:+.1f} %)", "rad"),
+                 (f"cycle at {check['level']:g}: frequency, DF / simulated",
+                  f"{check['df_frequency_hz']:.4g} / {check['sim_frequency_hz']:.4g} "
+                  f"({100 * check['frequency_error']:+.2f} %)", "Hz")]
+    else:
+        rows.append(("cycle check", check["reason"] or check.get("status"), ""))
+    small = summary.get("small_start")
+    if small:
+        rows.append((f"at {small['level']:g} from {small['offset_rad']:g} rad: simulated, DF",
+                     f"{'unstable' if small['unstable'] else 'stable'}, "
+                     f"{'lasts' if small['df_start_lasts'] else 'decays'}", ""))
+    return rows
+
+
+def _bracket_text(bracket) -> str:
+    return "-" if bracket is None else f"[{bracket[0]:.4g}, {bracket[1]:.4g}]"
+
+
+def _finite(value) -> float:
+    return float(value) if value is not None and math.isfinite(value) else math.nan
+
+
+def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dict,
+                 path: Path, *, predicted: dict | None = None, device: dict | None = None,
+                 gains: dict | None = None) -> Path:
+    """Verdict and amplitude against co-contraction with the simulated onset, the ideal
+    device's linear onsets (MuJoCo's linearisation, the independent theory) and the
+    describing functions' (with their predicted cycles: the motor limit's stable one, the
+    friction threshold); the spectral radius of the ideal linear loop. ``gains``: the ``K``
+    and ``B`` the theory closed the loop with (a user's law linearised), else the config's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    x = [p["level"] for p in points]
+    amp = [_finite(p["amplitude_end_rad"]) for p in points]
+    colours = ["C3" if p["unstable"] else "C0" for p in points]
+    ax.scatter(x, np.maximum(amp, 1e-9), c=colours, zorder=3)
+    extra = sim["runs"]
+    if extra:
+        ax.scatter([r["level"] for r in extra],
+                   np.maximum([_finite(r["amplitude_end_rad"]) for r in extra], 1e-9),
+                   c=["C3" if r["unstable"] else "C0" for r in extra], marker="x", zorder=3)
+    ax.set_yscale("log")
+    ax.set_xlabel("co-contraction level")
+    ax.set_ylabel("q1 amplitude, last 10 % of the run [rad]")
+    ax.set_title("blue: stable, red: oscillating (o sweep, x bisection)", fontsize=9)
+    df = predicted["describing"] if predicted else None
+    if df is not None:
+        lv = [d["level"] for d in df["levels"]]
+        for stable, style, label in ((True, "-", "DF stable cycle (motor limit)"),
+                                     (False, "--", "DF threshold (friction)")):
+            amp = [max((c["amplitude_rad"] for c in d["cycles"] if c["stable"] == stable),
+                       default=math.nan) for d in df["levels"]]
+            if np.any(np.isfinite(amp)):
+                ax.plot(lv, amp, style, color="C1", lw=1.2, zorder=2, label=label)
+        ax.axhline(df["offset_rad"], color="0.4", ls=":", lw=1,
+                   label=f"start offset {df['offset_rad']:g} rad")
+    ind = predicted["independent"]["onset"] if predicted else None
+    lines = [(theory["onset"], dict(color="C2", lw=5, alpha=0.45, zorder=1),
+              "linear theory, ideal (MuJoCo)"),
+             (ind, dict(color="C4", lw=1.5, ls="-.", zorder=2), "linear theory, ideal (indep.)"),
+             (df["onset"] if df else None, dict(color="C1", lw=2.5, alpha=0.8, zorder=2),
+              "describing functions"),
+             (sim["onset"], dict(color="C3", ls="--", lw=1.5, zorder=3), "simulation")]
+    for a in (ax, ax2):  # theory wide and pale under the simulation's thin dashes: both show
+        for value, style, label in lines:
+            if value is not None:
+                a.axvline(value, label=f"onset, {label} {value:.3f}", **style)
+        a.grid(alpha=0.3)
+    ax2.plot(x, [p["spectral_radius"] for p in points], "o-", color="k")
+    ax2.axhline(1.0, color="0.5", ls=":")
+    ax2.set_xlabel("co-contraction level")
+    ax2.set_ylabel("spectral radius, ideal device's sampled loop")
+    ax.legend(fontsize=7, loc="center left", framealpha=0.9)
+    pad = ("weld" if config.pad_stiffness_n_m is None
+           else f"pad {config.pad_stiffness_n_m:g} N/m, {config.pad_damping_ns_m:g} N s/m")
+    gains = gains or {"stiffness_nm_rad": config.stiffness_nm_rad,
+                      "damping_nms_rad": config.damping_nms_rad}
+    title = (f"{config.limb}, {pad}: {config.controller} K={gains['stiffness_nm_rad']:.4g} "
+             f"N m/rad, B={gains['damping_nms_rad']:.4g}, T={config.period_s * 1e3:g} ms, "
+             f"d={config.delay_samples}")
+    if device is not None:
+        title += f"\ndevice {device_text(device)}"
+    fig.suptitle(title, fontsize=10)
+    return save_figure(fig, path)

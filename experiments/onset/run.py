@@ -1,0 +1,460 @@
+"""At which co-contraction does a servo-rendered spring on the PHANToM start to oscillate?
+
+``testbed run onset`` couples the PHANToM to a splinted limb (:func:`phantom.coupling.
+coupled_spec`, ``limb`` wrist, finger or elbow; a compliant pad by default) and renders, on the
+1 kHz sampled servo (backward-difference velocity, ``d`` samples of delay, saturation at the
+motor's ``ctrlrange``, zero-order hold; compiled into MuJoCo's control callback by
+:class:`phantom.compiled_servo.CompiledServo`, bit-identical to :class:`phantom.servo.ServoLoop`,
+which runs it for the RK4 integrator), a controller on the base joint ``q1``:
+
+``controller=spring`` (default)
+    :class:`phantom.controllers.VirtualSpringDamper` anchored at the settled ``q1``:
+    ``tau = -K (q1 - q1_0) - B v`` (``K`` in N m/rad, ``B`` in N m s/rad at ``q1``; the motor
+    command is ``tau / gear``). Joint space rather than ``J^T F`` at the thimble: with motors 2
+    and 3 idle only ``q1`` is actuated and the studied limb joint moves along the thimble's yaw
+    tangent (:mod:`phantom.coupling`), so a Cartesian spring along that tangent is this spring
+    with ``K = k r^2`` (``r`` the thimble's distance from the yaw axis), and the linear theory
+    needs no Jacobian.
+``controller=wall``
+    :class:`phantom.controllers.VirtualWall`, the same law while ``q1 > q1_0`` and zero outside
+    (a unilateral wall whose surface is at the operating point). The theory is the engaged
+    side's (the spring's); each run starts inside the wall. With the surface at the operating
+    point the loop is engaged half of each cycle only, and it is not the theory's: the wall
+    can stay stable where the engaged linear loop is unstable (``onset_theory`` is then an
+    engaged-side bound, not a prediction).
+``controller=package.module:Name``
+    a controller of your own (:mod:`phantom.control_law`), built with the keyword arguments
+    ``--set controller.KEY=VALUE`` (or a ``[controller]`` table). It sees what the PHANToM's
+    servo sees: ``x``, the base joint's angle ``q1`` in rad read by an encoder *zeroed at the
+    operating point* (the settled ``q1_0``, where the device's incremental encoders would be
+    reset at calibration: :func:`phantom.laws.encoder`), and ``v``, the servo's estimated
+    velocity in rad/s; it returns the base motor's command in its ctrl units, the motor
+    torque in N m, which the capstan's yaw gear (13.3) multiplies at ``q1``: a law ``-k x``
+    renders ``K = 13.3 k`` N m/rad at the joint (the built-in spring divides ``K`` by the
+    gear for that reason). A :class:`~phantom.control_law.ControlLaw` is compiled into the
+    servo's callback; any other object with ``reset()`` and ``__call__(t, x, v)`` runs in
+    Python (:class:`phantom.servo.ServoLoop`). ``stiffness_nm_rad`` and ``damping_nms_rad``
+    are then not used: the theory closes the loop with the law's own slopes at ``x = 0, v =
+    0`` from its initial state (:func:`loop_gains`, :func:`phantom.control_law.
+    linearise_controller`: ``K_eff = -13.3 dF/dx``, ``B_eff = -13.3 dF/dv``); for a law with
+    state (an integrator, a filter, a passivity observer) that is its instantaneous part only,
+    and the summary says so. The summary records the controller, its arguments, its route
+    (compiled or python), ``K_eff``, ``B_eff`` and the real-time factor of its closed-loop
+    runs beside the compiled built-in spring's on the same scene (one short run of each).
+
+The device (``device``, :mod:`experiments.onset.device`): ``realistic`` (default), the
+PHANToM with its published Coulomb friction and viscous damping at each joint, 4096-count
+encoders through the capstans and the motor's torque limit, started 0.05 rad off; ``ideal``,
+the linear device of the theory (no friction, an exact encoder, started 2 mrad off).
+
+The person co-contracts at ``level`` in [0, 1] (``humanarm.limbs.cocontraction_ctrl``, torque
+balanced, so the posture does not change). Each level is settled without the servo
+(:func:`experiments.scenes.operating_point.settle`, the spring exerts nothing there) and then
+
+theory
+    the scene is linearised at the settled state
+    (:func:`experiments.scenes.operating_point.linearise`, centred differences of one physics step
+    ``h``, friction removed), held over the servo period (``Phi = A^n``, ``Gamma = sum_{i<n} A^i
+    b``, ``n = T / h``: the zero-order hold of the simulator itself, integrator included), closed
+    with the sampled controller (``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear``, applied at ``k +
+    d``) and the spectral radius of the closed loop taken; ``onset_theory`` is the level where it
+    crosses 1 (bisection on the linear model, to ``tolerance``).
+simulation
+    the closed loop is run for ``duration_s`` from the settled state with ``q1`` displaced by
+    ``initial_offset_rad``; :func:`experiments.analysis.limit_cycle.detect_limit_cycle` on ``q1``
+    over ``[verdict_settle_s, duration_s]`` gives the verdict (unstable: ``limit_cycle`` or
+    ``diverged``, i.e. not decaying faster than ``growth_rate_tolerance_per_s``), amplitude,
+    growth rate and
+    frequency. A coarse sweep over ``points`` levels (parallel jobs of
+    :func:`experiments.framework.sweep.run_jobs`) then bisection between the last stable and the
+    first unstable level to ``tolerance`` give ``onset_sim``.
+
+Why an onset exists (docs/design.md section 5): behind a compliant pad a relaxed limb moves with
+the device and its damping adds to the device's; once the muscles are much stiffer than the
+pad the limb acts as ground, its damping is hidden, and the critical stiffness falls. The
+defaults (wrist, 200 N/m / 0.5 N s/m pad, ``d = 1``, ``K = 17`` N m/rad) were chosen from the
+theory: its critical ``K`` is 18.1 N m/rad relaxed, rises to 25.6 at level 0.5 (the wrist's
+own damping grows), and past 0.6 a second mode takes over at 16.4, falling to 14.8 at level 1.
+Measured on the ideal device: ``onset_theory`` = ``onset_sim`` = 0.578 (the same bracket),
+oscillation at 11.9 Hz in both; on the realistic default, from 0.05 rad, ``onset_sim`` = 0.803
+(friction holds small oscillations; none from 2 mrad), about 30 s on 2 shared cores with the
+predictions and checks (docs/theory.md).
+
+The physics step: RK4 at 1 ms (one step a servo tick) is converged for the onset, which is a
+balance of small dampings: the theory's onset is 0.5771 at 1, 0.5 and 0.25 ms alike. A
+first-order integrator is not: implicitfast, whose numerical damping ``w^2 h / 2`` (1.4 1/s at
+12 Hz and 0.5 ms) outweighs the loop's margin, hides this onset altogether at 0.5 ms (the
+coupled scene's default step) and gives 0.681, 0.616 and 0.595 at 0.25, 0.125 and 0.0625 ms,
+converging at first order to RK4's value (``tests/experiments/onset/test_onset.py``).
+
+Beside the simulation the summary reports the device that ran and what theory predicts for
+it: the independent model's linear onset (``onset_independent``) and the describing
+functions' (``onset_df``, with per-level existence and the stable cycle checked against a run),
+:mod:`experiments.onset.device`. Headline and figure: :mod:`experiments.onset.report`.
+
+Files: ``summary.json``, ``onset.png`` (verdict and amplitude against co-contraction with the
+onsets, the describing functions' cycles, the spectral radius), ``trace.npz`` (the two runs
+bracketing the onset),
+``recording.rrd``.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
+from experiments.onset.config import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
+from experiments.framework.config import config_to_dict
+from experiments.framework.plots import loop_figures
+from experiments.framework.progress import progress as _progress
+from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.trace import Trace
+from experiments.scenes.operating_point import STATE
+from experiments.onset.device import device_of, device_report
+from experiments.onset.report import headline, onset_figure
+from experiments.onset.theory import (
+    OperatingPoint,
+    closed_loop,
+    loop_gains,
+    open_loop,
+    operating_point,
+    spectral_radius,
+    theory_at,
+)
+from humanarm.callbacks import HillMuscleCallbacks
+from phantom import coupling
+from phantom.compiled_servo import CompiledServo, make_servo
+from phantom.control_law import load_controller
+from phantom.controllers import VirtualSpringDamper, VirtualWall
+
+__all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "OnsetConfig", "OperatingPoint",
+           "operating_point", "closed_loop", "loop_gains", "spectral_radius", "open_loop",
+           "theory_at", "start_closed_loop", "make_controller", "simulate_level", "run_onset",
+           "headline"]
+
+
+# --- simulation ----------------------------------------------------------------------------
+
+
+def make_controller(config: OnsetConfig, model, q1_0: float):
+    """The controller of ``config`` and the encoder's zero for it: a built-in anchored at the
+    operating point ``q1_0`` on an encoder reading ``q1`` itself (zero 0, the numbers of the
+    regression baselines), or a user's on an encoder zeroed at ``q1_0`` (module docstring)."""
+    if config.user_controller:
+        return load_controller(config.controller, **config.controller_arguments()), q1_0
+    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    k, b = config.stiffness_nm_rad / gear, config.damping_nms_rad / gear
+    if config.controller == "wall":
+        return VirtualWall(k, b, position=q1_0), 0.0
+    return VirtualSpringDamper(k, b, anchor=q1_0), 0.0
+
+
+def start_closed_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
+                      ) -> tuple[mujoco.MjData, dict, object]:
+    """Data at ``point`` with ``q1`` displaced by ``initial_offset_rad``; the servo's joint,
+    actuator, period, delay and encoder zero (keywords of
+    :func:`phantom.compiled_servo.make_servo` and of ``CompiledServo``); the controller."""
+    layout = coupling.CoupledLayout.from_model(model)
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, point.state, STATE)
+    data.ctrl[:] = point.ctrl
+    data.qpos[layout.yaw_qpos] += config.offset_rad
+    mujoco.mj_forward(model, data)
+    joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
+                              int(model.dof_jntid[layout.yaw_dof]))
+    controller, zero = make_controller(config, model, point.q1_rad)
+    device = device_of(config, model)
+    limit = device["motor_torque_limit_nm"]
+    servo = dict(joint=joint, actuator=layout.yaw_actuator, period_s=config.period_s,
+                 delay_samples=config.delay_samples, encoder_offset=zero,
+                 encoder_resolution=device["encoder_resolution_rad"],
+                 force_limits=None if config.motor_torque_limit_nm is None else (-limit, limit))
+    return data, servo, controller
+
+
+def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
+                   point: OperatingPoint | None = None, *,
+                   duration_s: float | None = None) -> dict:
+    """One closed-loop run at ``level`` (for ``duration_s``, default the config's): the
+    verdict on ``q1``, the record, the servo's route (``compiled`` or ``python``) and the
+    run's wall time and real-time factor."""
+    point = point if point is not None else operating_point(config, model, level)
+    duration_s = config.duration_s if duration_s is None else float(duration_s)
+    data, servo, controller = start_closed_loop(config, model, point)
+    loop = make_servo(model, controller, **servo)
+    start = time.perf_counter()
+    with HillMuscleCallbacks():
+        rec = loop.run(data, duration_s, max_abs_position=math.pi)
+    wall = time.perf_counter() - start
+    t = rec.time_s
+    if rec.status != "ok" or t.size < 32 or config.verdict_settle_s >= t[-1]:
+        verdict = LimitCycleVerdict("diverged", math.nan, math.nan, math.nan,
+                                    rec.cause or "run too short to analyse")
+    else:
+        verdict = detect_limit_cycle(t, rec.position[:, 0] - point.q1_rad,
+                                     window=(config.verdict_settle_s, float(t[-1])),
+                                     min_amplitude=config.min_amplitude_rad,
+                                     divergence_amplitude=1.0,
+                                     rate_tolerance_per_s=config.growth_rate_tolerance_per_s,
+                                     unit="rad")
+    v = verdict.as_dict()
+    return {"level": float(level), "status": v["status"],
+            "unstable": v["status"] in ("limit_cycle", "diverged"),
+            "amplitude_rad": v["amplitude"], "frequency_hz": v["frequency_hz"],
+            "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
+            "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
+            "amplitude_end_rad": _end_amplitude(rec, point.q1_rad),
+            "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= device_of(
+                config, model)["motor_torque_limit_nm"] * (1 - 1e-9))),
+            "wall_time_s": wall, "real_time_factor": float(t[-1] - t[0] + config.period_s)
+            / wall if t.size and wall > 0 else math.nan,
+            "route": "compiled" if isinstance(loop, CompiledServo) else "python",
+            "record": rec, "q1_0": point.q1_rad}
+
+
+def _end_amplitude(rec, q1_0: float) -> float:
+    """Half the peak-to-peak of q1 over the last 10 % of the run (rad)."""
+    y = rec.position[:, 0] - q1_0
+    tail = y[int(0.9 * y.size):]
+    return float(0.5 * np.ptp(tail)) if tail.size else math.nan
+
+
+def _point_job(job) -> tuple[dict, Trace]:
+    """One level of the coarse sweep: theory and simulation (in a worker)."""
+    config, level = job
+    model = config.model()
+    point = operating_point(config, model, level)
+    rho, freq = spectral_radius(config, model, point)
+    run = simulate_level(config, model, level, point)
+    rec = run.pop("record")
+    record = {**run, "spectral_radius": rho, "frequency_theory_hz": freq,
+              "theory_unstable": rho > 1.0, "settle_status": point.info["status"]}
+    return record, _run_trace(rec, run["q1_0"])
+
+
+def _run_trace(rec, q1_0: float, suffix: str = "") -> Trace:
+    tr = Trace(rec.time_s)
+    tr.add(f"q1{suffix}", rec.position[:, 0] - q1_0, "rad", "base joint from the operating point")
+    tr.add(f"command{suffix}", rec.applied[:, 0], "N m", "motor command held (motor shaft)")
+    return tr
+
+
+# --- the bisections ------------------------------------------------------------------------
+
+
+def _bracket(levels, unstable) -> tuple[float, float] | None:
+    """``(last stable, first unstable)`` of the coarse sweep, or None if no such pair."""
+    for i in range(1, len(levels)):
+        if not unstable[i - 1] and unstable[i]:
+            return levels[i - 1], levels[i]
+    return None
+
+
+def _no_onset_reason(unstable, what: str) -> str:
+    if not any(unstable):
+        return f"{what}: stable up to co-contraction 1"
+    if all(unstable):
+        return f"{what}: unstable already at co-contraction 0"
+    return f"{what}: no stable-to-unstable transition on the sweep"
+
+
+def _bisect(fn, lo: float, hi: float, tol: float) -> tuple[float, float, list]:
+    tried = []
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        bad = fn(mid)
+        tried.append((mid, bad))
+        if bad:
+            hi = mid
+        else:
+            lo = mid
+    return lo, hi, tried
+
+
+def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
+              checkpoint_dir: Path | None = None) -> dict:
+    """Coarse sweep, both bisections, figure, traces and recording into ``folder``."""
+    start = time.perf_counter()
+    folder = Path(folder)
+    levels = [float(x) for x in np.linspace(0.0, 1.0, config.points)]
+    store = None
+    if checkpoint_dir is not None:
+        data = {k: v for k, v in config_to_dict(config).items()
+                if k not in ("workers", "scene_rate_hz")}
+        store = Checkpoints(checkpoint_dir, config_key({"experiment": "onset", **data}))
+    results = run_jobs(_point_job, [(config, x) for x in levels],
+                       [f"level_{i:03d}" for i in range(len(levels))], workers=config.workers,
+                       checkpoints=store, desc="onset sweep")
+    points = [r for r, _ in results]
+    sweep_s = time.perf_counter() - start
+    model = config.model()
+
+    with _progress("onset bisections", unit="run") as bar:
+        # theory: bisection on the spectral radius
+        t0 = time.perf_counter()
+        th_unstable = [p["spectral_radius"] > 1.0 for p in points]
+        th_bracket = _bracket(levels, th_unstable)
+        theory = {"onset": None, "bracket": None, "reason": None, "evaluations": []}
+        if th_bracket is None:
+            theory["reason"] = _no_onset_reason(th_unstable, "linear theory")
+        else:
+            def th_bad(x):
+                r = theory_at(config, model, x)
+                bar.update()
+                theory["evaluations"].append({"level": x, **r})
+                return r["spectral_radius"] > 1.0
+            lo, hi, _ = _bisect(th_bad, *th_bracket, config.tolerance)
+            theory.update(onset=0.5 * (lo + hi), bracket=[lo, hi],
+                          spectral_radius_bracket=[theory_at(config, model, lo)["spectral_radius"],
+                                                   theory_at(config, model, hi)["spectral_radius"]])
+        theory["wall_time_s"] = time.perf_counter() - t0
+
+        # simulation: bisection on the verdict
+        t0 = time.perf_counter()
+        sim_unstable = [p["unstable"] for p in points]
+        sim_bracket = _bracket(levels, sim_unstable)
+        sim = {"onset": None, "bracket": None, "reason": None, "runs": []}
+        runs = {levels[i]: None for i in range(len(levels))}
+        below = above = None
+        if sim_bracket is None:
+            sim["reason"] = _no_onset_reason(sim_unstable, "simulation")
+        else:
+            def sim_bad(x):
+                r = simulate_level(config, model, x)
+                bar.update()
+                runs[x] = r
+                sim["runs"].append({k: v for k, v in r.items() if k != "record"})
+                return r["unstable"]
+            lo, hi, _ = _bisect(sim_bad, *sim_bracket, config.tolerance)
+            sim.update(onset=0.5 * (lo + hi), bracket=[lo, hi])
+            below = runs.get(lo) or simulate_level(config, model, lo)
+            above = runs.get(hi) or simulate_level(config, model, hi)
+        sim["wall_time_s"] = time.perf_counter() - t0
+
+    if below is None:                       # no onset: keep the ends of the sweep
+        below = simulate_level(config, model, levels[0])
+        above = simulate_level(config, model, levels[-1])
+    gains = loop_gains(config, model)
+    report = device_report(config, model, levels, points, simulate_level, gains)
+    device, predicted, describing = report["device"], report["predicted"], report["describing"]
+    trace = _pair_trace(below, above)
+    trace.save(folder / "trace.npz")
+    onset_figure(config, points, theory, sim, folder / "onset.png",
+                 predicted=predicted, device=device, gains=gains)
+    shown = sorted({levels[0], levels[-1], *(theory["bracket"] or [])[:1]})
+    loop_figures({f"co-contraction {x:.3g}": open_loop(config, model,
+                                                        operating_point(config, model, x))
+                  for x in shown}, folder,
+                 f"onset: sampled open loop L = C P at q1 ({config.controller}, "
+                 f"K = {gains['stiffness_nm_rad']:.4g} N m/rad)")
+    _log_recording(config, model, trace, above, folder / "recording.rrd", spawn=spawn)
+    controller = controller_summary(config, model, points + [below, above])
+    onset_sim, onset_theory = sim["onset"], theory["onset"]
+    both = onset_sim is not None and onset_theory is not None
+    reasons = [r for r in (theory["reason"], sim["reason"]) if r]
+    onset_df = describing["onset"]
+    return {
+        "status": "ok" if both else "no_onset",
+        "device": device,
+        "onset_sim": onset_sim,
+        "onset_theory": onset_theory,
+        "onset_independent": predicted["independent"]["onset"],
+        "onset_df": onset_df,
+        "onset_difference": onset_sim - onset_theory if both else None,
+        "onset_df_difference": (onset_sim - onset_df if onset_sim is not None
+                                and onset_df is not None else None),
+        "reason": "; ".join(reasons) or None,
+        "controller": config.controller,
+        "controller_run": controller,
+        "limb": config.limb,
+        "points": points,
+        "theory": theory,
+        "independent": predicted["independent"],
+        "describing": describing,
+        "df_existence": report["df_existence"],
+        "cycle_check": report["cycle_check"],
+        "small_start": report["small_start"],
+        "simulation": sim,
+        "trace_runs": {"below": below["level"], "above": above["level"]},
+        "figure": "onset.png",
+        "timings_s": {"sweep": sweep_s, "theory_bisection": theory["wall_time_s"],
+                      "sim_bisection": sim["wall_time_s"],
+                      "predictions": report["predictions_s"], "checks": report["checks_s"],
+                      "total": time.perf_counter() - start},
+        "wall_time_s": time.perf_counter() - start,
+    }
+
+
+#: length of each of the two timing runs of a user's controller (:func:`controller_summary`)
+TIMING_DURATION_S = 1.0
+
+
+def controller_summary(config: OnsetConfig, model: mujoco.MjModel, runs: list[dict]) -> dict:
+    """Which controller ran and how fast: its name, arguments, route, the ``K`` and ``B`` the
+    theory used (:func:`loop_gains`) and the real-time factor (simulated over wall-clock
+    time) of ``runs`` (median; the sweep's ran in parallel workers). For a user's controller
+    also one run of it and one of the compiled built-in spring (same ``K`` and ``B`` keys of
+    the config) of :data:`TIMING_DURATION_S` each, back to back in this process from the same
+    operating point (co-contraction 0): the two real-time factors side by side."""
+    gains = loop_gains(config, model)
+    factors = [r["real_time_factor"] for r in runs if math.isfinite(r["real_time_factor"])]
+    out = {"name": config.controller, "user": config.user_controller,
+           "arguments": config.controller_arguments() if config.user_controller else {},
+           "route": runs[0]["route"], **gains,
+           "real_time_factor_median": statistics.median(factors) if factors else None}
+    if gains.get("stateful"):
+        out["note"] = ("the law's state changed under the linearisation's probe: the linear "
+                       "theory closes the loop with its instantaneous response from its "
+                       "initial state only, not with its state's dynamics")
+    if config.user_controller:
+        duration = min(TIMING_DURATION_S, config.duration_s)
+        point = operating_point(config, model, 0.0)
+        builtin = replace(config, controller="spring", controller_params=(),
+                          controller_stiffness_key=None)
+        mine = simulate_level(config, model, 0.0, point, duration_s=duration)
+        spring = simulate_level(builtin, model, 0.0, point, duration_s=duration)
+        out["timing"] = {"duration_s": duration, "level": 0.0, "route": mine["route"],
+                         "real_time_factor": mine["real_time_factor"],
+                         "builtin_spring_real_time_factor": spring["real_time_factor"],
+                         "builtin_spring_route": spring["route"]}
+    return out
+
+
+def _pair_trace(below: dict, above: dict) -> Trace:
+    rb, ra = below["record"], above["record"]
+    n = max(rb.time_s.size, ra.time_s.size)
+    time_s = ra.time_s if ra.time_s.size == n else rb.time_s
+    out = Trace(time_s)
+    for run, suffix in ((below, "_below"), (above, "_above")):
+        tr = _run_trace(run["record"], run["q1_0"], suffix)
+        for name in tr.names:
+            values = np.full(n, np.nan)
+            values[: tr.time_s.size] = tr[name]
+            out.add(name, values, tr.units[name],
+                    f"{tr.descriptions[name]} (co-contraction {run['level']:.4g})")
+    return out
+
+
+# --- figure and recording ------------------------------------------------------------------
+
+
+GROUPS = {"q1": ["q1_below", "q1_above"], "command": ["command_below", "command_above"]}
+
+
+def _log_recording(config: OnsetConfig, model, trace: Trace, above: dict, path: Path, *,
+                   spawn: bool = False) -> None:
+    from experiments.framework import rerun_log
+
+    rec = rerun_log.open_recording(path, recording_name="onset", spawn=spawn)
+    rec.send_blueprint(rerun_log.blueprint(GROUPS))
+    rerun_log.log_trace(rec, trace, groups=GROUPS)
+    r = above["record"]
+    rerun_log.log_mujoco_scene(rec, model, r.time_s, r.qpos, rate_hz=config.scene_rate_hz)
+    rec.flush()

@@ -1,0 +1,170 @@
+"""The onset experiment's linear theory: the settled operating point and its sampled closed loop.
+
+At each co-contraction level the coupled scene is settled without the servo
+(:func:`operating_point`), linearised by finite differences of the MuJoCo step
+(:func:`experiments.scenes.operating_point.linearise`), and closed with the servo's law
+(:func:`closed_loop`: the law's linearised ``K`` and ``B`` (:func:`loop_gains`), the servo
+period's zero-order hold, the delay); :func:`spectral_radius` of that loop above 1 means
+unstable. :mod:`experiments.onset.run` bisects the level at which it crosses 1
+(``onset_theory``) beside the simulated onset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from experiments.onset.config import OnsetConfig
+from experiments.scenes.operating_point import STATE, excitations, linearise, settle
+from phantom import coupling
+from phantom.control_law import linearise_controller, load_controller
+from phantom.servo import substeps_per_period
+
+__all__ = ["OperatingPoint", "operating_point", "closed_loop", "open_loop", "loop_gains",
+           "spectral_radius", "theory_at"]
+
+
+
+@dataclass
+class OperatingPoint:
+    """The coupled scene settled at co-contraction ``level`` and its one-step linearisation."""
+
+    level: float
+    state: np.ndarray
+    ctrl: np.ndarray
+    a: np.ndarray
+    b_q1: np.ndarray
+    q1_rad: float
+    info: dict
+
+
+def operating_point(config: OnsetConfig, model: mujoco.MjModel, level: float) -> OperatingPoint:
+    """Settle ``model`` at ``level`` (no servo) and linearise one physics step there; ``b_q1``
+    is the input column of the base motor's command (ctrl units)."""
+    layout = coupling.CoupledLayout.from_model(model)
+    excitation = excitations(model, level, coupling.LIMB_PREFIX)
+    ctrl = np.zeros(model.nu)
+    for i, u in excitation.items():
+        ctrl[i] = u
+    state, info = settle(model, ctrl, excitation, config.settle_s, reset=coupling.reset_coupled)
+    a, b = linearise(model, state, ctrl)
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, state, STATE)
+    return OperatingPoint(float(level), state, ctrl, a, b[:, layout.yaw_actuator].copy(),
+                          float(data.qpos[layout.yaw_qpos]), info)
+
+
+def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gear: float,
+                stiffness: float, damping: float, period_s: float, delay_samples: int
+                ) -> np.ndarray:
+    """The servo-period map of the linearised scene closed by the sampled spring-damper.
+
+    State ``(x_k, y_{k-1}, c_{k-1}, ..., c_{k-d})``: ``x`` the scene's, ``y = x[output]`` (q1),
+    ``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear`` the command computed at tick ``k`` and
+    applied, held, over ``[k + d, k + d + 1)``.
+    """
+    nx = a.shape[0]
+    phi = np.linalg.matrix_power(a, substeps)
+    gamma = np.zeros(nx)
+    power = np.eye(nx)
+    for _ in range(substeps):
+        gamma += power @ b
+        power = a @ power
+    c = np.zeros(nx)
+    c[output] = 1.0
+    kc = -(stiffness + damping / period_s) / gear * c
+    kp = damping / period_s / gear
+    d = int(delay_samples)
+    n = nx + 1 + d
+    m = np.zeros((n, n))
+    m[nx, :nx] = c
+    if d == 0:
+        m[:nx, :nx] = phi + np.outer(gamma, kc)
+        m[:nx, nx] = gamma * kp
+        return m
+    m[:nx, :nx] = phi
+    m[:nx, nx + d] = gamma
+    m[nx + 1, :nx] = kc
+    m[nx + 1, nx] = kp
+    for j in range(1, d):
+        m[nx + 1 + j, nx + j] = 1.0
+    return m
+
+
+def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint):
+    """The sampled open loop ``L(z) = C(z) P(z)`` at ``point``, a discrete ``control`` system.
+
+    ``P``: the linearised scene over one servo period, from the held motor command (ctrl
+    units) to ``q1`` (``Phi = A^n``, ``Gamma = sum A^i b``, ``n`` physics steps per period);
+    ``C(z) = z^-d (K + B (1 - z^-1) / T) / gear``, the controller with its delay (``K``, ``B``
+    of :func:`loop_gains`). The closed
+    loop ``1 / (1 + L)`` is the map of :func:`closed_loop`.
+    """
+    import control
+
+    layout = coupling.CoupledLayout.from_model(model)
+    n = substeps_per_period(config.period_s, model.opt.timestep)
+    a, b = point.a, point.b_q1
+    phi = np.linalg.matrix_power(a, n)
+    gamma = sum(np.linalg.matrix_power(a, i) @ b for i in range(n))
+    c = np.zeros((1, a.shape[0]))
+    c[0, layout.yaw_dof] = 1.0
+    plant = control.ss(phi, gamma[:, None], c, [[0.0]], config.period_s)
+    z = control.tf([1.0, 0.0], [1.0], config.period_s)
+    gains = loop_gains(config, model)
+    k, b_d, T = gains["stiffness_nm_rad"], gains["damping_nms_rad"], config.period_s
+    controller = (k + b_d * (1 - z ** -1) / T) * z ** (-int(config.delay_samples)) / (
+        layout.yaw_gear)
+    # kept in state space: the product as one transfer function of this order (~30) has
+    # polynomial coefficients too ill-conditioned to evaluate on the unit circle
+    return control.ss(controller) * plant
+
+
+def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
+    """The stiffness ``K`` (N m/rad) and damping ``B`` (N m s/rad) at ``q1`` the linear theory
+    closes the loop with.
+
+    A built-in controller: ``stiffness_nm_rad`` and ``damping_nms_rad``. A user's: its law
+    linearised at ``x = 0, v = 0`` from its initial state
+    (:func:`phantom.control_law.linearise_controller`), ``K = -gear dF/dx`` and ``B = -gear
+    dF/dv`` with the yaw gear (the law's force is the motor's command); ``stateful`` says the
+    law's state moved under the probe (the theory then has its instantaneous part only) and
+    ``force_at_zero_nm`` is its motor command at the operating point (0 for a law that holds
+    it).
+    """
+    if not config.user_controller:
+        return {"stiffness_nm_rad": config.stiffness_nm_rad,
+                "damping_nms_rad": config.damping_nms_rad, "linearised": False}
+    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    lin = linearise_controller(load_controller(config.controller,
+                                               **config.controller_arguments()))
+    return {"stiffness_nm_rad": -gear * lin.dforce_dx, "damping_nms_rad": -gear * lin.dforce_dv,
+            "linearised": True, "stateful": lin.stateful, "force_at_zero_nm": lin.force}
+
+
+def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
+                    ) -> tuple[float, float]:
+    """Spectral radius of the closed sampled loop at ``point`` and the frequency (Hz) of its
+    largest eigenvalue (the loop closed with :func:`loop_gains`)."""
+    layout = coupling.CoupledLayout.from_model(model)
+    gains = loop_gains(config, model)
+    m = closed_loop(point.a, point.b_q1, layout.yaw_dof,
+                    substeps=substeps_per_period(config.period_s, model.opt.timestep),
+                    gear=layout.yaw_gear, stiffness=gains["stiffness_nm_rad"],
+                    damping=gains["damping_nms_rad"], period_s=config.period_s,
+                    delay_samples=config.delay_samples)
+    eig = np.linalg.eigvals(m)
+    z = eig[np.argmax(np.abs(eig))]
+    return float(abs(z)), float(abs(np.angle(z)) / (2.0 * math.pi * config.period_s))
+
+
+def theory_at(config: OnsetConfig, model: mujoco.MjModel, level: float) -> dict:
+    """The linear theory at ``level``: spectral radius, its frequency, the operating point."""
+    point = operating_point(config, model, level)
+    rho, freq = spectral_radius(config, model, point)
+    return {"spectral_radius": rho, "frequency_theory_hz": freq, "q1_rad": point.q1_rad,
+            "settle_status": point.info["status"],
+            "settle_max_abs_qvel": point.info["max_abs_qvel"]}
