@@ -3,7 +3,7 @@
 Each is a :class:`phantom.control_law.ControlLaw`, compiled into the servo like any other and
 bit-identical in Python (``tests/phantom/test_adaptive.py``). With the two of
 :mod:`phantom.controllers` they are the strategies ``testbed run adaptive-compliance``
-compares (:mod:`experiments.studies.adaptive_compliance`):
+compares (:mod:`experiments.adaptive_compliance.run`):
 
 fixed gains
     :class:`phantom.controllers.VirtualWall` at the stiffness the task asks for.
