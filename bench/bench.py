@@ -37,10 +37,10 @@ import mujoco
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from experiments.framework.sweep import run_jobs
-from experiments.references.elbow import elbow_reference, elbow_rhs
 from experiments.elbow_cocontraction.run import ElbowCocontractionConfig, simulate_elbow
+from experiments.framework.sweep import run_jobs
 from experiments.onset.run import OnsetConfig, _point_job, operating_point, start_closed_loop
+from experiments.references.elbow import elbow_reference, elbow_rhs
 from humanarm import HillMuscleCallbacks
 from humanarm.elbow import elbow_spec
 from humanarm.muscle import fit_keyframes

@@ -18,8 +18,8 @@ experiment's ``headline(summary)``, :mod:`experiments.framework.headline`) and i
 progress goes to stderr (:mod:`experiments.framework.progress`). Bad input gives one line on
 stderr naming the key, the value and what is allowed, exit code 2, and no run folder. Ctrl-C
 gives one line, exit code 130, and no run folder; an experiment declared resumable in the
-registry (:attr:`experiments.framework.experiment.Experiment.resumable`) keeps its finished points beside
-the run folder
+package (:attr:`experiments.framework.experiment.Experiment.resumable`) keeps its finished
+points beside the run folder
 (:func:`experiments.framework.sweep.checkpoint_folder`), and the same command with the same
 ``--out`` resumes it. ``--executor dask`` runs the points of such a sweep on a Dask cluster (a
 local one started for the run, or the existing one at ``--scheduler tcp://HOST:PORT``) instead

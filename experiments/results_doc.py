@@ -19,10 +19,10 @@ import shutil
 from collections.abc import Callable
 from pathlib import Path
 
-from experiments.framework.headline import Row, format_value, load_summary
-from experiments.registry import get_experiment
 from experiments.adaptive_compliance.results import adaptive_account
+from experiments.framework.headline import Row, format_value, load_summary
 from experiments.pole_direction.results import pole_direction_account
+from experiments.registry import get_experiment
 from experiments.seed_map.results import (
     direction_account,
     noise_account,

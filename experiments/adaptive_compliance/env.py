@@ -44,8 +44,8 @@ reference subtracted (the laws are built at the scene's absolute angles); :func:
 runs one episode into ``run_strategy``'s record, which ``score`` takes. The two routes are the
 same arithmetic (the servo's tick laws of :mod:`phantom.laws`, the law called from Python
 instead of compiled, the same physics steps), so ``q1`` agrees bit for bit
-(``tests/experiments/adaptive_compliance/test_adaptive_env.py``). The environment is the slower route
-(the law runs in Python and dm_control steps one tick per call).
+(``tests/experiments/adaptive_compliance/test_adaptive_env.py``). The environment is the
+slower route (the law runs in Python and dm_control steps one tick per call).
 """
 
 from __future__ import annotations
@@ -60,12 +60,6 @@ from dm_control.suite import base
 from dm_env import specs
 
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
-from experiments.framework.config import ConfigError, validate_value
-from experiments.framework.config_fields import config_fields
-from experiments.scenes.operating_point import STATE, excitations
-from experiments.scenes.suite_controller import ControllerPolicy
-from experiments.scenes.suite_physics import HapticPhysics
-from experiments.scenes.suite_tasks import motor_torques
 from experiments.adaptive_compliance.run import (
     boundary_levels,
     device_of,
@@ -73,6 +67,12 @@ from experiments.adaptive_compliance.run import (
     strategy_scene,
 )
 from experiments.adaptive_compliance.scoring import cocontraction_level, findings, ranking, score
+from experiments.framework.config import ConfigError, validate_value
+from experiments.framework.config_fields import config_fields
+from experiments.scenes.operating_point import STATE, excitations
+from experiments.scenes.suite_controller import ControllerPolicy
+from experiments.scenes.suite_physics import HapticPhysics
+from experiments.scenes.suite_tasks import motor_torques
 from phantom import coupling, laws
 from phantom.controllers import target_position
 from phantom.params import PhantomParams

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.adaptive_compliance.scoring import boundary_at
 from experiments.framework.plots import save_figure
 from experiments.framework.trace import Trace
-from experiments.adaptive_compliance.scoring import boundary_at
 
 __all__ = ["trace_of", "envelope", "figure", "log_recording"]
 

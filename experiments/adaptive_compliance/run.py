@@ -106,8 +106,6 @@ import mujoco
 import numpy as np
 
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
-from experiments.framework.sweep import run_jobs
-from experiments.scenes.operating_point import STATE, excitations
 from experiments.adaptive_compliance.scoring import (
     SOURCES,
     cocontraction_level,
@@ -118,6 +116,8 @@ from experiments.adaptive_compliance.scoring import (
     ranking,
     score,
 )
+from experiments.framework.sweep import run_jobs
+from experiments.scenes.operating_point import STATE, excitations
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.adaptive import TankWall

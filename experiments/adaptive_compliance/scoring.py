@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
+from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.framework.headline import Row
 from phantom.controllers import target_position
 

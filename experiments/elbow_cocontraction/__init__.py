@@ -1,4 +1,5 @@
-"""The elbow-cocontraction experiment: the seed's elbow (Fig 3/4) under three co-contraction levels."""
+"""The elbow-cocontraction experiment: the seed's elbow (Fig 3/4) under three co-contraction
+levels."""
 
 from experiments.framework.experiment import study
 

@@ -207,7 +207,7 @@ def analyse_phases(config: ElbowCocontractionConfig, trace: Trace,
 def run_elbow_cocontraction(config: ElbowCocontractionConfig, folder: Path, *,
                             spawn: bool = False) -> dict:
     """Simulate, analyse, and write trace, figure and recording into ``folder``; the summary."""
-    from experiments.framework import plots
+    from experiments.elbow_cocontraction import figures as plots
 
     config = config.resolved()
     run = simulate_elbow(config, progress="elbow")

@@ -8,11 +8,11 @@ from pathlib import Path
 
 from experiments.framework.config import config_to_toml
 from experiments.framework.errors import numerical_failure_summary, numerical_failures
+from experiments.framework.experiment import Experiment
 from experiments.framework.mjlog import warnings_to
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.sweep import checkpoint_folder
 from experiments.framework.version import testbed_version
-from experiments.framework.experiment import Experiment
 
 __all__ = ["is_resumable", "run_experiment"]
 

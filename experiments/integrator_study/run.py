@@ -36,19 +36,19 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from experiments.integrator_study.config import METHODS, IntegratorStudyConfig
-from experiments.framework.config import config_to_dict
-from experiments.framework.headline import Row, status_with
-from experiments.framework.runfolder import write_json
-from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
-from experiments.framework.trace import Trace
-from experiments.references.elbow import elbow_reference
 from experiments.elbow_cocontraction.run import (
     ElbowCocontractionConfig,
     analyse_phases,
     elbow_trace,
     simulate_elbow,
 )
+from experiments.framework.config import config_to_dict
+from experiments.framework.headline import Row, status_with
+from experiments.framework.runfolder import write_json
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
+from experiments.framework.trace import Trace
+from experiments.integrator_study.config import METHODS, IntegratorStudyConfig
+from experiments.references.elbow import elbow_reference
 
 __all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows",
            "headline"]
@@ -237,7 +237,8 @@ def run_integrator_study(config: IntegratorStudyConfig, folder: Path, *,
     :func:`experiments.framework.session.run_experiment` passes the one beside the final run folder
     and removes it once that folder is in place.
     """
-    from experiments.framework import plots, rerun_log
+    from experiments.framework import rerun_log
+    from experiments.integrator_study import figures as plots
 
     rows, ref_phases, traces = study_rows(config, checkpoint_dir=checkpoint_dir)
     conv = convergence(rows, config)

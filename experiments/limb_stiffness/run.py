@@ -40,9 +40,9 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from experiments.limb_stiffness.config import BAND_DEFAULTS, LimbStiffnessConfig, parse_mechanisms
 from experiments.framework.headline import Row, status_with
 from experiments.framework.trace import Trace
+from experiments.limb_stiffness.config import BAND_DEFAULTS, LimbStiffnessConfig, parse_mechanisms
 from experiments.references.limb import fit_impedance, frequency_response, limb_equations
 from experiments.scenes.runner import simulate
 from humanarm.limbs import (
@@ -243,7 +243,7 @@ def stiffness_table(config: LimbStiffnessConfig, rows: list[dict]) -> str:
 
 def run_limb_stiffness(config: LimbStiffnessConfig, folder: Path, *, spawn: bool = False) -> dict:
     """Identify every set at every level; write table, figure and recording; the summary."""
-    from experiments.framework import plots
+    from experiments.limb_stiffness import figures as plots
 
     config = config.resolved()
     runs = [identify_limb(config, m, level) for m in config.mechanisms

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.onset.config import OnsetConfig
 from experiments.framework.headline import Row
 from experiments.framework.plots import save_figure
+from experiments.onset.config import OnsetConfig
 from experiments.onset.device import device_text
 
 __all__ = ["headline", "onset_figure"]

@@ -110,13 +110,12 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.onset.config import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
 from experiments.framework.config import config_to_dict
 from experiments.framework.plots import loop_figures
 from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
-from experiments.scenes.operating_point import STATE
+from experiments.onset.config import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
 from experiments.onset.device import device_of, device_report
 from experiments.onset.report import headline, onset_figure
 from experiments.onset.theory import (
@@ -128,6 +127,7 @@ from experiments.onset.theory import (
     spectral_radius,
     theory_at,
 )
+from experiments.scenes.operating_point import STATE
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.compiled_servo import CompiledServo, make_servo

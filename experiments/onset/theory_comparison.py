@@ -20,10 +20,10 @@ import argparse
 import json
 
 from experiments.framework.config import build_config
+from experiments.onset.device import loop_model
+from experiments.onset.run import OnsetConfig, theory_at
 from experiments.references.phantom import independent_onset
 from experiments.regress import BASELINES, SCENARIOS
-from experiments.onset.run import OnsetConfig, theory_at
-from experiments.onset.device import loop_model
 
 __all__ = ["mujoco_onset", "compare", "main"]
 

@@ -68,9 +68,9 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.protocols import triangle_wave
-from experiments.seed_map.config import STATEMENTS, SeedMapConfig, parse_sample
 from experiments.framework.headline import Row
 from experiments.references.elbow_linear import elbow_jacobian
+from experiments.seed_map.config import STATEMENTS, SeedMapConfig, parse_sample
 from experiments.seed_map.steps import euler_map, rk4_map, spectral_radius
 from experiments.seed_map.trajectory import simulate_sample, trajectory_theory
 from humanarm.elbow import ElbowPreset

@@ -6,8 +6,6 @@ from __future__ import annotations
 import typing
 from dataclasses import dataclass, fields
 
-from experiments.onset.config import OnsetConfig
-from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig, replace_unchecked
 from experiments.framework.config import (
     Size,
     controller_params_field,
@@ -17,6 +15,8 @@ from experiments.framework.config import (
     run_sizes,
     validate_value,
 )
+from experiments.onset.config import OnsetConfig
+from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig, replace_unchecked
 
 __all__ = ["SCENES", "WALL", "PHANTOM_K", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "MAP_FIELDS",
            "ONSET_FIELDS", "PHANTOM_FIELDS", "StabilityMapConfig", "axis_field", "axis_values",

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.framework.config import is_controller_spec
 from experiments.stability_map.config import (
     MAP_FIELDS,
     ONSET_FIELDS,
@@ -22,7 +23,6 @@ from experiments.stability_map.config import (
     WALL,
     StabilityMapConfig,
 )
-from experiments.framework.config import is_controller_spec
 
 __all__ = ["STATUS_CODES", "DIVERGED_COLOUR", "cell_edges", "map_figure", "log_map_recording"]
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from experiments.analysis.device_describing import start_oscillates
 from experiments.analysis.unit_crossings import unit_crossings
+from experiments.onset.device import device_of, loop_model, nonlinearities
 from experiments.onset.run import (
     OnsetConfig,
     OperatingPoint,
@@ -44,7 +45,6 @@ from experiments.onset.run import (
     simulate_level,
 )
 from experiments.onset.run import spectral_radius as loop_spectral_radius
-from experiments.onset.device import device_of, loop_model, nonlinearities
 
 __all__ = ["SCENE_PARAMS", "operating_point_job", "point_from_record", "critical_stiffness",
            "point_job"]

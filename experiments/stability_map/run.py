@@ -79,6 +79,13 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
+from experiments.framework.config import config_to_dict, field_kind
+from experiments.framework.headline import Row
+from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.onset.device import device_of, device_text
+from experiments.onset.run import OnsetConfig
+from experiments.onset.run import spectral_radius as loop_spectral_radius
+from experiments.stability_map import phantom_map
 from experiments.stability_map.config import (
     MAP_FIELDS,
     MAP_PARAMS,
@@ -91,14 +98,7 @@ from experiments.stability_map.config import (
     axis_values,
     typed_value,
 )
-from experiments.framework.config import config_to_dict, field_kind
-from experiments.framework.headline import Row
-from experiments.framework.sweep import Checkpoints, config_key, run_jobs
-from experiments.stability_map import phantom_map
 from experiments.stability_map.figure import STATUS_CODES, cell_edges, log_map_recording, map_figure
-from experiments.onset.run import OnsetConfig
-from experiments.onset.run import spectral_radius as loop_spectral_radius
-from experiments.onset.device import device_of, device_text
 from experiments.virtual_wall.run import (
     VirtualWallConfig,
     is_unstable,

@@ -156,9 +156,9 @@ from experiments.analysis.modes import (
 )
 from experiments.analysis.perturbation import random_torque_steps
 from experiments.analysis.second_order import second_order_parameters
-from experiments.sysid.config import COMPENSATIONS, GREYBOX_STRUCTURES, SysidConfig
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.runner import simulate
+from experiments.sysid.config import COMPENSATIONS, GREYBOX_STRUCTURES, SysidConfig
 from humanarm.limbs import limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
 from phantom import coupling, device

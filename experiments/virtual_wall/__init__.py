@@ -1,4 +1,5 @@
-"""The virtual-wall experiment: a sampled virtual wall's onset of the limit cycle against exact theory."""
+"""The virtual-wall experiment: a sampled virtual wall's onset of the limit cycle against exact
+theory."""
 
 from experiments.framework.experiment import study
 

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import spectral_radius
-from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.framework.plots import save_figure
+from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.virtual_wall.search import WallRun, pair_trace
 from experiments.virtual_wall.theory import plant_matrices, radius_at
 

@@ -74,12 +74,12 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig
 from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row
 from experiments.framework.plots import loop_figures
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.scenes.device_1dof import device_1dof_model, device_1dof_spec
+from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig
 from experiments.virtual_wall.figure import log_wall_recording, wall_figure
 from experiments.virtual_wall.search import (
     WallRun,

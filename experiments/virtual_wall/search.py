@@ -12,9 +12,9 @@ import mujoco
 import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
-from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
+from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.virtual_wall.law import make_controller, resting_wall
 from phantom.servo import ServoLoop, ServoRecord
 

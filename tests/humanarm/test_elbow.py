@@ -9,12 +9,12 @@ import control
 import numpy as np
 import pytest
 
-from experiments.references.elbow import elbow_reference
 from experiments.elbow_cocontraction.run import (
     ElbowCocontractionConfig,
     analyse_phases,
     simulate_elbow,
 )
+from experiments.references.elbow import elbow_reference
 
 SHORT = dict(cocontraction=(0.0, 0.5, 1.0), phase_duration_s=3.0, ramp_period_s=3.0,
              settle_s=1.0)

@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from experiments.references.limb import limb_equations, limb_reference
 from experiments.limb_stiffness.run import LimbStiffnessConfig, identify_limb, parse_mechanisms
+from experiments.references.limb import limb_equations, limb_reference
 from humanarm import ElbowPreset, HillMuscleCallbacks, elbow_model
 from humanarm.limbs import (
     LIMBS,
@@ -260,8 +260,8 @@ def test_act_layout_puts_activation_last():
 
 
 def test_elbow_trace_follows_the_layout_of_a_muscle_with_mechanisms():
-    from experiments.scenes.runner import simulate
     from experiments.elbow_cocontraction.run import elbow_trace
+    from experiments.scenes.runner import simulate
 
     preset = ElbowPreset().with_muscle(srs=True, stretch_reflex=True, gto=True,
                                        tendon_k=20000.0)

@@ -20,12 +20,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
-from experiments.onset.config import OnsetConfig
-from experiments.scenes.operating_point import STATE, excitations
 from experiments.adaptive_compliance.run import device_of
+from experiments.analysis.limit_cycle import detect_limit_cycle
+from experiments.onset.config import OnsetConfig
 from experiments.onset.run import closed_loop, operating_point
+from experiments.scenes.operating_point import STATE, excitations
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.arx_online import ArxScheduledWall

@@ -22,10 +22,10 @@ import json
 import numpy as np
 import pytest
 
-from experiments.cli import main
-from experiments.adaptive_compliance.config import STRATEGIES, AdaptiveComplianceConfig
-from experiments.framework.config import build_config
 from experiments.adaptive_compliance import run as ac
+from experiments.adaptive_compliance.config import STRATEGIES, AdaptiveComplianceConfig
+from experiments.cli import main
+from experiments.framework.config import build_config
 
 PER_TICK = dict(arx_decimate=1, dither_nm=0.05)
 SHORT = dict(limb="finger", device="ideal", relaxed_s=2.5, ramp_s=1.0, hold_s=2.0,

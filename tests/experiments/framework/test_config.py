@@ -10,12 +10,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from experiments.cli import main
-from experiments.framework.config import ConfigError, build_config
 from experiments.elbow_cocontraction.run import (
     ElbowCocontractionConfig,
     analyse_phases,
     simulate_elbow,
 )
+from experiments.framework.config import ConfigError, build_config
 from experiments.integrator_study.run import IntegratorStudyConfig
 from humanarm.paths import model_path
 

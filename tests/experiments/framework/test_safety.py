@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
+from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
 from experiments.framework import errors
 from experiments.framework.config import BUDGETS, ConfigError, Size, build_config, check_sizes
 from experiments.framework.mjlog import warnings_to
@@ -27,7 +28,6 @@ from experiments.framework.runfolder import RunFolder
 from experiments.framework.sweep import Checkpoints, run_jobs
 from experiments.framework.trace import Trace
 from experiments.regress import SCENARIOS, BaselineError, load_baseline, regress
-from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
 
 TESTBED = [sys.executable, "-m", "experiments.cli"]
 

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 
 from experiments.seed_map.config import STATEMENTS, SeedMapConfig
-from experiments.seed_map.run import euler_limit, seed_map
 from experiments.seed_map.regions import (
     euler_artefact_strength,
     intervals,
@@ -21,6 +20,7 @@ from experiments.seed_map.regions import (
     regions,
     strength_crossing,
 )
+from experiments.seed_map.run import euler_limit, seed_map
 
 
 @pytest.mark.parametrize("mask, expected", [
@@ -125,8 +125,8 @@ def test_the_reports_account_computes_its_constants(tmp_path, linear_k, ceiling)
     """report.md's account: the Hill damper (1 + af) / (af vmax) = 1.25 / 0.66 = 1.89 s/m per
     newton, KP, the ramp's 1/6 Hz and the tendons' ceiling KP + 2 r^2 k_t from the config, not
     typed in; the paper's sample found by the elbow experiment's defaults."""
-    from experiments.seed_map.run import sample_report
     from experiments.seed_map.report import write_report
+    from experiments.seed_map.run import sample_report
 
     config = SeedMapConfig(strengths_n=(1000.0, 5000.0), quartic_k=(32.0, 128.0),
                            filter_cutoffs_rad_s=(5.0,), timesteps_s=(0.01,), samples=(),
