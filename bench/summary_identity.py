@@ -33,7 +33,7 @@ from pathlib import Path
 
 # Keys (at any depth) whose values are the wall clock, the build or the machine, not the
 # physics: a run cannot repeat them. Matched against the key's name, case-insensitively.
-IGNORED = re.compile(r"wall_time|wall_s$|timings?$|real_time_factor|testbed_version|^version$|"
+IGNORED = re.compile(r"wall_time|timings|real_time_factor|testbed_version|^version$|"
                      r"(^|_)date(_|$)|hostname", re.IGNORECASE)
 
 _ENTRY = ("import sys; sys.argv[0] = 'testbed'; from experiments.console import entry; entry()")

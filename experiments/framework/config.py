@@ -23,7 +23,7 @@ table names the controller under ``class``, which no Python keyword argument can
 
 Each value is a TOML value (a number, ``true``/``false``, a quoted string, an array); a bare
 word that is not TOML is taken as a string. :func:`build_config` then imports the controller
-and binds the arguments to its constructor (:func:`phantom.control_law.load_controller`), so a
+and binds the arguments to its constructor (the config class's ``load_controller``), so a
 missing module, a misspelt name or an argument its constructor does not take is a one-line
 error before anything runs; ``controller.KEY`` with a built-in controller is refused.
 
@@ -87,12 +87,15 @@ def check_controller(config) -> None:
     """Refuse a config whose controller cannot be built, before anything runs: a user's
     controller is imported and constructed with its arguments (the config's
     ``controller_arguments()`` if it has one, which may add the experiment's own, else its
-    ``controller.KEY`` values); ``controller.KEY`` with a built-in controller is refused.
+    ``controller.KEY`` values); ``controller.KEY`` with a built-in controller is refused. The
+    controller is built by the config class's ``load_controller(spec, **kwargs)``: the layer
+    that knows controllers (the framework knows none), e.g.
+    :func:`phantom.control_law.load_controller`.
 
     Raises
     ------
     ConfigError
-        One line from :func:`phantom.control_law.load_controller`, or naming the key.
+        One line from the config's ``load_controller``, or naming the key.
     """
     for name, table in controller_tables(type(config)).items():
         spec, params = getattr(config, name), dict(getattr(config, table))
@@ -104,12 +107,10 @@ def check_controller(config) -> None:
                                   f"takes its parameters from this experiment's own keys "
                                   f"(see --help)")
             continue
-        from phantom.control_law import load_controller
-
         method = getattr(config, "controller_arguments", None)
         try:
             for kwargs in _as_list(method() if method is not None else params):
-                load_controller(spec, **kwargs)
+                type(config).load_controller(spec, **kwargs)
         except ValueError as exc:
             raise ConfigError(str(exc).splitlines()[0]) from None
 

@@ -121,6 +121,15 @@ class OnsetConfig:
         """Whether the controller is a user's ``package.module:Name``."""
         return is_controller_spec(self.controller)
 
+    @staticmethod
+    def load_controller(spec: str, **kwargs):
+        """The user's controller ``spec`` built with ``kwargs``
+        (:func:`phantom.control_law.load_controller`): what
+        :func:`experiments.framework.config.check_controller` builds before a run."""
+        from phantom.control_law import load_controller
+
+        return load_controller(spec, **kwargs)
+
     def controller_arguments(self) -> dict:
         """The keyword arguments a user's controller is built with: its ``controller.KEY``
         values, and ``stiffness_nm_rad`` under ``controller_stiffness_key`` if that is set."""

@@ -197,6 +197,15 @@ class VirtualWallConfig:
         """Whether the controller is a user's ``package.module:Name``."""
         return is_controller_spec(self.controller)
 
+    @staticmethod
+    def load_controller(spec: str, **kwargs):
+        """The user's controller ``spec`` built with ``kwargs``
+        (:func:`phantom.control_law.load_controller`): what
+        :func:`experiments.framework.config.check_controller` builds before a run."""
+        from phantom.control_law import load_controller
+
+        return load_controller(spec, **kwargs)
+
     def controller_arguments(self, stiffness: float | None = None) -> dict:
         """The keyword arguments a user's controller is built with: its ``controller.KEY``
         values and ``stiffness`` under ``controller_stiffness_key``. Without ``stiffness``
