@@ -41,7 +41,7 @@
 ``adaptive_wrist_realistic/``  the wrist on the realistic device
 ``summary.json``               each run's status and headline numbers
 ``results.md``                 every run's question, headline table, discussion and figure,
-                               written from summary.json (:mod:`experiments.results_doc`);
+                               written from summary.json (:mod:`experiments.document`);
                                with ``--docs DIR`` also into DIR with its figures
 =============================  ===============================================================
 """
@@ -51,12 +51,12 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 
+from experiments.document import write_docs, write_results
 from experiments.framework.config import ConfigError, build_config
 from experiments.framework.headline import format_table, status_with
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.session import run_experiment
 from experiments.registry import get_experiment
-from experiments.results_doc import write_docs, write_results
 
 __all__ = ["PAPER_RUNS", "paper_configs", "paper_line", "run_paper"]
 

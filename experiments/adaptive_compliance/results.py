@@ -8,9 +8,9 @@ estimate followed the co-contraction are read off its ``strategies`` table, not 
 
 from __future__ import annotations
 
-from experiments.seed_map.results import value_text
+from experiments.framework.headline import value_text
 
-__all__ = ["adaptive_account"]
+__all__ = ["SECTIONS", "adaptive_account"]
 
 _v = value_text
 
@@ -84,3 +84,33 @@ def adaptive_account(s: dict, runs: dict) -> list[str]:
     for row in ok:
         lines += _estimate(row)
     return lines
+
+
+#: run of ``testbed paper`` -> its section of ``results.md``
+#: (:data:`experiments.document.Section`)
+SECTIONS = {
+    "adaptive_finger": (
+        "Keeping the wall stable as the finger co-contracts: four strategies",
+        "While the person's co-contraction ramps from relaxed to maximal and back under a "
+        "virtual wall, which strategy (fixed gains, the passivity observer/controller, an "
+        "energy tank, the wall scheduled on an online estimate) stays out of a limit cycle, "
+        "and how much of the stable stiffness does each still render?", adaptive_account,
+        "adaptive_compliance.png"),
+    "adaptive_wrist": (
+        "Keeping the wall stable as the wrist co-contracts",
+        "The same comparison on the wrist, whose boundary lies below the task's stiffness at "
+        "every level.", adaptive_account, "adaptive_compliance.png"),
+    "adaptive_finger_target": (
+        "Following a slowly moving target while the finger co-contracts",
+        "The same comparison with the wall's surface moving slowly: which strategy keeps the "
+        "limb following it without a limit cycle?", adaptive_account,
+        "adaptive_compliance.png"),
+    "adaptive_finger_realistic": (
+        "The finger's comparison on the realistic device",
+        "Do the strategies keep their verdicts with the PHANToM's joint friction and "
+        "4096-count encoders, and does the online estimate still work?", adaptive_account,
+        "adaptive_compliance.png"),
+    "adaptive_wrist_realistic": (
+        "The wrist's comparison on the realistic device",
+        "The same on the wrist.", adaptive_account, "adaptive_compliance.png"),
+}

@@ -105,3 +105,9 @@ def load_summary(folder: Path) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"{folder}: not a run folder (no summary.json)")
     return json.loads(path.read_text())
+
+
+def value_text(value, unit: str = "") -> str:
+    """A number as the headline table prints it, with its unit."""
+    text = format_value(value)
+    return f"{text} {unit}".rstrip() if text != "-" else "not measured"

@@ -12,10 +12,9 @@ which sentence is written is chosen by the numbers.
 
 from __future__ import annotations
 
-from experiments.framework.headline import format_value
-from experiments.seed_map.results import value_text
+from experiments.framework.headline import format_value, value_text
 
-__all__ = ["pole_direction_account"]
+__all__ = ["SECTIONS", "pole_direction_account"]
 
 
 def _limb_lines(limb: str, s: dict, summary: dict) -> list[str]:
@@ -96,3 +95,16 @@ def pole_direction_account(s: dict, runs: dict) -> list[str]:
     while lines and not lines[-1]:
         lines.pop()
     return lines
+
+
+#: run of ``testbed paper`` -> its section of ``results.md``
+#: (:data:`experiments.document.Section`)
+SECTIONS = {
+    "pole_direction": (
+        "Fig 1's direction over the passive damping, against the published range",
+        "Over the passive damping BP of the splinted wrist and finger, which way does "
+        "co-contraction move the dominant poles, at which BP does the relaxed pair become "
+        "critically damped and the direction turn to the seed's, and on which side of the "
+        "published wrist data does the seed's observation lie?", pole_direction_account,
+        "pole_direction.png"),
+}

@@ -62,7 +62,7 @@ def _where(field, strengths, ks) -> dict:
 
 def regions(config: SeedMapConfig, grid: dict) -> dict:
     """Where each statement holds, as numbers for ``summary.json`` (the account is written from
-    them, :mod:`experiments.results_doc`).
+    them, :mod:`experiments.document`).
 
     ``by_cutoff``: per filter cut-off, each statement's and ``all``'s region (:func:`_where`),
     the pairs of statements that hold together nowhere at that cut-off, the strength above

@@ -1,18 +1,19 @@
-"""The account of the seed's Fig 1, Fig 3 and Fig 4 in ``results.md``, from the runs' numbers.
+"""The seed map's account of the seed's Fig 3 and Fig 4 in ``results.md``, from the runs' numbers.
 
-:mod:`experiments.results_doc` writes one section per run of ``testbed paper``; the functions
-here write the discussion of three of them, each as ``discuss(summary, runs) -> lines``:
+:mod:`experiments.document` writes one section per run of ``testbed paper``; the functions
+here and in :mod:`experiments.sysid.results` and :mod:`experiments.arx_noise_study.results`
+write the discussion of three of them, each as ``discuss(summary, runs) -> lines``:
 
 :func:`seed_map_account`
     the seed map (``testbed run seed-map``): where each of the seed's four statements about its
     elbow holds over ``F_max`` x quartic ``k`` x filter cut-off x step, whether any parameter
     set holds all four, and which behaviour of the paper's Fig 3, Fig 4 and Euler runs belongs
     to the muscle's strength, the tendon, the velocity filter or the integrator;
-:func:`direction_account`
+:func:`experiments.sysid.results.direction_account`
     Fig 1's direction: which way co-contraction moves the truth's dominant poles, the limb's
     damping ratio, and whether that is the seed's side; with two wrist runs of different
     damping, on which side the seed's observation lies;
-:func:`noise_account`
+:func:`experiments.arx_noise_study.results.noise_account`
     the ARX noise study: each estimator's median pole error at the reference condition against
     the target, and up to which noise each stays within it per window.
 
@@ -26,16 +27,14 @@ from __future__ import annotations
 
 import math
 
-from experiments.framework.headline import format_value
+from experiments.framework.headline import format_value, value_text
 from experiments.seed_map.results_trajectory import (
     sample_point,
     sweep_account,
     trajectory_account,
-    value_text,
 )
 
-__all__ = ["STATEMENT_NAMES", "value_text", "seed_map_account", "direction_account",
-           "noise_account", "damping_ratio"]
+__all__ = ["SECTIONS", "STATEMENT_NAMES", "seed_map_account"]
 
 #: The seed map's statements (:data:`experiments.seed_map.run.STATEMENTS`) in prose.
 STATEMENT_NAMES = {
@@ -328,114 +327,16 @@ def seed_map_account(s: dict, runs: dict) -> list[str]:
     return lines[:-1]
 
 
-def damping_ratio(pair) -> float | None:
-    """Damping ratio of the second-order factor with roots ``pair`` (``[[re, im], [re, im]]``):
-    ``-(p1 + p2) / (2 sqrt(p1 p2))``, above 1 when both are real (overdamped)."""
-    p1, p2 = (complex(*p) for p in pair[:2])
-    prod = (p1 * p2).real
-    return None if prod <= 0 else float(-(p1 + p2).real / (2 * math.sqrt(prod)))
-
-
-def _move(d: dict) -> str:
-    if "fast_pole_from_1_s" in d:
-        return (f"the fast real pole moves {value_text(d['fast_pole_from_1_s'], '1/s')} -> "
-                f"{value_text(d['fast_pole_to_1_s'], '1/s')}")
-    if "pair_from_1_s" in d:
-        a, b = d["pair_from_1_s"], d["pair_to_1_s"]
-        return (f"the pair moves {format_value(a[0])}+-{format_value(a[1])}j -> "
-                f"{format_value(b[0])}+-{format_value(b[1])}j 1/s")
-    return "the pair changes kind"
-
-
-def direction_account(s: dict, runs: dict) -> list[str]:
-    """Fig 1's direction for one sysid run, and across the paper's two wrist runs."""
-    shift = s.get("second_pole_shift") or {}
-    d = shift.get("direction")
-    if not d or not s.get("conditions"):
-        return []
-    zeta = damping_ratio(s["conditions"][0]["truth_poles"])
-    bp = s.get("limb_damping_nms_rad")
-    lines = [f"The truth's dominant pair with passive damping BP "
-             f"{value_text(bp, 'N m s/rad')} has damping ratio {value_text(zeta)} relaxed; from "
-             f"co-contraction {format_value(shift['from_cocontraction'])} to "
-             f"{format_value(shift['to_cocontraction'])} {_move(d)} ({d['direction']}). "
-             + ("That is the seed's observation, the second pole toward the origin." if
-                d["seed_side"] else "The seed reports the fast real pole moving toward the "
-                "origin instead.")]
-    errors = []
-    magnitudes = {c.get("perturbation_std_nm") for c in s["conditions"]}
-    for c in s["conditions"]:
-        w = c["windows"][-1]
-        err = ((w.get("agreement") or {}).get("relative_error") or {}).get("median")
-        at = f"co-contraction {format_value(c['cocontraction'])}" + (
-            f" ({value_text(c['perturbation_std_nm'], 'N m')} steps)" if len(magnitudes) > 1
-            else "")
-        errors.append(f"{value_text(None if err is None else 100 * err, '%')} at {at}")
-    lines.append(f"Over the {format_value(s['conditions'][0]['windows'][-1]['window_s'])} s "
-                 "window the ARX fits' median relative pole error against the truth is "
-                 + "; ".join(errors) + ".")
-    sides = {sub: r for sub, r in runs.items() if r.get("experiment") == "sysid"
-             and r.get("limb") == s.get("limb") and str(r.get("status", "")).startswith("ok")
-             and ((r.get("second_pole_shift") or {}).get("direction") or {})}
-    seed_side = [r for r in sides.values() if r["second_pole_shift"]["direction"]["seed_side"]]
-    other = [r for r in sides.values() if not r["second_pole_shift"]["direction"]["seed_side"]]
-    if any(r is s for r in seed_side) and other:
-        o = other[0]
-        zeta_o = damping_ratio(o["conditions"][0]["truth_poles"])
-        side = ("the overdamped side" if zeta is not None and zeta > 1 and zeta_o is not None
-                and zeta_o < 1 else f"the side of BP {value_text(bp, 'N m s/rad')}")
-        lines.append(
-            f"With BP {value_text(o.get('limb_damping_nms_rad'), 'N m s/rad')} (damping ratio "
-            f"{value_text(zeta_o)}) the same {s['limb']} gives "
-            f"{o['second_pole_shift']['direction']['direction']}: which way co-contraction "
-            f"moves the poles follows from the limb's damping, and the seed's observation lies "
-            f"on {side}.")
-    return lines
-
-
-def noise_account(s: dict, runs: dict) -> list[str]:
-    """Each estimator against the target, per window and noise."""
-    rows, target = s["rows"], s["target_pole_error"]
-    ref = s["reference_condition"]
-    estimators = list(dict.fromkeys(r["estimator"] for r in rows))
-    noises = sorted({r["noise_rad"] for r in rows})
-    trials = max(r["trials"] for r in rows)
-    truth = ", ".join(f"{format_value(re)}{'+' if im >= 0 else '-'}{format_value(abs(im))}j"
-                      for re, im in s["truth_poles"])
-    lines = [f"Truth: poles {truth} 1/s; {trials} seeds per condition, angle noise "
-             f"from {format_value(noises[0])} to {value_text(noises[-1], 'rad')}, windows "
-             + ", ".join(f"{format_value(w)} s" for w in sorted({r['window_s'] for r in rows}))
-             + f". The target: a median pole error of {value_text(100 * target, '%')} or less at"
-             f" {value_text(ref['noise_rad'], 'rad')} in a {value_text(ref['window_s'], 's')}"
-             " window."]
-    at_ref = {r["estimator"]: r["median_pole_error"] for r in rows
-              if _same(r["noise_rad"], ref["noise_rad"]) and _same(r["window_s"],
-                                                                   ref["window_s"])}
-    if at_ref:
-        met = [e for e, v in at_ref.items() if v is not None and v <= target]
-        lines.append("At the reference condition the median pole error is " + "; ".join(
-            f"{e} {value_text(None if v is None else 100 * v, '%')}" for e, v in at_ref.items())
-            + ". The target is met by " + (", ".join(met) if met else "no estimator")
-            + (f" and not by {', '.join(e for e in at_ref if e not in met)}"
-               if len(met) < len(at_ref) and met else "") + ".")
-    for window in sorted({r["window_s"] for r in rows}):
-        parts = []
-        for e in estimators:
-            mine = sorted((r for r in rows if r["estimator"] == e and r["window_s"] == window),
-                          key=lambda r: r["noise_rad"])
-            within = []  # the noise levels up to the first one off the target
-            for r in mine:
-                if r["median_pole_error"] is None or r["median_pole_error"] > target:
-                    break
-                within.append(r["noise_rad"])
-            worst = mine[-1]
-            err = worst["median_pole_error"]
-            parts.append(f"{e} " + (f"from the least noise up to {value_text(max(within), 'rad')}"
-                                    if within else "not even at the least noise")
-                         + f" ({value_text(None if err is None else 100 * err, '%')}"
-                         f" at {value_text(worst['noise_rad'], 'rad')}"
-                         + (f", {worst['failed_share']:.0%} of fits failed"
-                            if worst["failed_share"] else "") + ")")
-        lines.append(f"In the {format_value(window)} s window the median stays within the "
-                     "target with " + "; ".join(parts) + ".")
-    return lines
+#: run of ``testbed paper`` -> its section of ``results.md``
+#: (:data:`experiments.document.Section`)
+SECTIONS = {
+    "seed_map": (
+        "Where the seed's statements about Fig 3 and Fig 4 hold: the seed map",
+        "Over muscle strength F_max, the quartic tendon's k, the velocity filter's cut-off and "
+        "the step, where does each of the seed's four statements about its elbow hold (Fig 3's "
+        "high-frequency cycle at full co-contraction under explicit Euler, Fig 4's suppression "
+        "of it by the quartic tendon, \"a small amount\" of stiffening, a clean RK4), does any "
+        "parameter set hold all four, and which behaviour of the runs above belongs to the "
+        "muscle, the tendon, the velocity filter and the integrator?", seed_map_account,
+        "seed_map.png"),
+}

@@ -4,15 +4,9 @@ rest of the section; :mod:`experiments.seed_map.trajectory` computes them)."""
 
 from __future__ import annotations
 
-from experiments.framework.headline import format_value
+from experiments.framework.headline import format_value, value_text
 
-__all__ = ["value_text", "sample_runs", "sample_point", "trajectory_account", "sweep_account"]
-
-
-def value_text(value, unit: str = "") -> str:
-    """A number as the headline table prints it, with its unit."""
-    text = format_value(value)
-    return f"{text} {unit}".rstrip() if text != "-" else "not measured"
+__all__ = ["sample_runs", "sample_point", "trajectory_account", "sweep_account"]
 
 
 def sample_runs(x: dict):

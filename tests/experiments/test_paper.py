@@ -13,9 +13,9 @@ import json
 import pytest
 
 from experiments.cli import main
+from experiments.document import SECTIONS
 from experiments.framework.headline import format_value
 from experiments.paper import PAPER_RUNS, paper_configs
-from experiments.results_doc import SECTIONS
 
 #: Small sizes for every run of the paper: ``testbed paper --set`` items.
 SMALL = [

@@ -392,9 +392,9 @@ def test_the_results_discussion_names_the_device_and_every_prediction(realistic_
     """``testbed paper``'s onset section: the device and its start, the simulated onset, both
     linear ones and the describing functions', as the headline prints them; a summary from
     before the device key keeps the linear device's sentence and rows."""
+    from experiments.document import SECTIONS
     from experiments.framework.headline import format_value
     from experiments.onset.run import headline
-    from experiments.results_doc import SECTIONS
 
     summary = realistic_run[1]
     text = SECTIONS["onset"][2](summary, {})[0]

@@ -11,12 +11,9 @@ import copy
 import numpy as np
 import pytest
 
-from experiments.seed_map.results import (
-    damping_ratio,
-    direction_account,
-    noise_account,
-    seed_map_account,
-)
+from experiments.arx_noise_study.results import noise_account
+from experiments.seed_map.results import seed_map_account
+from experiments.sysid.results import damping_ratio, direction_account
 
 PAPER = {"muscle_strength_n": 5000.0, "quartic_tendon_k": 128.0, "filter_cutoff_rad_s": 5.0,
          "linear_tendon_k": 2000.0}

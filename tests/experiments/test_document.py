@@ -11,12 +11,12 @@ import re
 import pytest
 
 from experiments.cli import main
+from experiments.document import SECTIONS, render_results, write_docs, write_results
 from experiments.framework.headline import format_value
 from experiments.paper import PAPER_RUNS
-from experiments.results_doc import SECTIONS, render_results, write_docs, write_results
-from tests.experiments.test_results_adaptive import adaptive_summary
-from tests.experiments.test_results_direction import pole_direction_summary
-from tests.experiments.test_results_seed import noise_summary, seed_map_summary
+from tests.experiments.adaptive_compliance.test_results_adaptive import adaptive_summary
+from tests.experiments.pole_direction.test_results_direction import pole_direction_summary
+from tests.experiments.seed_map.test_results_seed import noise_summary, seed_map_summary
 
 
 def _phase(c, verdict, k, peak, lc_hz=None):
@@ -260,7 +260,7 @@ def _leaves(node):
 def _derived(run: dict) -> list[float]:
     """The numbers the discussion computes from a run's: ratios of its phases' stiffnesses
     (the stiffening), the damping ratio of each condition's true pair."""
-    from experiments.seed_map.results import damping_ratio
+    from experiments.sysid.results import damping_ratio
 
     k = [p.get("effective_stiffness_nm_rad") for p in run.get("phases", [])]
     out = [a / b for a in k for b in k if a is not None and b]
