@@ -2,10 +2,11 @@
 
 Layers, each importing only from the ones below it:
 
-``cli``, ``paper``, ``regress``, ``registry``
-    the command line, its two batch commands and the table of runnable experiments.
-:mod:`experiments.studies`
-    one module (or package) per experiment: its config, its run and its figures.
+``cli``, ``paper``, ``document``, ``regress``, ``registry``
+    the command line, its batch commands, ``results.md``, and the runnable experiments.
+``experiments.<name>`` (e.g. :mod:`experiments.onset`)
+    one package per experiment: its declaration, config, run, figures and section of
+    ``results.md``; the registry finds them.
 :mod:`experiments.analysis`
     limit-cycle detection, ARX identification, the sampled-data theory, perturbations and
     protocols: functions of recorded signals or of linear models.
