@@ -67,10 +67,11 @@ class Experiment:
 
 
 def study(name: str, description: str, config: str, run: str, sweeps: bool = False,
-          resumable: bool = False) -> Experiment:
+          resumable: bool = False, headline: str = "run") -> Experiment:
     """The declaration of the experiment in package ``experiments.<name with _>``: its config
-    class ``config`` in its ``config`` module, its run function ``run`` and ``headline`` in its
-    ``run`` module."""
+    class ``config`` in its ``config`` module, its run function ``run`` in its ``run`` module
+    and ``headline`` in its ``headline`` module (``run`` by default; a light ``report`` module
+    lets ``testbed show`` print the table without importing the simulation)."""
     package = f"experiments.{name.replace('-', '_')}"
     return Experiment(name, description, f"{package}.config:{config}", f"{package}.run:{run}",
-                      f"{package}.run:headline", sweeps, resumable)
+                      f"{package}.{headline}:headline", sweeps, resumable)

@@ -5,4 +5,4 @@ from experiments.framework.experiment import study
 EXPERIMENT = study(
     "stability-map",
     "virtual wall over any two parameters: MuJoCo verdicts vs the theory's curve",
-    "StabilityMapConfig", "run_stability_map", sweeps=True, resumable=True)
+    "StabilityMapConfig", "run_stability_map", sweeps=True, resumable=True, headline="report")

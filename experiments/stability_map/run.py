@@ -80,10 +80,9 @@ import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
 from experiments.framework.config import config_to_dict, field_kind
-from experiments.framework.headline import Row
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
-from experiments.onset.device import device_of, device_text
+from experiments.onset.device import device_of
 from experiments.onset.run import OnsetConfig
 from experiments.onset.run import spectral_radius as loop_spectral_radius
 from experiments.stability_map import phantom_map
@@ -107,7 +106,7 @@ from experiments.virtual_wall.run import (
 )
 
 __all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
-           "map_points", "theory_curve", "run_stability_map", "headline"]
+           "map_points", "theory_curve", "run_stability_map"]
 
 PHANTOM_CURVE_N = 41
 """Evaluation points of the PHANToM theory's critical-stiffness curve along the other axis."""
@@ -472,50 +471,3 @@ def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
     out = controller_summary(onset, onset.model(), points)
     out["stiffness_key"] = config.stiffness_key()
     return out
-
-
-def _lowest_rows(summary: dict) -> list[Row]:
-    """Which lines of the map are unstable already at the lowest co-contraction (simulated)."""
-    lines = summary.get("onset_by_line")
-    if not lines:
-        return []
-    other = next(p for p in (summary["x_param"], summary["y_param"]) if p != "cocontraction")
-    bad = [f"{e['value']:.4g}" for e in lines if e["simulation"]["status"] ==
-           "unstable_at_lowest"]
-    return [(f"{other} unstable at the lowest co-contraction (simulated)",
-             ", ".join(bad) if bad else "none", "")]
-
-
-def headline(summary: dict) -> list[Row]:
-    """The grid, the verdict counts and the agreement with the theory."""
-    a, c = summary["agreement"], summary["counts"]
-    device = ([("device", device_text(summary["device"]), ""),
-               ("start offset of q1", summary["device"]["initial_offset_rad"], "rad")]
-              if "device" in summary else [])
-    df = ([("agree with the describing functions (this device)",
-            summary["df_agreement"]["agree_fraction"], "fraction")]
-          if "df_agreement" in summary else [])
-    run = summary.get("controller_run")
-    if run and run["user"]:
-        timing = run["timing"]
-        extra: list[Row] = [
-            ("controller, route", f"{run['name']}, {run['route']}", ""),
-            ("real-time factor, this controller", timing["real_time_factor"], "x"),
-            ("real-time factor, built-in spring (compiled)",
-             timing["builtin_spring_real_time_factor"], "x")]
-    else:
-        extra = []
-    return [
-        ("scene", summary["scene"], ""), *device,
-        ("grid (x by y)", f"{summary['x_param']} x {summary['y_param']}, "
-         f"{len(summary['x_values'])} x {len(summary['y_values'])}", ""),
-        ("stable / limit cycle / diverged",
-         f"{c['stable']} / {c['limit_cycle']} / {c['diverged']}", "points"),
-        *_lowest_rows(summary),
-        ("agree with the ideal device's linear theory", a["agree_fraction"], "fraction"),
-        *df,
-        ("disagree", a["disagree"], "points"),
-        (f"disagree beyond {a['boundary_margin']:g} of the boundary",
-         a["disagree_away_from_boundary"], "points"),
-        *extra,
-    ]
