@@ -43,10 +43,13 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from realistic_families import HELD_OUT, MIN_AMPLITUDE_RAD, TUNING, realistic  # noqa: E402
 
 from experiments.analysis.limit_cycle import detect_limit_cycle  # noqa: E402
 
-CLASSES = ("growing", "sustained", "decaying", "no_cycle")
+CLASSES = ("growing", "sustained", "ended", "decaying", "no_cycle", "undetermined")
 RATE_HZ = 1000.0
 
 
@@ -216,48 +219,98 @@ def signals():
 
 
 def predicted_class(verdict) -> str:
+    """The verdict as a bench class: ``ended`` is a limit cycle with the end of its interval."""
     if verdict.status == "diverged":
         return "growing"
     if verdict.status == "limit_cycle":
-        return "sustained"
+        ended = math.isfinite(getattr(verdict, "cycle_end_s", math.nan))
+        return "ended" if ended else "sustained"
+    if verdict.status != "stable":
+        return verdict.status
     return "decaying" if verdict.cause.startswith("decaying") else "no_cycle"
+
+
+UNSTABLE = ("growing", "sustained", "ended")   # truths of a loop that oscillated
+SHOWN_STABLE = ("decaying", "no_cycle")        # truths and answers of a loop shown stable
+ONSET_TOLERANCE_S = 0.15                        # saturation onset or cycle end, +- (s)
+AMPLITUDE_RTOL = 0.15                           # saturated amplitude, relative
+
+
+def field_errors(verdict, expected: dict) -> list[str]:
+    """What a right class got wrong in the fields ``expected`` names."""
+    errors = []
+    a = getattr(verdict, "saturated_amplitude", math.nan)
+    if "saturated_amplitude" in expected and not abs(a - expected["saturated_amplitude"]) \
+            <= AMPLITUDE_RTOL * expected["saturated_amplitude"]:
+        errors.append(f"saturated amplitude {a:.3g}, truth {expected['saturated_amplitude']:g}")
+    for key, field in (("onset_s", "saturation_onset_s"), ("end_s", "cycle_end_s")):
+        got = getattr(verdict, field, math.nan)
+        if key in expected and not abs(got - expected[key]) <= ONSET_TOLERANCE_S:
+            errors.append(f"{field} {got:.3f}, truth {expected[key]:g}")
+    return errors
+
+
+def labelled(held_out: bool):
+    """``(family, text, t, x, min_amplitude, truth, kwargs, expected)`` of one split: the
+    synthetic families above and the realistic tuning families, or the held-out families."""
+    if not held_out:
+        for item in signals():
+            family, text, t, x, scale, truth = item[:6]
+            if truth is not None:
+                yield family, text, t, x, 1e-3 * scale, truth, (item[6] if len(item) > 6
+                                                                 else {}), {}
+    for family, text, t, x, truth, kwargs, expected in realistic(held_out):
+        kwargs = {k: v for k, v in kwargs.items() if v is not None}
+        yield family, text, t, x, MIN_AMPLITUDE_RAD, truth, kwargs, expected
 
 
 def run(show_misses: bool) -> int:
     confusion = Counter()
     per_family = Counter()
     family_total = Counter()
+    split_of = {}
     misses = []
     start = time.perf_counter()
-    n = 0
-    for item in signals():
-        family, text, t, x, scale, truth = item[:6]
-        kwargs = item[6] if len(item) > 6 else {}
-        if truth is None:
-            continue
-        v = detect_limit_cycle(t, x, min_amplitude=1e-3 * scale, **kwargs)
-        guess = predicted_class(v)
-        confusion[truth, guess] += 1
-        family_total[family] += 1
-        per_family[family] += guess == truth
-        n += 1
-        if guess != truth:
-            misses.append(f"{family}: {text}: truth {truth}, got {guess} ({v.cause})")
+    tuning = sorted({f(np.random.default_rng(0)).__next__()[0] for f in TUNING})
+    held = sorted({f(np.random.default_rng(0)).__next__()[0] for f in HELD_OUT})
+    print("split, fixed before tuning: tuning families = the synthetic ones and "
+          + ", ".join(tuning) + "; held-out families = " + ", ".join(held))
+    for held_out in (False, True):
+        for family, text, t, x, min_amplitude, truth, kwargs, expected in labelled(held_out):
+            v = detect_limit_cycle(t, x, min_amplitude=min_amplitude, **kwargs)
+            guess = predicted_class(v)
+            wrong = field_errors(v, expected) if guess == truth else []
+            confusion[truth, guess] += 1
+            family_total[family] += 1
+            split_of[family] = "held-out" if held_out else "tuning"
+            per_family[family] += guess == truth and not wrong
+            if guess != truth or wrong:
+                misses.append(f"{family}: {text}: truth {truth}, got {guess}"
+                              f"{' (' + '; '.join(wrong) + ')' if wrong else ''} ({v.cause})")
     wall = time.perf_counter() - start
+    n = sum(family_total.values())
     print(f"{n} labelled signals, {wall:.0f} s")
     width = max(len(c) for c in CLASSES) + 2
     print("truth \\ detector".ljust(18) + "".join(c.rjust(width) for c in CLASSES)
           + "  accuracy".rjust(12))
-    correct = 0
     for truth in CLASSES:
         row = [confusion[truth, guess] for guess in CLASSES]
         total = sum(row)
-        correct += confusion[truth, truth]
         acc = f"{confusion[truth, truth] / total:.1%}" if total else "-"
         print(truth.ljust(18) + "".join(str(r).rjust(width) for r in row) + acc.rjust(12))
-    print(f"overall accuracy {correct / n:.1%}")
-    print("per family: " + ", ".join(f"{f} {per_family[f]}/{family_total[f]}"
-                                     for f in family_total))
+    print("per family (right class and fields / records):")
+    for f in family_total:
+        print(f"  {split_of[f]:9s} {f:24s} {per_family[f]:4d}/{family_total[f]:<4d} "
+              f"{per_family[f] / family_total[f]:6.1%}")
+    crossed = sum(confusion[a, b] for a in UNSTABLE for b in SHOWN_STABLE) \
+        + sum(confusion[a, b] for a in SHOWN_STABLE for b in UNSTABLE)
+    print(f"stable <-> unstable confusions {crossed} (an oscillating loop called stable, or a "
+          f"stable one called oscillating)")
+    for split in ("tuning", "held-out"):
+        fams = [f for f in family_total if split_of[f] == split]
+        right = sum(per_family[f] for f in fams)
+        total = sum(family_total[f] for f in fams)
+        print(f"{split} accuracy".ljust(19) + f"{right / total:5.1%} (n={total})")
     if show_misses or len(misses) <= 10:
         for line in misses:
             print("  miss: " + line)
