@@ -82,7 +82,6 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-from scipy import signal
 
 from experiments.analysis.cycles import envelope_rate, find_cycles, irregularities
 from experiments.analysis.damped_modes import (
@@ -91,7 +90,15 @@ from experiments.analysis.damped_modes import (
     judged_modes,
     leading_mode,
 )
-from experiments.framework.checks import is_real, uniform_step
+from experiments.analysis.record_checks import (
+    EDGE_PERIODS,
+    check_highpass,
+    check_record,
+    check_thresholds,
+    check_window,
+    detrend,
+    highpass,
+)
 from experiments.framework.jsonvalues import jsonable
 
 __all__ = ["STATUSES", "DEFAULT_RATE_TOLERANCE_PER_S", "LimitCycleVerdict",
@@ -103,10 +110,6 @@ STATUSES = ("stable", "limit_cycle", "diverged")
 DEFAULT_RATE_TOLERANCE_PER_S = 0.05
 """Default ``rate_tolerance_per_s``: half of 0.1 1/s, the rate the detector must resolve."""
 
-_MIN_SAMPLES = 16              # fewest samples accepted in the record and in the window
-_SAMPLING_JITTER = 1e-2        # largest accepted |dt - median dt| / median dt
-_HIGHPASS_ORDER = 4            # Butterworth order; applied twice forwards (order 8 magnitude)
-_EDGE_PERIODS = 3.0            # record start left out after high-pass, in periods of cut-off
 _MIN_FIT_R2 = 0.9              # below this share of the variance explained, the envelope fit
 _SWEEP_SEPARATION = 1.0        # modes closer than this / W (Hz) may be one swept mode
 _TAIL = 0.25                   # last fraction of the window a sustained oscillation fills
@@ -265,13 +268,13 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     >>> v.status, round(v.growth_rate_per_s, 6)
     ('stable', -0.1)
     """
-    t, x = _check_record(t, x)
-    start, stop = _check_window(t, window)
-    _check_thresholds(min_amplitude, divergence_amplitude, rate_tolerance_per_s, min_cycles)
+    t, x = check_record(t, x)
+    start, stop = check_window(t, window)
+    check_thresholds(min_amplitude, divergence_amplitude, rate_tolerance_per_s, min_cycles)
     dt = float(np.median(np.diff(t)))
     if highpass_hz is not None:
-        _check_highpass(highpass_hz, t, start, stop, edge_s)
-        margin = _EDGE_PERIODS / highpass_hz if edge_s is None else float(edge_s)
+        check_highpass(highpass_hz, t, start, stop, edge_s)
+        margin = EDGE_PERIODS / highpass_hz if edge_s is None else float(edge_s)
     units = f" {unit}" if unit else ""
     tol = float(rate_tolerance_per_s)
 
@@ -290,11 +293,11 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     inside = (t >= start) & (t <= stop)
     if highpass_hz is not None:
         inside &= t >= t[0] + margin
-        y = _highpass(x, highpass_hz, dt)[inside]
+        y = highpass(x, highpass_hz, dt)[inside]
         y = y - y.mean()
     tw = t[inside]
     if highpass_hz is None:
-        y = _detrend(tw, x[inside])
+        y = detrend(tw, x[inside])
 
     peak = float(np.max(np.abs(y)))
     if np.ptp(x[inside]) == 0.0:
@@ -413,88 +416,3 @@ def _pm(value: float, se: float) -> str:
     if abs(value) < 1e-12 and se < 1e-12:
         return "0 +- 0"
     return f"{value:.3g} +- {se:.2g}"
-
-
-def _check_record(t, x) -> tuple[np.ndarray, np.ndarray]:
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if t.ndim != 1 or x.ndim != 1:
-        raise ValueError(f"t and x must be 1-D, got shapes {t.shape} and {x.shape}")
-    if t.size != x.size:
-        raise ValueError(f"t and x must have one length, got len(t)={t.size} and "
-                         f"len(x)={x.size}")
-    if t.size < _MIN_SAMPLES:
-        raise ValueError(f"the record has {t.size} samples; at least {_MIN_SAMPLES} are needed")
-    if not np.all(np.isfinite(t)):
-        i = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise ValueError(f"t must be finite, got t[{i}]={t[i]}")
-    uniform_step(t, _SAMPLING_JITTER)
-    return t, x
-
-
-def _check_window(t: np.ndarray, window) -> tuple[float, float]:
-    if window is None:
-        start, stop = 0.5 * (t[0] + t[-1]), float(t[-1])
-    else:
-        try:
-            start, stop = (float(w) for w in window)
-        except (TypeError, ValueError):
-            raise ValueError(f"window must be a pair (start, stop) in seconds, got "
-                             f"{window!r}") from None
-        slack = 0.5 * (t[1] - t[0])
-        if not (math.isfinite(start) and math.isfinite(stop) and start < stop):
-            raise ValueError(f"window must be a finite pair with start < stop, got {window!r}")
-        if start < t[0] - slack or stop > t[-1] + slack:
-            raise ValueError(f"window {window!r} lies outside the record "
-                             f"[{t[0]:.6g}, {t[-1]:.6g}] s")
-    n = int(np.count_nonzero((t >= start) & (t <= stop)))
-    if n < _MIN_SAMPLES:
-        raise ValueError(f"window ({start:.6g}, {stop:.6g}) s holds {n} samples; at least "
-                         f"{_MIN_SAMPLES} are needed")
-    return start, stop
-
-
-def _check_thresholds(min_amplitude, divergence_amplitude, rate_tolerance_per_s, min_cycles):
-    if not (is_real(min_amplitude) and 0.0 < min_amplitude < math.inf):
-        raise ValueError(f"min_amplitude must be a positive finite number, got "
-                         f"{min_amplitude!r}")
-    if not (is_real(divergence_amplitude) and divergence_amplitude > min_amplitude):
-        raise ValueError(f"divergence_amplitude must be a number above min_amplitude "
-                         f"({min_amplitude!r}), got {divergence_amplitude!r}")
-    if not (is_real(rate_tolerance_per_s) and 0.0 < rate_tolerance_per_s < math.inf):
-        raise ValueError(f"rate_tolerance_per_s must be a positive finite number (1/s), got "
-                         f"{rate_tolerance_per_s!r}")
-    if isinstance(min_cycles, bool) or not isinstance(min_cycles, int | np.integer) \
-            or min_cycles < 1:
-        raise ValueError(f"min_cycles must be an integer of at least 1, got {min_cycles!r}")
-
-
-def _check_highpass(highpass_hz, t: np.ndarray, start: float, stop: float, edge_s):
-    nyquist = 0.5 / float(np.median(np.diff(t)))
-    if not (is_real(highpass_hz) and 0.0 < highpass_hz < nyquist):
-        raise ValueError(f"highpass_hz must be a number between 0 and the Nyquist frequency "
-                         f"{nyquist:.6g} Hz, got {highpass_hz!r}")
-    if edge_s is not None and not (is_real(edge_s) and edge_s >= 0.0):
-        raise ValueError(f"edge_s must be a number >= 0, got {edge_s!r}")
-    margin = _EDGE_PERIODS / highpass_hz if edge_s is None else float(edge_s)
-    start = max(start, t[0] + margin)
-    n = int(np.count_nonzero((t >= start) & (t <= stop)))
-    if n < _MIN_SAMPLES:
-        raise ValueError(f"highpass_hz={highpass_hz!r} leaves {n} samples in the window once "
-                         f"{margin:.6g} s at the start of the record is set aside for the "
-                         f"filter's edge transient; at least {_MIN_SAMPLES} are needed "
-                         f"(raise highpass_hz or lengthen the record)")
-
-
-def _highpass(x: np.ndarray, highpass_hz: float, dt: float) -> np.ndarray:
-    """Causal Butterworth high-pass applied twice forwards, started at rest on ``x[0]``."""
-    sos = signal.butter(_HIGHPASS_ORDER, highpass_hz, btype="highpass", fs=1.0 / dt,
-                        output="sos")
-    return signal.sosfilt(sos, signal.sosfilt(sos, x - x[0]))
-
-
-def _detrend(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``x`` less its least-squares line over ``t``."""
-    tc = t - 0.5 * (t[0] + t[-1])
-    line = np.column_stack([np.ones_like(tc), tc])
-    return x - line @ np.linalg.lstsq(line, x, rcond=None)[0]
