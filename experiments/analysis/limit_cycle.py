@@ -80,6 +80,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -90,8 +91,17 @@ from experiments.analysis.damped_modes import (
     judged_modes,
     leading_mode,
 )
+from experiments.analysis.nonstationary import (
+    ONSET,
+    band_envelope,
+    find_segment,
+    quantum,
+    spectral_line,
+    taper_hz,
+)
 from experiments.analysis.record_checks import (
     EDGE_PERIODS,
+    MIN_SAMPLES,
     check_highpass,
     check_record,
     check_thresholds,
@@ -104,12 +114,20 @@ from experiments.framework.jsonvalues import jsonable
 __all__ = ["STATUSES", "DEFAULT_RATE_TOLERANCE_PER_S", "LimitCycleVerdict",
            "detect_limit_cycle"]
 
-STATUSES = ("stable", "limit_cycle", "diverged")
+STATUSES = ("stable", "limit_cycle", "diverged", "undetermined")
 """The values :attr:`LimitCycleVerdict.status` takes."""
 
 DEFAULT_RATE_TOLERANCE_PER_S = 0.05
 """Default ``rate_tolerance_per_s``: half of 0.1 1/s, the rate the detector must resolve."""
 
+LINE_SNR = 8.0
+"""A spectral peak this many times the spectrum's median is a line; white noise gives about 3-4."""
+FLOOR_COUNTS = 3.0
+"""Encoder steps below which a cycle's amplitude cannot be told from quantisation."""
+FREQUENCY_RTOL = 0.02
+"""Relative departure of the crossings' frequency from the spectrum's beyond which the latter is
+reported."""
+_QUIET = 0.25                  # band-limited amplitude below this share of the floor: no motion
 _MIN_FIT_R2 = 0.9              # below this share of the variance explained, the envelope fit
 _SWEEP_SEPARATION = 1.0        # modes closer than this / W (Hz) may be one swept mode
 _TAIL = 0.25                   # last fraction of the window a sustained oscillation fills
@@ -153,6 +171,10 @@ class LimitCycleVerdict:
     cause: str
     growth_rate_per_s: float = math.nan
     growth_rate_se_per_s: float = math.nan
+    saturated_amplitude: float = math.nan
+    saturation_onset_s: float = math.nan
+    cycle_start_s: float = math.nan
+    cycle_end_s: float = math.nan
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -308,6 +330,74 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
             f"peak residual {peak:.3g}{units} in the window, below min_amplitude "
             f"{min_amplitude:.3g}{units}"))
 
+    judge = partial(_judge, dt=dt, min_amplitude=min_amplitude, highpass_hz=highpass_hz,
+                    tol=tol, units=units, min_cycles=min_cycles)
+    return _nonstationary(tw, y, x[inside], dt, judge, min_amplitude, highpass_hz, min_cycles,
+                          units)
+
+
+def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles, units):
+    """Steps 0 and 8 (module docstring) around the stationary judgement ``judge``."""
+    span = float(tw[-1] - tw[0])
+    line = spectral_line(y, dt, max(1.5 / span, highpass_hz or 0.0))
+    q = quantum(xw)
+    floor = max(min_amplitude, FLOOR_COUNTS * q)
+    if not math.isfinite(line.frequency_hz):
+        return judge(tw, y)
+    env = band_envelope(y, dt, line.band_hz)
+    inner = (tw >= tw[0] + 1.0 / line.frequency_hz) & (tw <= tw[-1] - 1.0 / line.frequency_hz)
+    top = float(np.max(env[inner])) if inner.any() else float(np.max(env))
+    if top < _QUIET * floor:
+        return LimitCycleVerdict("stable", top, math.nan, math.nan, (
+            f"no oscillation: the largest band-limited amplitude, {top:.3g}{units} at "
+            f"{line.frequency_hz:.4g} Hz, is below {_QUIET:g} of the floor {floor:.3g}{units} "
+            f"(min_amplitude, or {FLOOR_COUNTS:g} encoder steps)"))
+    if line.snr < LINE_SNR:
+        return LimitCycleVerdict("undetermined", top, math.nan, math.nan, (
+            f"motion of {top:.3g}{units} but no spectral line: the highest peak, at "
+            f"{line.frequency_hz:.4g} Hz, is {line.snr:.2g} times the spectrum's median, below "
+            f"{LINE_SNR:g} (broadband noise or chatter, not shown stable)"))
+    seg = find_segment(tw, env, line.frequency_hz, floor, min_cycles,
+                       1.0 / taper_hz(line.band_hz, span))
+    if seg is not None:
+        part = (tw >= seg.start_s) & (tw <= seg.stop_s)
+        if np.count_nonzero(part) >= MIN_SAMPLES:
+            yp = y[part] if highpass_hz is not None else detrend(tw[part], y[part])
+            sub = judge(tw[part], yp)
+            if sub.status in ("limit_cycle", "diverged"):
+                if seg.kind == "saturating":
+                    how = (f"grew and saturated at {seg.event_s:.3f} s (envelope at "
+                           f"{ONSET:g} of its level); over {seg.start_s:.3f}-"
+                           f"{seg.stop_s:.3f} s: ")
+                    sub = replace(sub, saturated_amplitude=sub.amplitude,
+                                  saturation_onset_s=seg.event_s)
+                else:
+                    how = (f"cycle from {seg.start_s:.3f} s, ended at {seg.event_s:.3f} s "
+                           f"(envelope below half its level), at rest to the window's end: ")
+                    sub = replace(sub, cycle_start_s=seg.start_s, cycle_end_s=seg.event_s)
+                return _finish(replace(sub, cause=how + sub.cause), line, q, units)
+    return _finish(judge(tw, y), line, q, units)
+
+
+def _finish(v: LimitCycleVerdict, line, q: float, units: str) -> LimitCycleVerdict:
+    """Step 8 (module docstring): too short or at the encoder's floor is undetermined; the
+    frequency is the spectrum's where the crossings' departs from it."""
+    f = v.frequency_hz
+    if math.isfinite(f) and abs(f - line.frequency_hz) > FREQUENCY_RTOL * line.frequency_hz:
+        v = replace(v, frequency_hz=line.frequency_hz, cause=v.cause + (
+            f" (frequency from the spectrum: the crossings give {f:.4g} Hz)"))
+    if v.status == "stable" and "fewer than min_cycles" in v.cause:
+        return replace(v, status="undetermined", cause="too short: " + v.cause)
+    if v.status == "limit_cycle" and v.amplitude < FLOOR_COUNTS * q:
+        return replace(v, status="undetermined", cause=(
+            f"at the encoder's floor: amplitude {v.amplitude:.3g}{units}, below {FLOOR_COUNTS:g}"
+            f" steps of {q:.3g}{units}, cannot be told from quantisation: " + v.cause))
+    return v
+
+
+def _judge(tw, y, *, dt, min_amplitude, highpass_hz, tol, units, min_cycles):
+    """Steps 5-7 (module docstring) on the window's residual ``y``."""
+    peak = float(np.max(np.abs(y)))
     span = float(tw[-1] - tw[0])
     floor_hz = max(1.0 / span, highpass_hz or 0.0)
     modes = fit_damped_modes(tw, y, dt, floor_hz)
