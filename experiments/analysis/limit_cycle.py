@@ -95,6 +95,8 @@ from experiments.analysis.nonstationary import (
     ONSET,
     band_envelope,
     find_segment,
+    flat_envelope,
+    lowpass,
     quantum,
     spectral_line,
     taper_hz,
@@ -127,6 +129,7 @@ FLOOR_COUNTS = 3.0
 FREQUENCY_RTOL = 0.02
 """Relative departure of the crossings' frequency from the spectrum's beyond which the latter is
 reported."""
+_DRIFT_HZ = 4.0               # a line above this frequency may hide under a drift
 _QUIET = 0.25                  # band-limited amplitude below this share of the floor: no motion
 _MIN_FIT_R2 = 0.9              # below this share of the variance explained, the envelope fit
 _SWEEP_SEPARATION = 1.0        # modes closer than this / W (Hz) may be one swept mode
@@ -347,11 +350,12 @@ def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles,
     env = band_envelope(y, dt, line.band_hz)
     inner = (tw >= tw[0] + 1.0 / line.frequency_hz) & (tw <= tw[-1] - 1.0 / line.frequency_hz)
     top = float(np.max(env[inner])) if inner.any() else float(np.max(env))
-    if top < _QUIET * floor:
-        return LimitCycleVerdict("stable", top, math.nan, math.nan, (
-            f"no oscillation: the largest band-limited amplitude, {top:.3g}{units} at "
-            f"{line.frequency_hz:.4g} Hz, is below {_QUIET:g} of the floor {floor:.3g}{units} "
-            f"(min_amplitude, or {FLOOR_COUNTS:g} encoder steps)"))
+    if top < _QUIET * floor or line.snr < LINE_SNR and line.amplitude < min_amplitude:
+        return LimitCycleVerdict("stable", min(top, line.amplitude), math.nan, math.nan, (
+            f"no oscillation: the largest sinusoid, {line.amplitude:.3g}{units} at "
+            f"{line.frequency_hz:.4g} Hz ({line.snr:.2g} times the spectrum's median), is no "
+            f"line above the noise, or its band holds less than {_QUIET:g} of the floor "
+            f"{floor:.3g}{units} (min_amplitude, or {FLOOR_COUNTS:g} encoder steps)"))
     if line.snr < LINE_SNR:
         return LimitCycleVerdict("undetermined", top, math.nan, math.nan, (
             f"motion of {top:.3g}{units} but no spectral line: the highest peak, at "
@@ -363,7 +367,8 @@ def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles,
         part = (tw >= seg.start_s) & (tw <= seg.stop_s)
         if np.count_nonzero(part) >= MIN_SAMPLES:
             yp = y[part] if highpass_hz is not None else detrend(tw[part], y[part])
-            sub = judge(tw[part], yp)
+            sub = _unswept(judge(tw[part], yp), tw[part], yp, env[part], min_amplitude,
+                           judge.keywords["tol"], units)
             if sub.status in ("limit_cycle", "diverged"):
                 if seg.kind == "saturating":
                     how = (f"grew and saturated at {seg.event_s:.3f} s (envelope at "
@@ -376,7 +381,34 @@ def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles,
                            f"(envelope below half its level), at rest to the window's end: ")
                     sub = replace(sub, cycle_start_s=seg.start_s, cycle_end_s=seg.event_s)
                 return _finish(replace(sub, cause=how + sub.cause), line, q, units)
-    return _finish(judge(tw, y), line, q, units)
+    v = judge(tw, y)
+    if v.status == "stable" and "complete cycle(s)" in v.cause:     # a drift hiding a cycle?
+        quick = spectral_line(y, dt, _DRIFT_HZ)
+        if quick.snr >= LINE_SNR and quick.amplitude >= min_amplitude:
+            fast = y - lowpass(y, dt, 0.5 * _DRIFT_HZ)
+            w = judge(tw, fast)
+            if w.status != "stable":
+                v = replace(w, cause=f"under a drift removed below {0.5 * _DRIFT_HZ:g} Hz: "
+                            + w.cause)
+    return _finish(_unswept(v, tw, y, env, min_amplitude, judge.keywords["tol"], units), line,
+                   q, units)
+
+
+def _unswept(v, tw, y, env, min_amplitude, tol, units):
+    """Step 8 (module docstring): a fitted growth the extrema and the band envelope deny."""
+    if v.status != "diverged" or not math.isfinite(v.growth_rate_per_s):
+        return v
+    flat = flat_envelope(tw, y, env, min_amplitude, tol)
+    if flat is None:
+        return v
+    amplitude, rate = flat
+    if rate < -tol:
+        return replace(v, status="stable", amplitude=amplitude, cause=(
+            f"decaying oscillation: the extrema and the band's envelope decay at {rate:.3g} "
+            f"1/s or faster (a frequency sweep), though the fit's {v.cause}"))
+    return replace(v, status="limit_cycle", amplitude=amplitude, cause=(
+        f"amplitude {amplitude:.3g}{units}: the extrema and the band's envelope do not grow (a "
+        f"frequency sweep, or a clipped cycle's harmonics), though the fit's {v.cause}"))
 
 
 def _finish(v: LimitCycleVerdict, line, q: float, units: str) -> LimitCycleVerdict:

@@ -21,14 +21,15 @@ within ``PLATEAU_BAND`` of its level and then falls below a floor for the rest o
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from experiments.analysis.cycles import envelope_rate, find_cycles
 from experiments.analysis.damped_modes import fft_length
 
 __all__ = ["BAND_FRACTION", "PLATEAU_BAND", "Segment", "SpectralLine", "band_envelope",
-           "find_segment", "quantum", "spectral_line", "taper_hz"]
+           "find_segment", "flat_envelope", "lowpass", "quantum", "spectral_line", "taper_hz"]
 
 BAND_FRACTION = 0.1
 """Level, as a fraction of the spectral peak, down to which the peak's band extends."""
@@ -181,3 +182,34 @@ def find_segment(t: np.ndarray, env: np.ndarray, frequency_hz: float, floor: flo
         return None
     onset = int(np.flatnonzero(inner & (env >= ONSET * level))[0])
     return Segment("saturating", float(t[begin]), float(t[-1]), level, float(t[onset]))
+
+
+def lowpass(y: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
+    """``y`` low-passed at ``cutoff_hz`` by a zero-phase FFT mask with a raised-cosine edge of
+    ``cutoff_hz`` (the window mirrored at its ends)."""
+    n = y.size
+    pad = n // 2
+    mirrored = np.concatenate([y[pad:0:-1], y, y[-2 : -pad - 2 : -1]])
+    f = np.abs(np.fft.rfftfreq(mirrored.size, dt))
+    gain = np.clip(1.0 - (f - cutoff_hz) / cutoff_hz, 0.0, 1.0)
+    gain = np.where(f <= cutoff_hz, 1.0, 0.5 * (1.0 + np.cos(np.pi * (1.0 - gain))))
+    out = np.fft.irfft(np.fft.rfft(mirrored) * gain, mirrored.size)
+    return out[pad : pad + n]
+
+
+def flat_envelope(t: np.ndarray, y: np.ndarray, env: np.ndarray, min_amplitude: float,
+                  tol: float) -> tuple[float, float] | None:
+    """``(median extremum, fastest rate)`` when neither the extrema (:func:`envelope_rate`) nor
+    the band envelope's log-slope grows faster than ``tol`` (1/s), over the window and over its
+    second half; None otherwise."""
+    cycles = find_cycles(t, y, min_amplitude)
+    late = cycles.times_s >= 0.5 * (t[0] + t[-1])
+    rates = [envelope_rate(cycles)[0], envelope_rate(replace(
+        cycles, amplitudes=cycles.amplitudes[late], times_s=cycles.times_s[late]))[0]]
+    for part in (np.ones(t.size, bool), t >= 0.5 * (t[0] + t[-1])):
+        tp = t[part] - t[part].mean()
+        rates.append(float(np.sum(tp * np.log(np.maximum(env[part], 1e-300)))
+                           / np.sum(tp**2)))
+    if not all(math.isfinite(r) and r <= tol for r in rates):
+        return None
+    return float(np.median(cycles.amplitudes)), max(rates)
