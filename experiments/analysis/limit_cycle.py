@@ -69,6 +69,21 @@ transient is skipped):
    the fit splits into close modes of unresolved rate; a cycle above ``min_amplitude`` never
    meets the rule.
 
+Before and after steps 5-7, for records that are not stationary (:mod:`.nonstationary`):
+
+0. The window's spectral line (Hann, zero-padded, log-parabolic peak) and the encoder's quantum
+   ``q`` (0 off a lattice) are read. No line (peak below ``LINE_SNR`` times the spectrum's
+   median) is "stable" when its largest sinusoid is below ``min_amplitude``, else
+   "undetermined"; the envelope of the line's band below a quarter of ``max(min_amplitude,
+   FLOOR_COUNTS q)`` is "stable". An envelope that grows and then holds its level to the
+   window's end ("saturating": ``saturated_amplitude``, ``saturation_onset_s``) or holds it and
+   then dies (a cycle that ends: ``cycle_start_s``, ``cycle_end_s``) is judged over that part.
+8. A fitted growth in the line's band that neither the extrema nor the band's envelope show is
+   a sweep; a drift with no cycle hides a line is re-judged with it removed; fewer than
+   ``min_cycles`` cycles, or a limit cycle below ``FLOOR_COUNTS`` steps, is "undetermined"
+   (never "stable": callers count it not shown stable); a crossing frequency more than
+   ``FREQUENCY_RTOL`` from the line's is replaced by the line's.
+
 Because the thresholds are rates, a verdict does not depend on the window's length; a longer
 window only narrows the rate's uncertainty.
 
@@ -92,14 +107,16 @@ from experiments.analysis.damped_modes import (
     leading_mode,
 )
 from experiments.analysis.nonstationary import (
+    FLOOR_COUNTS,
     ONSET,
     band_envelope,
     find_segment,
-    flat_envelope,
+    finish,
     lowpass,
     quantum,
     spectral_line,
     taper_hz,
+    unswept,
 )
 from experiments.analysis.record_checks import (
     EDGE_PERIODS,
@@ -111,6 +128,7 @@ from experiments.analysis.record_checks import (
     detrend,
     highpass,
 )
+from experiments.analysis.sweep_check import pm, sweep_check
 from experiments.framework.jsonvalues import jsonable
 
 __all__ = ["STATUSES", "DEFAULT_RATE_TOLERANCE_PER_S", "LimitCycleVerdict",
@@ -124,15 +142,9 @@ DEFAULT_RATE_TOLERANCE_PER_S = 0.05
 
 LINE_SNR = 8.0
 """A spectral peak this many times the spectrum's median is a line; white noise gives about 3-4."""
-FLOOR_COUNTS = 3.0
-"""Encoder steps below which a cycle's amplitude cannot be told from quantisation."""
-FREQUENCY_RTOL = 0.02
-"""Relative departure of the crossings' frequency from the spectrum's beyond which the latter is
-reported."""
 _DRIFT_HZ = 4.0               # a line above this frequency may hide under a drift
 _QUIET = 0.25                  # band-limited amplitude below this share of the floor: no motion
 _MIN_FIT_R2 = 0.9              # below this share of the variance explained, the envelope fit
-_SWEEP_SEPARATION = 1.0        # modes closer than this / W (Hz) may be one swept mode
 _TAIL = 0.25                   # last fraction of the window a sustained oscillation fills
 
 
@@ -142,12 +154,14 @@ class LimitCycleVerdict:
 
     Parameters
     ----------
-    status : {"stable", "limit_cycle", "diverged"}
+    status : {"stable", "limit_cycle", "diverged", "undetermined"}
         ``"stable"``: at rest, or a decaying oscillation (rate below
         ``-rate_tolerance_per_s``), or motion that is not a sustained oscillation.
         ``"limit_cycle"``: an oscillation whose rate is within ``rate_tolerance_per_s`` of 0
         over at least ``min_cycles`` cycles. ``"diverged"``: non-finite samples, the divergence
         guard exceeded, or an oscillation growing faster than ``rate_tolerance_per_s``.
+        ``"undetermined"``: motion the detector cannot decide (no spectral line, too few
+        cycles, at the encoder's floor); not shown stable.
     amplitude : float
         Half peak-to-peak of the oscillation, in signal units: the median over cycles for a
         limit cycle; for ``"stable"`` the measured small value (peak residual, or the fitted
@@ -165,6 +179,12 @@ class LimitCycleVerdict:
         when none was fitted (non-finite record, beyond the guard, at rest, no oscillation).
     growth_rate_se_per_s : float
         Standard error (1/s) of ``growth_rate_per_s`` from the fit.
+    saturated_amplitude, saturation_onset_s : float
+        A cycle that grew and saturated in the window: its amplitude there (signal units) and
+        the time (s) its envelope first reached ``ONSET`` of its level; nan otherwise.
+    cycle_start_s, cycle_end_s : float
+        A cycle that ended in the window: when it was on (s), its end the last time its
+        envelope was half its level; nan otherwise.
     """
 
     status: str
@@ -367,7 +387,8 @@ def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles,
         part = (tw >= seg.start_s) & (tw <= seg.stop_s)
         if np.count_nonzero(part) >= MIN_SAMPLES:
             yp = y[part] if highpass_hz is not None else detrend(tw[part], y[part])
-            sub = _unswept(judge(tw[part], yp), tw[part], yp, env[part], min_amplitude,
+            sub = unswept(judge(tw[part], yp), tw[part], yp, env[part], line.band_hz,
+                           min_amplitude,
                            judge.keywords["tol"], units)
             if sub.status in ("limit_cycle", "diverged"):
                 if seg.kind == "saturating":
@@ -380,7 +401,7 @@ def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles,
                     how = (f"cycle from {seg.start_s:.3f} s, ended at {seg.event_s:.3f} s "
                            f"(envelope below half its level), at rest to the window's end: ")
                     sub = replace(sub, cycle_start_s=seg.start_s, cycle_end_s=seg.event_s)
-                return _finish(replace(sub, cause=how + sub.cause), line, q, units)
+                return finish(replace(sub, cause=how + sub.cause), line, q, units)
     v = judge(tw, y)
     if v.status == "stable" and "complete cycle(s)" in v.cause:     # a drift hiding a cycle?
         quick = spectral_line(y, dt, _DRIFT_HZ)
@@ -388,43 +409,11 @@ def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles,
             fast = y - lowpass(y, dt, 0.5 * _DRIFT_HZ)
             w = judge(tw, fast)
             if w.status != "stable":
+                line = quick
                 v = replace(w, cause=f"under a drift removed below {0.5 * _DRIFT_HZ:g} Hz: "
                             + w.cause)
-    return _finish(_unswept(v, tw, y, env, min_amplitude, judge.keywords["tol"], units), line,
-                   q, units)
-
-
-def _unswept(v, tw, y, env, min_amplitude, tol, units):
-    """Step 8 (module docstring): a fitted growth the extrema and the band envelope deny."""
-    if v.status != "diverged" or not math.isfinite(v.growth_rate_per_s):
-        return v
-    flat = flat_envelope(tw, y, env, min_amplitude, tol)
-    if flat is None:
-        return v
-    amplitude, rate = flat
-    if rate < -tol:
-        return replace(v, status="stable", amplitude=amplitude, cause=(
-            f"decaying oscillation: the extrema and the band's envelope decay at {rate:.3g} "
-            f"1/s or faster (a frequency sweep), though the fit's {v.cause}"))
-    return replace(v, status="limit_cycle", amplitude=amplitude, cause=(
-        f"amplitude {amplitude:.3g}{units}: the extrema and the band's envelope do not grow (a "
-        f"frequency sweep, or a clipped cycle's harmonics), though the fit's {v.cause}"))
-
-
-def _finish(v: LimitCycleVerdict, line, q: float, units: str) -> LimitCycleVerdict:
-    """Step 8 (module docstring): too short or at the encoder's floor is undetermined; the
-    frequency is the spectrum's where the crossings' departs from it."""
-    f = v.frequency_hz
-    if math.isfinite(f) and abs(f - line.frequency_hz) > FREQUENCY_RTOL * line.frequency_hz:
-        v = replace(v, frequency_hz=line.frequency_hz, cause=v.cause + (
-            f" (frequency from the spectrum: the crossings give {f:.4g} Hz)"))
-    if v.status == "stable" and "fewer than min_cycles" in v.cause:
-        return replace(v, status="undetermined", cause="too short: " + v.cause)
-    if v.status == "limit_cycle" and v.amplitude < FLOOR_COUNTS * q:
-        return replace(v, status="undetermined", cause=(
-            f"at the encoder's floor: amplitude {v.amplitude:.3g}{units}, below {FLOOR_COUNTS:g}"
-            f" steps of {q:.3g}{units}, cannot be told from quantisation: " + v.cause))
-    return v
+    v = unswept(v, tw, y, env, line.band_hz, min_amplitude, judge.keywords["tol"], units)
+    return finish(v, line, q, units)
 
 
 def _judge(tw, y, *, dt, min_amplitude, highpass_hz, tol, units, min_cycles):
@@ -449,11 +438,11 @@ def _judge(tw, y, *, dt, min_amplitude, highpass_hz, tol, units, min_cycles):
         rate, rate_se = envelope_rate(cycles)
         how = f", from the extrema: damped sinusoids explain {modes.explained:.0%}"
     elif rate > tol and abs(rate) > SIGNIFICANCE * rate_se:
-        swept = _sweep_check(tw, y, modes, k, judged, tol, span, min_amplitude)
+        swept = sweep_check(tw, y, modes, k, judged, tol, span, min_amplitude)
         if swept is not None:
             rate, rate_se, how = swept
     growth = math.exp(min(rate * span, 700.0))
-    rate_text = f"rate {_pm(rate, rate_se)} 1/s{how}"
+    rate_text = f"rate {pm(rate, rate_se)} 1/s{how}"
     if cycles.count < 2:
         return LimitCycleVerdict("stable", peak, cycles.frequency_hz, growth, (
             f"residual {peak:.3g}{units} but {cycles.count} complete cycle(s) in the window: "
@@ -499,42 +488,3 @@ def _judge(tw, y, *, dt, min_amplitude, highpass_hz, tol, units, min_cycles):
     if warnings:
         cause += " (" + "; ".join(warnings) + ")"
     return LimitCycleVerdict("limit_cycle", amplitude, frequency, growth, cause, rate, rate_se)
-
-
-def _sweep_check(tw, y, modes, k: int, judged, tol: float, span: float, min_amplitude: float):
-    """The extrema's rate, when it overrules a growing fitted mode ``k`` (module docstring,
-    step 6): ``(rate, se, how)``, or None when the fit's growth stands."""
-    f = modes.frequency_hz
-    reach = _SWEEP_SEPARATION / span
-    keep = {k}                  # the chain of modes each within reach of the next
-    while grown := {j for j in range(f.size) if j not in keep
-                    and min(abs(f[j] - f[i]) for i in keep) < reach}:
-        keep |= grown
-    near = sorted(keep - {k})
-    if not near:
-        return None
-    rest = y - sum((modes.mode(j) for j in range(f.size)
-                    if modes.sigma[j] < -tol and j not in judged and j not in keep),
-                   np.zeros_like(y))
-    cycles = find_cycles(tw, rest, min_amplitude)
-    rate, rate_se = envelope_rate(cycles)
-    late = cycles.times_s >= 0.5 * (tw[0] + tw[-1])
-    late_rate, _ = envelope_rate(replace(cycles, amplitudes=cycles.amplitudes[late],
-                                         times_s=cycles.times_s[late]))
-    if not (math.isfinite(rate) and rate <= tol and math.isfinite(late_rate)
-            and late_rate <= tol):
-        return None
-    j = min(near, key=lambda i: abs(f[i] - f[k]))
-    return rate, rate_se, (
-        f", from the extrema: the fit's mode growing at {modes.sigma[k]:.3g} 1/s "
-        f"({f[k]:.4g} Hz) lies {abs(f[j] - f[k]):.2g} Hz from one at {f[j]:.4g} Hz, within "
-        f"{_SWEEP_SEPARATION:g}/W, and the extrema do not grow: a frequency sweep")
-
-
-def _pm(value: float, se: float) -> str:
-    """``value +- se`` to the precision the error allows (``0 +- 0`` for an exact fit)."""
-    if not (math.isfinite(se) and se > 0.0):
-        return f"{value:.3g} +- 0" if abs(value) > 1e-12 else "0 +- 0"
-    if abs(value) < 1e-12 and se < 1e-12:
-        return "0 +- 0"
-    return f"{value:.3g} +- {se:.2g}"

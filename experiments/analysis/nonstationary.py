@@ -21,6 +21,7 @@ within ``PLATEAU_BAND`` of its level and then falls below a floor for the rest o
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -28,11 +29,17 @@ import numpy as np
 from experiments.analysis.cycles import envelope_rate, find_cycles
 from experiments.analysis.damped_modes import fft_length
 
-__all__ = ["BAND_FRACTION", "PLATEAU_BAND", "Segment", "SpectralLine", "band_envelope",
-           "find_segment", "flat_envelope", "lowpass", "quantum", "spectral_line", "taper_hz"]
+__all__ = ["BAND_FRACTION", "FLOOR_COUNTS", "FREQUENCY_RTOL", "PLATEAU_BAND", "Segment",
+           "SpectralLine", "band_envelope", "find_segment", "finish", "flat_envelope", "lowpass",
+           "quantum", "spectral_line", "taper_hz", "unswept"]
 
 BAND_FRACTION = 0.1
 """Level, as a fraction of the spectral peak, down to which the peak's band extends."""
+FLOOR_COUNTS = 3.0
+"""Encoder steps below which a cycle's amplitude cannot be told from quantisation."""
+FREQUENCY_RTOL = 0.02
+"""Relative departure of the crossings' frequency from the spectrum's beyond which the latter is
+reported."""
 PLATEAU_BAND = 0.15
 """Largest relative departure of a saturated or sustained envelope from its level."""
 
@@ -42,6 +49,8 @@ ONSET = 0.9
 _HALF = 0.5                    # a cycle ends when its envelope last is this fraction of its level
 _PLATEAU_SHARE = 0.1           # a plateau lasts at least this share of the window ...
 _DEAD_PERIODS = 3.0            # ... and an ended cycle is dead for this many periods at the end
+_MIN_STEPS = 16                # fewest non-zero differences a quantum is read from
+_MAX_STEPS = 1e4               # most encoder steps between two samples
 _PLATEAU_CHANGE = 0.1         # largest change of a saturated envelope's fitted trend over it
 _TAPER_SHARE = 0.5            # band-pass taper width over the band's lower edge
 
@@ -98,14 +107,16 @@ def spectral_line(y: np.ndarray, dt: float, floor_hz: float) -> SpectralLine:
 
 def quantum(x: np.ndarray) -> float:
     """The encoder's step: the smallest non-zero ``|diff(x)|`` when every difference is a whole
-    multiple of it (to 1e-6 of it) and at least a tenth of the differences are non-zero; 0.0
-    for a signal not on such a lattice."""
+    multiple of it (to 1e-6 of it), none more than ``_MAX_STEPS`` of it, and at least
+    ``_MIN_STEPS`` differences non-zero; 0.0 for a signal not on such a lattice."""
     d = np.abs(np.diff(x))
     d = d[d > 0.0]
-    if d.size < 0.1 * x.size:
+    if d.size < _MIN_STEPS:
         return 0.0
     q = float(d.min())
     ratio = d / q
+    if ratio.max() > _MAX_STEPS:       # a step that small is no encoder's: a continuous signal
+        return 0.0
     if np.max(np.abs(ratio - np.round(ratio))) > 1e-6 * max(1.0, float(ratio.max())):
         return 0.0
     return q
@@ -213,3 +224,40 @@ def flat_envelope(t: np.ndarray, y: np.ndarray, env: np.ndarray, min_amplitude: 
     if not all(math.isfinite(r) and r <= tol for r in rates):
         return None
     return float(np.median(cycles.amplitudes)), max(rates)
+
+
+def unswept(v, tw, y, env, band_hz, min_amplitude, tol, units):
+    """Step 8 (module docstring): a fitted growth the extrema and the band envelope deny."""
+    if v.status != "diverged" or not math.isfinite(v.growth_rate_per_s):
+        return v
+    grown = re.search(r" at ([0-9.e+-]+) Hz$", v.cause)   # the growing mode (_judge's cause)
+    lo, hi = band_hz
+    if grown is None or not lo <= float(grown.group(1)) <= hi:
+        return v
+    flat = flat_envelope(tw, y, env, min_amplitude, tol)
+    if flat is None:
+        return v
+    amplitude, rate = flat
+    if rate < -tol:
+        return replace(v, status="stable", amplitude=amplitude, cause=(
+            f"decaying oscillation: the extrema and the band's envelope decay at {rate:.3g} "
+            f"1/s or faster (a frequency sweep), though the fit's {v.cause}"))
+    return replace(v, status="limit_cycle", amplitude=amplitude, cause=(
+        f"amplitude {amplitude:.3g}{units}: the extrema and the band's envelope do not grow (a "
+        f"frequency sweep, or a clipped cycle's harmonics), though the fit's {v.cause}"))
+
+
+def finish(v, line, q: float, units: str):
+    """Step 8 (module docstring): too short or at the encoder's floor is undetermined; the
+    frequency is the spectrum's where the crossings' departs from it."""
+    f = v.frequency_hz
+    if math.isfinite(f) and abs(f - line.frequency_hz) > FREQUENCY_RTOL * line.frequency_hz:
+        v = replace(v, frequency_hz=line.frequency_hz, cause=v.cause + (
+            f" (frequency from the spectrum: the crossings give {f:.4g} Hz)"))
+    if v.status == "stable" and "fewer than min_cycles" in v.cause:
+        return replace(v, status="undetermined", cause="too short: " + v.cause)
+    if v.status == "limit_cycle" and v.amplitude < FLOOR_COUNTS * q:
+        return replace(v, status="undetermined", cause=(
+            f"at the encoder's floor: amplitude {v.amplitude:.3g}{units}, below {FLOOR_COUNTS:g}"
+            f" steps of {q:.3g}{units}, cannot be told from quantisation: " + v.cause))
+    return v

@@ -24,7 +24,7 @@ def save_figure(fig, path: Path, *, dpi: int = 110, rect=None) -> Path:
 
 
 _VERDICT_COLOUR = {"stable": "#e8f3e8", "limit_cycle": "#fbe3c8", "diverged": "#f6c9c9",
-                   "unknown": "#eeeeee"}
+                   "undetermined": "#f3f0c8", "unknown": "#eeeeee"}
 
 #: one colour per signal in every panel of the elbow figure
 _ELBOW_COLOUR = {"applied_torque": "k", "angle": "k", "excitation": "0.45",
@@ -132,7 +132,8 @@ def integrator_study_figure(rows: list[dict], path: Path) -> Path:
     """Error against timestep per method, one panel per tendon, verdict of the last phase."""
     tendons = sorted({r["tendon"] for r in rows})
     fig, axes = plt.subplots(1, len(tendons), figsize=(5.2 * len(tendons), 4.4), squeeze=False)
-    markers = {"stable": "o", "limit_cycle": "s", "diverged": "x", "unknown": "."}
+    markers = {"stable": "o", "limit_cycle": "s", "diverged": "x", "undetermined": "^",
+               "unknown": "."}
     for ax, tendon in zip(axes[0], tendons, strict=True):
         methods = sorted({r["method"] for r in rows if r["tendon"] == tendon})
         for method in methods:

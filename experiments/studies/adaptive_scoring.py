@@ -81,8 +81,9 @@ def cycle_windows(config: AdaptiveComplianceConfig, t: np.ndarray, q1: np.ndarra
 
 
 def in_cycle(status: str) -> bool:
-    """Whether a window's verdict counts as time in a limit cycle."""
-    return status in ("limit_cycle", "diverged")
+    """Whether a window's verdict counts as time in a limit cycle (an ``undetermined`` window
+    too: it is not shown free of one)."""
+    return status in ("limit_cycle", "diverged", "undetermined")
 
 
 def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> dict:

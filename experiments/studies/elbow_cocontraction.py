@@ -52,7 +52,7 @@ from humanarm.tendon import tendon_stretch
 __all__ = ["ElbowCocontractionConfig", "ElbowRun", "simulate_elbow", "analyse_phases",
            "run_elbow_cocontraction", "headline"]
 
-_VERDICT_RANK = {"unknown": -1, "stable": 0, "limit_cycle": 1, "diverged": 2}
+_VERDICT_RANK = {"unknown": -1, "stable": 0, "undetermined": 1, "limit_cycle": 1, "diverged": 2}
 
 
 @dataclass

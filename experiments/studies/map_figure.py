@@ -26,7 +26,7 @@ from experiments.framework.config import is_controller_spec
 
 __all__ = ["STATUS_CODES", "DIVERGED_COLOUR", "cell_edges", "map_figure", "log_map_recording"]
 
-STATUS_CODES = {"stable": 0, "limit_cycle": 1, "diverged": 2}
+STATUS_CODES = {"stable": 0, "limit_cycle": 1, "diverged": 2, "undetermined": 3}
 """A verdict's code in ``stability_map.npz``'s ``status`` array."""
 
 DIVERGED_COLOUR = "#5a6f8f"

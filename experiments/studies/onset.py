@@ -207,7 +207,7 @@ def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
                                      unit="rad")
     v = verdict.as_dict()
     return {"level": float(level), "status": v["status"],
-            "unstable": v["status"] in ("limit_cycle", "diverged"),
+            "unstable": v["status"] in ("limit_cycle", "diverged", "undetermined"),
             "amplitude_rad": v["amplitude"], "frequency_hz": v["frequency_hz"],
             "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
             "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],

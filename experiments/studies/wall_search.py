@@ -46,8 +46,10 @@ class WallRun:
 
 
 def is_unstable(verdict) -> bool:
-    """A sustained or growing oscillation (``limit_cycle`` or ``diverged``)."""
-    return verdict.status in ("limit_cycle", "diverged")
+    """Not shown stable: a sustained or growing oscillation (``limit_cycle`` or ``diverged``),
+    or a record the detector cannot decide (``undetermined``), counted unstable on purpose so
+    that a search never takes an undecided run for a stable one."""
+    return verdict.status in ("limit_cycle", "diverged", "undetermined")
 
 
 def _initial_state(config: VirtualWallConfig, model, data, stiffness: float,

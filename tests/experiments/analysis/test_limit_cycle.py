@@ -105,9 +105,12 @@ def test_sine_on_slow_ramp_needs_the_highpass(amplitude, frequency_hz, highpass_
     assert v.status == "limit_cycle", v.cause
     assert v.amplitude == pytest.approx(amplitude, rel=SINE_AMPLITUDE_RTOL)
     assert v.frequency_hz == pytest.approx(frequency_hz, rel=SINE_FREQUENCY_RTOL)
+    # without the high-pass the linear detrend leaves the drift, which hides the cycle from
+    # the crossings; the drift is then removed below 2 Hz and the cycle still found (issue 21:
+    # a cycle on a drift was called stable)
     without = detect_limit_cycle(t, x, min_amplitude=1e-4)
-    assert without.status == "stable"
-    assert "highpass_hz" in without.cause
+    assert without.status == "limit_cycle", without.cause
+    assert "under a drift" in without.cause
 
 
 @pytest.mark.parametrize(("sigma", "status", "word"), [
@@ -198,14 +201,14 @@ def test_non_oscillatory_growth_is_drift_unless_it_leaves_the_divergence_bound()
         == "diverged"
 
 
-@pytest.mark.parametrize(("min_cycles", "status"), [(2, "limit_cycle"), (4, "stable")])
+@pytest.mark.parametrize(("min_cycles", "status"), [(2, "limit_cycle"), (4, "undetermined")])
 def test_min_cycles(min_cycles, status):
     t = np.arange(0.0, 8.0, 1e-3)               # 3.2 cycles in the window (4 s, 0.8 Hz)
     v = detect_limit_cycle(t, sine(t, 0.1, 0.8), min_amplitude=1e-4, min_cycles=min_cycles)
     assert v.status == status, v.cause
     assert v.amplitude == pytest.approx(0.1, rel=SINE_AMPLITUDE_RTOL)
-    if status == "stable":
-        assert "min_cycles=4" in v.cause
+    if status == "undetermined":     # too short to decide: never "stable" (issue 21)
+        assert "min_cycles=4" in v.cause and v.cause.startswith("too short")
 
 
 def test_window_selects_the_analysed_part():
@@ -222,11 +225,10 @@ def test_broadband_motion_is_flagged():
     rng = np.random.default_rng(3)
     t = np.arange(0.0, 10.0, 1e-3)
     v = detect_limit_cycle(t, 1e-2 * rng.standard_normal(t.size), min_amplitude=1e-4)
-    assert "irregular" in v.cause
-    # damped sinusoids explain little of white noise: the rate is the extrema's, close to 0
-    assert "from the extrema" in v.cause
-    assert v.status == "limit_cycle"
-    assert abs(v.growth_rate_per_s) < 3.0 * v.growth_rate_se_per_s
+    # no spectral line stands out of white noise: undetermined (it was a "limit_cycle" with
+    # irregular periods, the misreading of noise issue 21 names), never stable
+    assert v.status == "undetermined", v.cause
+    assert "no spectral line" in v.cause
 
 
 # --- oscillators with known limit cycles ---------------------------------------------------
@@ -302,7 +304,8 @@ def test_as_dict_is_json(x):
     v = detect_limit_cycle(t, x, min_amplitude=1e-4)
     d = v.as_dict()
     assert set(d) == {"status", "amplitude", "frequency_hz", "growth_ratio", "cause",
-                      "growth_rate_per_s", "growth_rate_se_per_s"}
+                      "growth_rate_per_s", "growth_rate_se_per_s", "saturated_amplitude",
+                      "saturation_onset_s", "cycle_start_s", "cycle_end_s"}
     assert d["status"] in STATUSES
     json.dumps(d, allow_nan=False)
     for key in ("amplitude", "frequency_hz", "growth_ratio", "growth_rate_per_s",
@@ -510,7 +513,7 @@ def test_a_window_of_few_samples_fits_no_more_unknowns_than_samples(seed):
     modes = fit_damped_modes(t, y - y.mean(), 5e-3, 1.0 / (t[-1] - t[0]))
     assert 2 < modes.params.size <= y.size
     verdict = detect_limit_cycle(t, y, min_amplitude=1e-6, window=(0.0, float(t[-1])))
-    assert verdict.status in ("stable", "limit_cycle", "diverged")
+    assert verdict.status in STATUSES
 
 
 def _friction_ring_down(stop=1.85, second=3e-4):
