@@ -78,8 +78,9 @@ Before and after steps 5-7, for records that are not stationary (:mod:`.nonstati
    FLOOR_COUNTS q)`` is "stable". An envelope that grows and then holds its level to the
    window's end ("saturating": ``saturated_amplitude``, ``saturation_onset_s``) or holds it and
    then dies (a cycle that ends: ``cycle_start_s``, ``cycle_end_s``) is judged over that part.
-8. A fitted growth in the line's band that neither the extrema nor the band's envelope show is
-   a sweep; a drift with no cycle hides a line is re-judged with it removed; fewer than
+8. A fitted growth in the line's band whose extrema are flat (rate within the tolerance over
+   the window and its second half) and whose band envelope does not grow is a sweep: a limit
+   cycle; a line hidden under a drift is re-judged with the drift removed; fewer than
    ``min_cycles`` cycles, or a limit cycle below ``FLOOR_COUNTS`` steps, is "undetermined"
    (never "stable": callers count it not shown stable); a crossing frequency more than
    ``FREQUENCY_RTOL`` from the line's is replaced by the line's.

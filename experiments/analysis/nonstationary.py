@@ -210,9 +210,9 @@ def lowpass(y: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
 
 def flat_envelope(t: np.ndarray, y: np.ndarray, env: np.ndarray, min_amplitude: float,
                   tol: float) -> tuple[float, float] | None:
-    """``(median extremum, fastest rate)`` when neither the extrema (:func:`envelope_rate`) nor
-    the band envelope's log-slope grows faster than ``tol`` (1/s), over the window and over its
-    second half; None otherwise."""
+    """``(median extremum, fastest rate)`` when the extrema's rate (:func:`envelope_rate`) is
+    within ``tol`` (1/s) of 0 and the band envelope's log-slope not above ``tol``, over the
+    window and over its second half; None otherwise."""
     cycles = find_cycles(t, y, min_amplitude)
     late = cycles.times_s >= 0.5 * (t[0] + t[-1])
     rates = [envelope_rate(cycles)[0], envelope_rate(replace(
@@ -221,7 +221,10 @@ def flat_envelope(t: np.ndarray, y: np.ndarray, env: np.ndarray, min_amplitude: 
         tp = t[part] - t[part].mean()
         rates.append(float(np.sum(tp * np.log(np.maximum(env[part], 1e-300)))
                            / np.sum(tp**2)))
-    if not all(math.isfinite(r) and r <= tol for r in rates):
+    # flat, not merely not growing: extrema that decay under a growing mode are a decaying
+    # transient over it (the onset study's buzzing wall), never a reason to call it stable
+    if not (all(math.isfinite(r) and r <= tol for r in rates)
+            and all(abs(r) <= tol for r in rates[:2])):
         return None
     return float(np.median(cycles.amplitudes)), max(rates)
 
@@ -237,11 +240,7 @@ def unswept(v, tw, y, env, band_hz, min_amplitude, tol, units):
     flat = flat_envelope(tw, y, env, min_amplitude, tol)
     if flat is None:
         return v
-    amplitude, rate = flat
-    if rate < -tol:
-        return replace(v, status="stable", amplitude=amplitude, cause=(
-            f"decaying oscillation: the extrema and the band's envelope decay at {rate:.3g} "
-            f"1/s or faster (a frequency sweep), though the fit's {v.cause}"))
+    amplitude, _ = flat
     return replace(v, status="limit_cycle", amplitude=amplitude, cause=(
         f"amplitude {amplitude:.3g}{units}: the extrema and the band's envelope do not grow (a "
         f"frequency sweep, or a clipped cycle's harmonics), though the fit's {v.cause}"))
