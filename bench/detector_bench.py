@@ -1,6 +1,6 @@
 """Labelled benchmark of the limit-cycle detector: synthetic signals whose truth is known.
 
-    python bench/detector_bench.py            # about two minutes on two cores
+    python bench/detector_bench.py            # under a minute on two cores
     python bench/detector_bench.py --list     # also print every misclassified signal
 
 Each signal is a record (4 s at 1 kHz unless said otherwise) analysed by
@@ -26,8 +26,13 @@ over the window only) under exponential envelopes, whose rate is that of the env
 responses of a lightly damped (the seed's elbow: 2.25 Hz, damping ratio 0.13) and of a
 well-damped second-order system to triangle ramps, in closed form; Van der Pol and
 Hopf normal-form oscillators integrated with ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-9),
-whose cycles (``mu > 0``) or foci (``mu < 0``) are known analytically. Not part of the test
-suite; the tests of :mod:`experiments.analysis.limit_cycle` hold the thresholds at their edges.
+whose cycles (``mu > 0``) or foci (``mu < 0``) are known analytically. Beside them, records
+shaped like real ones (``bench/realistic_families.py``: through the encoder, ``min_amplitude``
+1e-4 rad), split before any tuning into tuning families and held-out ones; the classes gain
+``ended`` (a limit cycle reported with the end of its interval) and ``undetermined``, and a
+record counts right only if its class, and the saturated amplitude and onset or the end time
+where the family knows them, are right. The output ends with the tuning and the held-out
+accuracy, one line each. Not part of the test suite; the tests of :mod:`experiments.analysis.limit_cycle` hold the thresholds at their edges.
 """
 
 from __future__ import annotations
