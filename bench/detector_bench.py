@@ -32,7 +32,8 @@ shaped like real ones (``bench/realistic_families.py``: through the encoder, ``m
 ``ended`` (a limit cycle reported with the end of its interval) and ``undetermined``, and a
 record counts right only if its class, and the saturated amplitude and onset or the end time
 where the family knows them, are right. The output ends with the tuning and the held-out
-accuracy, one line each. Not part of the test suite; the tests of :mod:`experiments.analysis.limit_cycle` hold the thresholds at their edges.
+accuracy, one line each. Not part of the test suite; the tests of
+:mod:`experiments.analysis.limit_cycle` hold the thresholds at their edges.
 """
 
 from __future__ import annotations
