@@ -69,6 +69,22 @@ transient is skipped):
    the fit splits into close modes of unresolved rate; a cycle above ``min_amplitude`` never
    meets the rule.
 
+Before and after steps 5-7, for records that are not stationary (:mod:`.nonstationary`):
+
+0. The window's spectral line (Hann, zero-padded, log-parabolic peak) and the encoder's quantum
+   ``q`` (0 off a lattice) are read. No line (peak below ``LINE_SNR`` times the spectrum's
+   median) is "stable" when its largest sinusoid is below ``min_amplitude``, else
+   "undetermined"; the envelope of the line's band below a quarter of ``max(min_amplitude,
+   FLOOR_COUNTS q)`` is "stable". An envelope that grows and then holds its level to the
+   window's end ("saturating": ``saturated_amplitude``, ``saturation_onset_s``) or holds it and
+   then dies (a cycle that ends: ``cycle_start_s``, ``cycle_end_s``) is judged over that part.
+8. A fitted growth in the line's band whose extrema are flat (rate within the tolerance over
+   the window and its second half) and whose band envelope does not grow is a sweep: a limit
+   cycle; a line hidden under a drift is re-judged with the drift removed; fewer than
+   ``min_cycles`` cycles, or a limit cycle below ``FLOOR_COUNTS`` steps, is "undetermined"
+   (never "stable": callers count it not shown stable); a crossing frequency more than
+   ``FREQUENCY_RTOL`` from the line's is replaced by the line's.
+
 Because the thresholds are rates, a verdict does not depend on the window's length; a longer
 window only narrows the rate's uncertainty.
 
@@ -80,9 +96,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, replace
+from functools import partial
 
 import numpy as np
-from scipy import signal
 
 from experiments.analysis.cycles import envelope_rate, find_cycles, irregularities
 from experiments.analysis.damped_modes import (
@@ -91,24 +107,45 @@ from experiments.analysis.damped_modes import (
     judged_modes,
     leading_mode,
 )
-from experiments.framework.checks import is_real, uniform_step
+from experiments.analysis.nonstationary import (
+    FLOOR_COUNTS,
+    ONSET,
+    band_envelope,
+    find_segment,
+    finish,
+    lowpass,
+    quantum,
+    spectral_line,
+    taper_hz,
+    unswept,
+)
+from experiments.analysis.record_checks import (
+    EDGE_PERIODS,
+    MIN_SAMPLES,
+    check_highpass,
+    check_record,
+    check_thresholds,
+    check_window,
+    detrend,
+    highpass,
+)
+from experiments.analysis.sweep_check import pm, sweep_check
 from experiments.framework.jsonvalues import jsonable
 
 __all__ = ["STATUSES", "DEFAULT_RATE_TOLERANCE_PER_S", "LimitCycleVerdict",
            "detect_limit_cycle"]
 
-STATUSES = ("stable", "limit_cycle", "diverged")
+STATUSES = ("stable", "limit_cycle", "diverged", "undetermined")
 """The values :attr:`LimitCycleVerdict.status` takes."""
 
 DEFAULT_RATE_TOLERANCE_PER_S = 0.05
 """Default ``rate_tolerance_per_s``: half of 0.1 1/s, the rate the detector must resolve."""
 
-_MIN_SAMPLES = 16              # fewest samples accepted in the record and in the window
-_SAMPLING_JITTER = 1e-2        # largest accepted |dt - median dt| / median dt
-_HIGHPASS_ORDER = 4            # Butterworth order; applied twice forwards (order 8 magnitude)
-_EDGE_PERIODS = 3.0            # record start left out after high-pass, in periods of cut-off
+LINE_SNR = 8.0
+"""A spectral peak this many times the spectrum's median is a line; white noise gives about 3-4."""
+_DRIFT_HZ = 4.0               # a line above this frequency may hide under a drift
+_QUIET = 0.25                  # band-limited amplitude below this share of the floor: no motion
 _MIN_FIT_R2 = 0.9              # below this share of the variance explained, the envelope fit
-_SWEEP_SEPARATION = 1.0        # modes closer than this / W (Hz) may be one swept mode
 _TAIL = 0.25                   # last fraction of the window a sustained oscillation fills
 
 
@@ -118,12 +155,14 @@ class LimitCycleVerdict:
 
     Parameters
     ----------
-    status : {"stable", "limit_cycle", "diverged"}
+    status : {"stable", "limit_cycle", "diverged", "undetermined"}
         ``"stable"``: at rest, or a decaying oscillation (rate below
         ``-rate_tolerance_per_s``), or motion that is not a sustained oscillation.
         ``"limit_cycle"``: an oscillation whose rate is within ``rate_tolerance_per_s`` of 0
         over at least ``min_cycles`` cycles. ``"diverged"``: non-finite samples, the divergence
         guard exceeded, or an oscillation growing faster than ``rate_tolerance_per_s``.
+        ``"undetermined"``: motion the detector cannot decide (no spectral line, too few
+        cycles, at the encoder's floor); not shown stable.
     amplitude : float
         Half peak-to-peak of the oscillation, in signal units: the median over cycles for a
         limit cycle; for ``"stable"`` the measured small value (peak residual, or the fitted
@@ -141,6 +180,12 @@ class LimitCycleVerdict:
         when none was fitted (non-finite record, beyond the guard, at rest, no oscillation).
     growth_rate_se_per_s : float
         Standard error (1/s) of ``growth_rate_per_s`` from the fit.
+    saturated_amplitude, saturation_onset_s : float
+        A cycle that grew and saturated in the window: its amplitude there (signal units) and
+        the time (s) its envelope first reached ``ONSET`` of its level; nan otherwise.
+    cycle_start_s, cycle_end_s : float
+        A cycle that ended in the window: when it was on (s), its end the last time its
+        envelope was half its level; nan otherwise.
     """
 
     status: str
@@ -150,6 +195,10 @@ class LimitCycleVerdict:
     cause: str
     growth_rate_per_s: float = math.nan
     growth_rate_se_per_s: float = math.nan
+    saturated_amplitude: float = math.nan
+    saturation_onset_s: float = math.nan
+    cycle_start_s: float = math.nan
+    cycle_end_s: float = math.nan
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -265,13 +314,13 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     >>> v.status, round(v.growth_rate_per_s, 6)
     ('stable', -0.1)
     """
-    t, x = _check_record(t, x)
-    start, stop = _check_window(t, window)
-    _check_thresholds(min_amplitude, divergence_amplitude, rate_tolerance_per_s, min_cycles)
+    t, x = check_record(t, x)
+    start, stop = check_window(t, window)
+    check_thresholds(min_amplitude, divergence_amplitude, rate_tolerance_per_s, min_cycles)
     dt = float(np.median(np.diff(t)))
     if highpass_hz is not None:
-        _check_highpass(highpass_hz, t, start, stop, edge_s)
-        margin = _EDGE_PERIODS / highpass_hz if edge_s is None else float(edge_s)
+        check_highpass(highpass_hz, t, start, stop, edge_s)
+        margin = EDGE_PERIODS / highpass_hz if edge_s is None else float(edge_s)
     units = f" {unit}" if unit else ""
     tol = float(rate_tolerance_per_s)
 
@@ -290,11 +339,11 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     inside = (t >= start) & (t <= stop)
     if highpass_hz is not None:
         inside &= t >= t[0] + margin
-        y = _highpass(x, highpass_hz, dt)[inside]
+        y = highpass(x, highpass_hz, dt)[inside]
         y = y - y.mean()
     tw = t[inside]
     if highpass_hz is None:
-        y = _detrend(tw, x[inside])
+        y = detrend(tw, x[inside])
 
     peak = float(np.max(np.abs(y)))
     if np.ptp(x[inside]) == 0.0:
@@ -305,6 +354,72 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
             f"peak residual {peak:.3g}{units} in the window, below min_amplitude "
             f"{min_amplitude:.3g}{units}"))
 
+    judge = partial(_judge, dt=dt, min_amplitude=min_amplitude, highpass_hz=highpass_hz,
+                    tol=tol, units=units, min_cycles=min_cycles)
+    return _nonstationary(tw, y, x[inside], dt, judge, min_amplitude, highpass_hz, min_cycles,
+                          units)
+
+
+def _nonstationary(tw, y, xw, dt, judge, min_amplitude, highpass_hz, min_cycles, units):
+    """Steps 0 and 8 (module docstring) around the stationary judgement ``judge``."""
+    span = float(tw[-1] - tw[0])
+    line = spectral_line(y, dt, max(1.5 / span, highpass_hz or 0.0))
+    q = quantum(xw)
+    floor = max(min_amplitude, FLOOR_COUNTS * q)
+    if not math.isfinite(line.frequency_hz):
+        return judge(tw, y)
+    env = band_envelope(y, dt, line.band_hz)
+    inner = (tw >= tw[0] + 1.0 / line.frequency_hz) & (tw <= tw[-1] - 1.0 / line.frequency_hz)
+    top = float(np.max(env[inner])) if inner.any() else float(np.max(env))
+    if top < _QUIET * floor or line.snr < LINE_SNR and line.amplitude < min_amplitude:
+        return LimitCycleVerdict("stable", min(top, line.amplitude), math.nan, math.nan, (
+            f"no oscillation: the largest sinusoid, {line.amplitude:.3g}{units} at "
+            f"{line.frequency_hz:.4g} Hz ({line.snr:.2g} times the spectrum's median), is no "
+            f"line above the noise, or its band holds less than {_QUIET:g} of the floor "
+            f"{floor:.3g}{units} (min_amplitude, or {FLOOR_COUNTS:g} encoder steps)"))
+    if line.snr < LINE_SNR:
+        return LimitCycleVerdict("undetermined", top, math.nan, math.nan, (
+            f"motion of {top:.3g}{units} but no spectral line: the highest peak, at "
+            f"{line.frequency_hz:.4g} Hz, is {line.snr:.2g} times the spectrum's median, below "
+            f"{LINE_SNR:g} (broadband noise or chatter, not shown stable)"))
+    seg = find_segment(tw, env, line.frequency_hz, floor, min_cycles,
+                       1.0 / taper_hz(line.band_hz, span))
+    if seg is not None:
+        part = (tw >= seg.start_s) & (tw <= seg.stop_s)
+        if np.count_nonzero(part) >= MIN_SAMPLES:
+            yp = y[part] if highpass_hz is not None else detrend(tw[part], y[part])
+            sub = unswept(judge(tw[part], yp), tw[part], yp, env[part], line.band_hz,
+                           min_amplitude,
+                           judge.keywords["tol"], units)
+            if sub.status in ("limit_cycle", "diverged"):
+                if seg.kind == "saturating":
+                    how = (f"grew and saturated at {seg.event_s:.3f} s (envelope at "
+                           f"{ONSET:g} of its level); over {seg.start_s:.3f}-"
+                           f"{seg.stop_s:.3f} s: ")
+                    sub = replace(sub, saturated_amplitude=sub.amplitude,
+                                  saturation_onset_s=seg.event_s)
+                else:
+                    how = (f"cycle from {seg.start_s:.3f} s, ended at {seg.event_s:.3f} s "
+                           f"(envelope below half its level), at rest to the window's end: ")
+                    sub = replace(sub, cycle_start_s=seg.start_s, cycle_end_s=seg.event_s)
+                return finish(replace(sub, cause=how + sub.cause), line, q, units)
+    v = judge(tw, y)
+    if v.status == "stable" and "complete cycle(s)" in v.cause:     # a drift hiding a cycle?
+        quick = spectral_line(y, dt, _DRIFT_HZ)
+        if quick.snr >= LINE_SNR and quick.amplitude >= min_amplitude:
+            fast = y - lowpass(y, dt, 0.5 * _DRIFT_HZ)
+            w = judge(tw, fast)
+            if w.status != "stable":
+                line = quick
+                v = replace(w, cause=f"under a drift removed below {0.5 * _DRIFT_HZ:g} Hz: "
+                            + w.cause)
+    v = unswept(v, tw, y, env, line.band_hz, min_amplitude, judge.keywords["tol"], units)
+    return finish(v, line, q, units)
+
+
+def _judge(tw, y, *, dt, min_amplitude, highpass_hz, tol, units, min_cycles):
+    """Steps 5-7 (module docstring) on the window's residual ``y``."""
+    peak = float(np.max(np.abs(y)))
     span = float(tw[-1] - tw[0])
     floor_hz = max(1.0 / span, highpass_hz or 0.0)
     modes = fit_damped_modes(tw, y, dt, floor_hz)
@@ -324,11 +439,11 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
         rate, rate_se = envelope_rate(cycles)
         how = f", from the extrema: damped sinusoids explain {modes.explained:.0%}"
     elif rate > tol and abs(rate) > SIGNIFICANCE * rate_se:
-        swept = _sweep_check(tw, y, modes, k, judged, tol, span, min_amplitude)
+        swept = sweep_check(tw, y, modes, k, judged, tol, span, min_amplitude)
         if swept is not None:
             rate, rate_se, how = swept
     growth = math.exp(min(rate * span, 700.0))
-    rate_text = f"rate {_pm(rate, rate_se)} 1/s{how}"
+    rate_text = f"rate {pm(rate, rate_se)} 1/s{how}"
     if cycles.count < 2:
         return LimitCycleVerdict("stable", peak, cycles.frequency_hz, growth, (
             f"residual {peak:.3g}{units} but {cycles.count} complete cycle(s) in the window: "
@@ -374,127 +489,3 @@ def detect_limit_cycle(t, x, *, window=None, min_amplitude, divergence_amplitude
     if warnings:
         cause += " (" + "; ".join(warnings) + ")"
     return LimitCycleVerdict("limit_cycle", amplitude, frequency, growth, cause, rate, rate_se)
-
-
-def _sweep_check(tw, y, modes, k: int, judged, tol: float, span: float, min_amplitude: float):
-    """The extrema's rate, when it overrules a growing fitted mode ``k`` (module docstring,
-    step 6): ``(rate, se, how)``, or None when the fit's growth stands."""
-    f = modes.frequency_hz
-    reach = _SWEEP_SEPARATION / span
-    keep = {k}                  # the chain of modes each within reach of the next
-    while grown := {j for j in range(f.size) if j not in keep
-                    and min(abs(f[j] - f[i]) for i in keep) < reach}:
-        keep |= grown
-    near = sorted(keep - {k})
-    if not near:
-        return None
-    rest = y - sum((modes.mode(j) for j in range(f.size)
-                    if modes.sigma[j] < -tol and j not in judged and j not in keep),
-                   np.zeros_like(y))
-    cycles = find_cycles(tw, rest, min_amplitude)
-    rate, rate_se = envelope_rate(cycles)
-    late = cycles.times_s >= 0.5 * (tw[0] + tw[-1])
-    late_rate, _ = envelope_rate(replace(cycles, amplitudes=cycles.amplitudes[late],
-                                         times_s=cycles.times_s[late]))
-    if not (math.isfinite(rate) and rate <= tol and math.isfinite(late_rate)
-            and late_rate <= tol):
-        return None
-    j = min(near, key=lambda i: abs(f[i] - f[k]))
-    return rate, rate_se, (
-        f", from the extrema: the fit's mode growing at {modes.sigma[k]:.3g} 1/s "
-        f"({f[k]:.4g} Hz) lies {abs(f[j] - f[k]):.2g} Hz from one at {f[j]:.4g} Hz, within "
-        f"{_SWEEP_SEPARATION:g}/W, and the extrema do not grow: a frequency sweep")
-
-
-def _pm(value: float, se: float) -> str:
-    """``value +- se`` to the precision the error allows (``0 +- 0`` for an exact fit)."""
-    if not (math.isfinite(se) and se > 0.0):
-        return f"{value:.3g} +- 0" if abs(value) > 1e-12 else "0 +- 0"
-    if abs(value) < 1e-12 and se < 1e-12:
-        return "0 +- 0"
-    return f"{value:.3g} +- {se:.2g}"
-
-
-def _check_record(t, x) -> tuple[np.ndarray, np.ndarray]:
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    if t.ndim != 1 or x.ndim != 1:
-        raise ValueError(f"t and x must be 1-D, got shapes {t.shape} and {x.shape}")
-    if t.size != x.size:
-        raise ValueError(f"t and x must have one length, got len(t)={t.size} and "
-                         f"len(x)={x.size}")
-    if t.size < _MIN_SAMPLES:
-        raise ValueError(f"the record has {t.size} samples; at least {_MIN_SAMPLES} are needed")
-    if not np.all(np.isfinite(t)):
-        i = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise ValueError(f"t must be finite, got t[{i}]={t[i]}")
-    uniform_step(t, _SAMPLING_JITTER)
-    return t, x
-
-
-def _check_window(t: np.ndarray, window) -> tuple[float, float]:
-    if window is None:
-        start, stop = 0.5 * (t[0] + t[-1]), float(t[-1])
-    else:
-        try:
-            start, stop = (float(w) for w in window)
-        except (TypeError, ValueError):
-            raise ValueError(f"window must be a pair (start, stop) in seconds, got "
-                             f"{window!r}") from None
-        slack = 0.5 * (t[1] - t[0])
-        if not (math.isfinite(start) and math.isfinite(stop) and start < stop):
-            raise ValueError(f"window must be a finite pair with start < stop, got {window!r}")
-        if start < t[0] - slack or stop > t[-1] + slack:
-            raise ValueError(f"window {window!r} lies outside the record "
-                             f"[{t[0]:.6g}, {t[-1]:.6g}] s")
-    n = int(np.count_nonzero((t >= start) & (t <= stop)))
-    if n < _MIN_SAMPLES:
-        raise ValueError(f"window ({start:.6g}, {stop:.6g}) s holds {n} samples; at least "
-                         f"{_MIN_SAMPLES} are needed")
-    return start, stop
-
-
-def _check_thresholds(min_amplitude, divergence_amplitude, rate_tolerance_per_s, min_cycles):
-    if not (is_real(min_amplitude) and 0.0 < min_amplitude < math.inf):
-        raise ValueError(f"min_amplitude must be a positive finite number, got "
-                         f"{min_amplitude!r}")
-    if not (is_real(divergence_amplitude) and divergence_amplitude > min_amplitude):
-        raise ValueError(f"divergence_amplitude must be a number above min_amplitude "
-                         f"({min_amplitude!r}), got {divergence_amplitude!r}")
-    if not (is_real(rate_tolerance_per_s) and 0.0 < rate_tolerance_per_s < math.inf):
-        raise ValueError(f"rate_tolerance_per_s must be a positive finite number (1/s), got "
-                         f"{rate_tolerance_per_s!r}")
-    if isinstance(min_cycles, bool) or not isinstance(min_cycles, int | np.integer) \
-            or min_cycles < 1:
-        raise ValueError(f"min_cycles must be an integer of at least 1, got {min_cycles!r}")
-
-
-def _check_highpass(highpass_hz, t: np.ndarray, start: float, stop: float, edge_s):
-    nyquist = 0.5 / float(np.median(np.diff(t)))
-    if not (is_real(highpass_hz) and 0.0 < highpass_hz < nyquist):
-        raise ValueError(f"highpass_hz must be a number between 0 and the Nyquist frequency "
-                         f"{nyquist:.6g} Hz, got {highpass_hz!r}")
-    if edge_s is not None and not (is_real(edge_s) and edge_s >= 0.0):
-        raise ValueError(f"edge_s must be a number >= 0, got {edge_s!r}")
-    margin = _EDGE_PERIODS / highpass_hz if edge_s is None else float(edge_s)
-    start = max(start, t[0] + margin)
-    n = int(np.count_nonzero((t >= start) & (t <= stop)))
-    if n < _MIN_SAMPLES:
-        raise ValueError(f"highpass_hz={highpass_hz!r} leaves {n} samples in the window once "
-                         f"{margin:.6g} s at the start of the record is set aside for the "
-                         f"filter's edge transient; at least {_MIN_SAMPLES} are needed "
-                         f"(raise highpass_hz or lengthen the record)")
-
-
-def _highpass(x: np.ndarray, highpass_hz: float, dt: float) -> np.ndarray:
-    """Causal Butterworth high-pass applied twice forwards, started at rest on ``x[0]``."""
-    sos = signal.butter(_HIGHPASS_ORDER, highpass_hz, btype="highpass", fs=1.0 / dt,
-                        output="sos")
-    return signal.sosfilt(sos, signal.sosfilt(sos, x - x[0]))
-
-
-def _detrend(t: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """``x`` less its least-squares line over ``t``."""
-    tc = t - 0.5 * (t[0] + t[-1])
-    line = np.column_stack([np.ones_like(tc), tc])
-    return x - line @ np.linalg.lstsq(line, x, rcond=None)[0]
