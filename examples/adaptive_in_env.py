@@ -35,7 +35,9 @@ def main(argv=None) -> None:
     parser.add_argument("--ramp-s", type=float, default=3.0, help="each ramp (s)")
     parser.add_argument("--hold-s", type=float, default=3.0, help="time at the top (s)")
     parser.add_argument("--stiffness", type=float, default=100.0, help="task wall K (N m/rad)")
-    parser.add_argument("--strategies", nargs="+", default=list(STRATEGIES), choices=STRATEGIES)
+    # fixed-damped takes the damping another run rendered: testbed run adaptive-compliance
+    own = [s for s in STRATEGIES if s != "fixed-damped"]
+    parser.add_argument("--strategies", nargs="+", default=own, choices=own)
     args = parser.parse_args(argv)
     try:
         env = haptic_suite.load(f"phantom_{args.limb}", "adaptive_compliance", task_kwargs={

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DEVICES", "STRATEGIES", "TASKS", "AdaptiveComplianceConfig"]
 
-STRATEGIES = ("fixed", "passivity", "tank", "scheduled")
+STRATEGIES = ("fixed", "passivity", "tank", "scheduled", "fixed-damped")
 DEVICES = ("ideal", "realistic")
 TASKS = ("wall", "target")
 #: the studied joint's limbs on which the scene is defined
@@ -69,6 +69,9 @@ class AdaptiveComplianceConfig:
                            "strategies' state record", unit="s", gt=0, le=0.1)
     passivity_max_damping_nms_rad: float = param(0.2, "bound on the passivity controller's "
                                                  "damper at q1", unit="N m s/rad", gt=0)
+    fixed_damped_damping_nms_rad: float | None = param(
+        None, "fixed-damped: the fixed wall's damping at q1 (none: the damping the passivity "
+        "strategy rendered in this run, fitted from its trace)", unit="N m s/rad", ge=0, le=100)
     tank_threshold_nm: float = param(0.1, "oscillation index above which the tank wall "
                                      "softens", unit="N m", gt=0)
     tank_window_s: float = param(0.2, "averaging window of the oscillation index", unit="s",
@@ -133,6 +136,10 @@ class AdaptiveComplianceConfig:
         if self.dither_nm >= stall:
             raise ValueError(f"dither_nm={self.dither_nm:g}: must be below the motor's stall "
                              f"torque at q1, {stall:.4g} N m (the command is clipped there)")
+        if ("fixed-damped" in self.strategies and self.fixed_damped_damping_nms_rad is None
+                and "passivity" not in self.strategies):
+            raise ValueError("strategies: fixed-damped takes the damping the passivity strategy "
+                             "renders: add passivity, or set fixed_damped_damping_nms_rad")
         if self.start_stiffness_nm_rad > self.stiffness_nm_rad:
             raise ValueError(f"start_stiffness_nm_rad={self.start_stiffness_nm_rad}: must be "
                              f"<= stiffness_nm_rad={self.stiffness_nm_rad}")

@@ -66,7 +66,12 @@ from experiments.adaptive_compliance.run import (
     run_strategy,
     strategy_scene,
 )
-from experiments.adaptive_compliance.scoring import cocontraction_level, findings, ranking, score
+from experiments.adaptive_compliance.scoring import (
+    cocontraction_level,
+    findings,
+    ranking,
+    run_and_score,
+)
 from experiments.framework.config import ConfigError, validate_value
 from experiments.framework.config_fields import config_fields
 from experiments.scenes.operating_point import STATE, excitations
@@ -247,12 +252,12 @@ def strategy_policy(env: control.Environment, name: str) -> ControllerPolicy:
     return _policy(env, strategy_scene(env.task.config, name))
 
 
-def rollout(env: control.Environment, name: str) -> dict:
+def rollout(env: control.Environment, name: str, damping: float | None = None) -> dict:
     """One episode of strategy ``name`` in ``env``: ``run_strategy``'s record (``score``
-    takes it) and the episode's ``rewards``."""
+    takes it) and the episode's ``rewards``; ``damping``: fixed-damped's (``run_strategy``'s)."""
     task, physics = env.task, env.physics
     config = task.config
-    scene = strategy_scene(config, name)
+    scene = strategy_scene(config, name, damping)
     policy = _policy(env, scene)
     data = physics.data.ptr
     yaw_qpos = physics.layout.yaw_qpos
@@ -310,10 +315,13 @@ def compare(config: AdaptiveComplianceConfig, *, route: str = "servo") -> dict:
         raise ValueError(f"route={route!r}: must be one of {', '.join(ROUTES)}")
     theory = boundary_levels(config)
     if route == "servo":
-        runs = [run_strategy(config, name) for name in config.strategies]
+        def one(name, damping=None):
+            return run_strategy(config, name, damping)
     else:
         env = environment_of(config)
-        runs = [rollout(env, name) for name in config.strategies]
-    rows = [score(config, run, theory) for run in runs]
+
+        def one(name, damping=None):
+            return rollout(env, name, damping)
+    _, rows = run_and_score(config, theory, lambda names: [one(n) for n in names], one)
     return {"route": route, "theory": theory, "strategies": rows, "ranking": ranking(rows),
             "findings": findings(config, rows, theory)}

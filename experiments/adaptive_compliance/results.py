@@ -37,7 +37,7 @@ def _estimate(row: dict) -> list[str]:
         return []
     if fraction == 0.0:
         return [f"The online estimate of the {row['strategy']} wall was never confident: it "
-                f"stayed at {_v(row['rendered_stiffness_end_nm_rad'], 'N m/rad')} and does not "
+                f"stayed at {_v(row['commanded_stiffness_end_nm_rad'], 'N m/rad')} and does not "
                 f"schedule on this device."]
     lo, hi = row["estimate_relaxed_median_nm_rad"], row["estimate_max_level_median_nm_rad"]
     b_lo, b_hi = row["boundary_relaxed_nm_rad"], row["boundary_max_level_nm_rad"]

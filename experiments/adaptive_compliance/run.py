@@ -40,6 +40,8 @@ The strategies (each a :class:`phantom.control_law.ControlLaw`, compiled into th
     (recursive least squares with forgetting, dithered while uncertain and for ``burst_s``
     every ``burst_every_s``, updated only while dithering and ``listen_s`` after) and the
     boundary of that model's own sampled loop give ``min(K, (1 - margin) K_c)``.
+``fixed-damped``
+    the fixed wall with the passivity strategy's rendered damping (below).
 
 The reference (the truth): the linear boundary ``K_lin`` at ``theory_points`` levels (the
 largest wall stiffness whose sampled loop, :func:`experiments.onset.run.closed_loop` on
@@ -54,10 +56,13 @@ in a cycle when sustained or growing above ``cycle_min_amplitude_rad``; a window
 scheduled wall's own dither ran is ``excited``, a forced response not judged, its amplitude
 and the time dithering reported), the time and motor energy ``int |tau q1'| dt`` in cycle
 windows, the peak interaction torque at ``q1`` after the first ``window_s`` (the preloaded
-wall's start-up push left out), the
-rendered stiffness over time as a fraction of ``K_lin`` (transparency: mean and least, and the
-time rendered above ``K_lin``; for ``passivity`` its wall's ``K``, the damper it adds on top
-not counted), the estimated boundary's relative error against ``K_lin``
+wall's start-up push left out), what it
+renders, fitted from its trace (:func:`experiments.adaptive_compliance.scoring.rendered`: the
+joint torque against the true penetration and velocity at the contact, ``tau = -K p - B v``;
+``rendered_stiffness_*`` and ``rendered_damping_*`` over the run, relaxed and at
+``max_level``), that stiffness window by window as a fraction of ``K_lin`` (transparency: mean
+and least, and the time rendered above ``K_lin``; the commanded ones beside them as
+``commanded_*``), the estimated boundary's relative error against ``K_lin``
 (median over the confident records; ``scheduled`` only), its confident fraction and its median
 relaxed and at ``max_level`` beside the boundary's (whether it follows the co-contraction),
 and the
@@ -69,19 +74,10 @@ A ranking orders them: fewest seconds in a cycle, then highest transparency (a s
 of whose windows could be judged last but the diverged); ``findings``
 state in words what the numbers show, the estimator's failures first.
 
-Measured (the 15 s scenario; docs/design.md, section 6.1, and the ``testbed paper`` runs): on
-the realistic device (the default) the fixed wall cycles on the wrist and the passivity,
-tank and scheduled walls stay out, no strategy cycles on the finger (its friction holds the
-fixed wall above the linear boundary), and the scheduled wall's estimate, in blocks of 8
-ticks, is confident 76 % (wrist) and 80 % (finger) of the run, 15 % and 12 % above the
-frictionless boundary (median; friction raises the real one), not following the wrist's
-co-contraction (23.1 relaxed, 23.4 at the top). On the ideal device (the paper runs it with
-single ticks and a 0.05 N m dither) the
-fixed wall and the tank wall enter a cycle on the co-contracted finger, the passivity
-controller and the scheduled wall stay out; the scheduled wall's estimate, refreshed by a
-burst of its dither every 2 s, follows the co-contraction (finger 120 relaxed and 86.5 at the
-top against the boundary's 115 and 82.1; wrist 23.3 and 18.9 against 23.3 and 19.4), with 33
-and 34 of the 56 windows judged.
+``fixed-damped`` is the fixed wall with the damping the passivity strategy rendered in the
+same run (``fixed_damped_damping_nms_rad`` sets it instead): the control that says whether
+the passivity controller does more than add that damping. What each strategy did on each limb
+and device: docs/results.md, written by ``testbed paper``.
 
 Files: ``summary.json``, ``adaptive_compliance.png`` (figure of
 :mod:`experiments.adaptive_compliance.figures`), ``trace.npz``, ``recording.rrd``.
@@ -114,6 +110,7 @@ from experiments.adaptive_compliance.scoring import (
     following,
     headline,
     ranking,
+    run_and_score,
     score,
 )
 from experiments.framework.sweep import run_jobs
@@ -194,11 +191,12 @@ def boundary_levels(config: AdaptiveComplianceConfig) -> list[dict]:
 
 
 def make_strategy(name: str, config: AdaptiveComplianceConfig, gear: float, q1_0: float,
-                  force_limits: tuple[float, float]):
+                  force_limits: tuple[float, float], damping: float | None = None):
     """The ``ControlLaw`` of strategy ``name`` for a wall below the operating point ``q1_0``
     (in the target's moving frame, :class:`phantom.controllers.MovingTarget`, for the task
-    ``target``)."""
-    law = _strategy_law(name, config, gear, q1_0, force_limits)
+    ``target``); ``damping``: fixed-damped's wall damping at q1 (N m s/rad, default the
+    config's ``fixed_damped_damping_nms_rad``)."""
+    law = _strategy_law(name, config, gear, q1_0, force_limits, damping)
     if config.task == "target":
         return MovingTarget(law, amplitude=config.target_amplitude_rad,
                             frequency_hz=config.target_frequency_hz)
@@ -206,11 +204,17 @@ def make_strategy(name: str, config: AdaptiveComplianceConfig, gear: float, q1_0
 
 
 def _strategy_law(name: str, config: AdaptiveComplianceConfig, gear: float, q1_0: float,
-                  force_limits: tuple[float, float]):
+                  force_limits: tuple[float, float], damping: float | None = None):
     k, b = config.stiffness_nm_rad, config.damping_nms_rad
     surface = q1_0 - config.wall_preload_rad
     if name == "fixed":
         return VirtualWall(k / gear, b / gear, position=surface)
+    if name == "fixed-damped":
+        damping = config.fixed_damped_damping_nms_rad if damping is None else damping
+        if damping is None:
+            raise ValueError("strategy fixed-damped: its damping is the passivity strategy's "
+                             "rendered damping; set fixed_damped_damping_nms_rad")
+        return VirtualWall(k / gear, damping / gear, position=surface)
     if name == "passivity":
         return PassiveWall(k / gear, b / gear, surface,
                            max_damping=config.passivity_max_damping_nms_rad / gear)
@@ -271,9 +275,10 @@ class StrategyScene:
     columns: Callable[[np.ndarray], tuple[float, ...]]
 
 
-def strategy_scene(config: AdaptiveComplianceConfig, name: str) -> StrategyScene:
+def strategy_scene(config: AdaptiveComplianceConfig, name: str,
+                   damping: float | None = None) -> StrategyScene:
     """What :func:`run_strategy` runs ``name`` on (also the environment's,
-    :mod:`experiments.adaptive_compliance.env`)."""
+    :mod:`experiments.adaptive_compliance.env`); ``damping`` as :func:`make_strategy`'s."""
     from experiments.onset.run import operating_point
 
     device = device_of(config)
@@ -283,7 +288,7 @@ def strategy_scene(config: AdaptiveComplianceConfig, name: str) -> StrategyScene
     point = operating_point(onset, onset.model(), 0.0)
     gear = layout.yaw_gear
     force_limits = tuple(float(v) for v in model.actuator_ctrlrange[layout.yaw_actuator])
-    law = make_strategy(name, config, gear, point.q1_rad, force_limits)
+    law = make_strategy(name, config, gear, point.q1_rad, force_limits, damping)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, point.state, STATE)
     data.ctrl[:] = point.ctrl
@@ -298,10 +303,12 @@ def strategy_scene(config: AdaptiveComplianceConfig, name: str) -> StrategyScene
                          lambda state: _law_columns(name, law, state, config.stiffness_nm_rad))
 
 
-def run_strategy(config: AdaptiveComplianceConfig, name: str) -> dict:
+def run_strategy(config: AdaptiveComplianceConfig, name: str,
+                 damping: float | None = None) -> dict:
     """The scenario under strategy ``name``: per-tick ``q1``, reading and torque, and the
-    law's state every ``chunk_s`` (rendered stiffness, estimate)."""
-    scene = strategy_scene(config, name)
+    law's state every ``chunk_s`` (commanded stiffness, estimate); ``damping`` as
+    :func:`make_strategy`'s."""
+    scene = strategy_scene(config, name, damping)
     model, data, gear = scene.model, scene.data, scene.gear
     servo = CompiledServo(model, scene.law, **scene.servo,
                           log_ticks=substeps_per_period(config.chunk_s, config.period_s))
@@ -337,8 +344,8 @@ def run_strategy(config: AdaptiveComplianceConfig, name: str) -> dict:
 
 
 def _strategy_job(job) -> tuple[dict, None]:
-    config, name = job
-    return run_strategy(config, name), None
+    config, name, damping = job
+    return run_strategy(config, name, damping), None
 
 
 def run_adaptive_compliance(config: AdaptiveComplianceConfig, folder: Path, *,
@@ -349,11 +356,12 @@ def run_adaptive_compliance(config: AdaptiveComplianceConfig, folder: Path, *,
     start = time.perf_counter()
     folder = Path(folder)
     theory = boundary_levels(config)
-    names = list(config.strategies)
-    results = run_jobs(_strategy_job, [(config, n) for n in names], names,
-                       workers=config.workers, desc="strategies")
-    runs = [r for r, _ in results]
-    rows = [score(config, run, theory) for run in runs]
+    runs, rows = run_and_score(
+        config, theory,
+        lambda names: [r for r, _ in run_jobs(_strategy_job, [(config, n, None) for n in names],
+                                              names, workers=config.workers,
+                                              desc="strategies")],
+        lambda name, damping: run_strategy(config, name, damping))
     trace = plots.trace_of(config, runs, theory)
     trace.save(folder / "trace.npz")
     plots.figure(config, runs, rows, theory, folder / "adaptive_compliance.png")

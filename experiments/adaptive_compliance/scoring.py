@@ -8,6 +8,9 @@ It imports no MuJoCo: a run's records (``run_strategy``'s or the dm_control roll
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+
 import numpy as np
 
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
@@ -22,13 +25,16 @@ _EDGE_S = 3.0 / _HIGHPASS_HZ
 _MIN_SAMPLES = 16
 
 __all__ = ["SOURCES", "cocontraction_level", "boundary_at", "cycle_windows", "in_cycle",
-           "score", "following", "ranking", "findings", "headline"]
+           "rendered", "score", "run_and_score", "following", "ranking", "findings",
+           "headline"]
 
 SOURCES = {
     "fixed": "virtual wall, fixed gains (Colgate and Schenkel 1997)",
     "passivity": "passivity observer/controller (Hannaford and Ryu 2002)",
     "tank": "oscillation index + energy-tank stiffness change (Ferraguti et al. 2019)",
     "scheduled": "online ARX estimate + its sampled loop's boundary (this testbed)",
+    "fixed-damped": "virtual wall, fixed gains, with the damping the passivity controller "
+                    "rendered (its control)",
 }
 def cocontraction_level(config: AdaptiveComplianceConfig, t) -> np.ndarray:
     """The scenario's co-contraction at times ``t`` (module docstring)."""
@@ -80,6 +86,37 @@ def cycle_windows(config: AdaptiveComplianceConfig, t: np.ndarray, q1: np.ndarra
     return out
 
 
+#: slowest RMS velocity (rad/s) at the contact from which the damping is fitted: below it
+#: the trace does not move enough to tell a damper from none
+_MIN_VELOCITY_RMS = 1e-3
+#: fewest contact samples a fit of what is rendered uses
+_MIN_FIT_SAMPLES = 50
+
+
+def rendered(tau: np.ndarray, p: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
+    """What the device renders at the contact, from the joint torque ``tau`` against the true
+    penetration ``p`` and velocity ``v``: ``K`` (N m/rad), the least-squares ``tau = -K p``
+    without an offset (a wall pushes nothing at its surface; with the contact preloaded, the
+    secant stiffness, what holds the limb where it is, also where a law's gains change within
+    the samples), and ``B`` (N m s/rad), the least-squares damping of what ``K`` leaves,
+    ``tau + K p = -B v``; ``B`` is None when the contact's RMS velocity is below
+    :data:`_MIN_VELOCITY_RMS`, both None with fewer than :data:`_MIN_FIT_SAMPLES` samples or no
+    penetration.
+
+    >>> p = 0.015 + 1e-3 * np.sin(0.1 * np.arange(100.0))
+    >>> v = np.cos(np.arange(100.0))
+    >>> k, b = rendered(-(50.0 * p + 0.2 * v), p, v)
+    >>> round(k, 1), round(b, 3)
+    (50.0, 0.2)
+    """
+    if tau.size < _MIN_FIT_SAMPLES or not np.any(p):
+        return None, None
+    k = float(-np.dot(tau, p) / np.dot(p, p))
+    if np.sqrt(np.mean(v * v)) < _MIN_VELOCITY_RMS:
+        return k, None
+    return k, float(-np.dot(tau + k * p, v) / np.dot(v, v))
+
+
 def in_cycle(status: str) -> bool:
     """Whether a window's verdict counts as time in a limit cycle (an ``undetermined`` window
     too: it is not shown free of one)."""
@@ -110,6 +147,25 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
         if config.task == "target" else np.zeros_like(t)
     inside = run["measured_rad"] + config.wall_preload_rad - moved
     target = np.where(inside > 0.0, -(config.stiffness_nm_rad * inside), 0.0)
+    depth = q1 + config.wall_preload_rad - moved          # the true penetration
+    contact = depth > 0.0
+    v = run["q1_velocity_rad_s"]
+
+    def fit(mask):
+        m = mask & contact
+        return rendered(tau[m], depth[m], v[m])
+
+    level_t = cocontraction_level(config, t)
+    whole = fit(after)
+    by_phase = {"relaxed": fit(after & (level_t == 0.0)),
+                "max_level": fit(level_t >= config.max_level * (1 - 1e-9))}
+    per_window = []                       # (stop - start, K rendered / K_lin) of each window
+    for a, b, _, _ in windows:
+        k_w = fit((t >= a) & (t < b))[0]
+        k_c = float(boundary_at(theory, cocontraction_level(config, 0.5 * (a + b))))
+        if k_w is not None and math.isfinite(k_c) and k_c > 0:
+            per_window.append(k_w / k_c)
+    rendered_fraction = np.array(per_window)
     return {
         "strategy": run["strategy"], "source": SOURCES[run["strategy"]],
         "status": run["status"], "cause": run["cause"] or None,
@@ -120,12 +176,21 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
         "saturated_ticks": run["saturated_ticks"],
         "largest_cycle_amplitude_rad": max((w[3] for w in windows if in_cycle(w[2])),
                                            default=0.0),
-        "transparency_mean": float(np.mean(fraction[judged])) if judged.any() else None,
-        "transparency_min": float(np.min(fraction[judged])) if judged.any() else None,
-        "time_above_boundary_s": float(np.count_nonzero(fraction[judged] > 1.0)
-                                       * config.chunk_s),
-        "rendered_stiffness_start_nm_rad": float(law[0, 0]),
-        "rendered_stiffness_end_nm_rad": float(law[-1, 0]),
+        "transparency_mean": (float(np.mean(rendered_fraction)) if rendered_fraction.size
+                              else None),
+        "transparency_min": (float(np.min(rendered_fraction)) if rendered_fraction.size
+                             else None),
+        "time_above_boundary_s": float(np.count_nonzero(rendered_fraction > 1.0)
+                                       * 0.5 * config.window_s),
+        "rendered_stiffness_nm_rad": whole[0], "rendered_damping_nms_rad": whole[1],
+        **{f"rendered_{q}_{phase}_{unit}": pair[i] for phase, pair in by_phase.items()
+           for i, (q, unit) in enumerate((("stiffness", "nm_rad"), ("damping", "nms_rad")))},
+        "commanded_transparency_mean": (float(np.mean(fraction[judged])) if judged.any()
+                                        else None),
+        "commanded_time_above_boundary_s": float(np.count_nonzero(fraction[judged] > 1.0)
+                                                 * config.chunk_s),
+        "commanded_stiffness_start_nm_rad": float(law[0, 0]),
+        "commanded_stiffness_end_nm_rad": float(law[-1, 0]),
         "windows_judged": sum(1 for w in windows if w[2] != "excited"),
         "windows_not_judged": sum(1 for w in windows if w[2] == "excited"),
         "time_exciting_s": float(excited.size * config.chunk_s),
@@ -145,6 +210,29 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
                      "in_cycle": in_cycle(s)} for a, b, s, amp in windows],
         "wall_time_s": run["wall_time_s"],
     }
+
+
+def run_and_score(config: AdaptiveComplianceConfig, theory: list[dict],
+                  run_many: Callable[[list[str]], list[dict]],
+                  run_one: Callable[[str, float], dict]) -> tuple[list[dict], list[dict]]:
+    """Every strategy of ``config`` run and scored, in its order: ``run_many(names)`` runs all
+    but ``fixed-damped``, then ``run_one("fixed-damped", damping)`` runs it with the damping
+    the passivity strategy rendered (``fixed_damped_damping_nms_rad`` where the config sets
+    it; the wall's own where the passivity run did not move enough to fit one)."""
+    names = list(config.strategies)
+    first = [n for n in names if n != "fixed-damped"]
+    runs = dict(zip(first, run_many(first), strict=True))
+    rows = {n: score(config, runs[n], theory) for n in first}
+    if "fixed-damped" in names:
+        damping = config.fixed_damped_damping_nms_rad
+        if damping is None:
+            damping = rows["passivity"]["rendered_damping_nms_rad"]
+        if damping is None:
+            damping = config.damping_nms_rad
+        runs["fixed-damped"] = run_one("fixed-damped", damping)
+        rows["fixed-damped"] = {**score(config, runs["fixed-damped"], theory),
+                                "damping_nms_rad": damping}
+    return [runs[n] for n in names], [rows[n] for n in names]
 
 
 def following(config: AdaptiveComplianceConfig, t: np.ndarray, q1: np.ndarray) -> dict:
@@ -189,7 +277,7 @@ def findings(config: AdaptiveComplianceConfig, rows: list[dict], theory: list[di
         if r["estimate_confident_fraction"] == 0.0:
             out.append(f"the online estimate was never confident on the {config.device} "
                        f"device: the scheduled wall stayed at its start stiffness "
-                       f"{r['rendered_stiffness_end_nm_rad']:.3g} N m/rad (it does not "
+                       f"{r['commanded_stiffness_end_nm_rad']:.3g} N m/rad (it does not "
                        f"schedule here)")
             continue
         if r["estimate_confident_fraction"] < 0.5:
@@ -201,16 +289,29 @@ def findings(config: AdaptiveComplianceConfig, rows: list[dict], theory: list[di
             out.append(f"the estimate did not follow the co-contraction: {lo:.3g} relaxed, "
                        f"{hi:.3g} at the top, where the boundary goes {b_lo:.3g} -> "
                        f"{b_hi:.3g} N m/rad; the scheduled wall stayed below the boundary "
-                       f"only while (1 - margin) x its estimate did (above it "
-                       f"{r['time_above_boundary_s']:.2f} s)")
+                       f"only while (1 - margin) x its estimate did (commanded above it "
+                       f"{r['commanded_time_above_boundary_s']:.2f} s)")
         elif lo is not None and hi is not None:
             out.append(f"the estimate followed the co-contraction: {lo:.3g} relaxed, {hi:.3g} "
                        f"at the top, where the boundary goes {b_lo:.3g} -> {b_hi:.3g} N m/rad "
                        f"(refreshed by a burst of its dither every {config.burst_every_s:g} s)")
-            if r["time_above_boundary_s"]:
-                out.append(f"the scheduled wall rendered above the linear boundary for "
-                           f"{r['time_above_boundary_s']:.2f} s: its schedule lags a change of "
-                           f"the boundary by up to one burst period")
+            if r["commanded_time_above_boundary_s"]:
+                out.append(f"the scheduled wall commanded above the linear boundary for "
+                           f"{r['commanded_time_above_boundary_s']:.2f} s: its schedule lags a "
+                           f"change of the boundary by up to one burst period")
+    by = {r["strategy"]: r for r in rows}
+    if {"passivity", "fixed-damped"} <= set(by) and by["passivity"]["status"] == "ok":
+        pc, fd = by["passivity"], by["fixed-damped"]
+        k, b = pc["rendered_stiffness_nm_rad"], pc["rendered_damping_nms_rad"]
+        if k is not None:
+            both = "also stays out of" if not fd["limit_cycle"] else "does not stay out of"
+            out.append(f"the passivity controller renders {k:.3g} N m/rad and "
+                       + ("no measurable damping" if b is None else f"{b:.3g} N m s/rad")
+                       + f" (its wall commands {config.stiffness_nm_rad:g}); the fixed wall with "
+                       f"that damping (fixed-damped, {fd['damping_nms_rad']:.3g} N m s/rad) "
+                       f"{both} the limit cycle"
+                       + ("" if not pc["limit_cycle"] else " (the passivity controller does "
+                          "not either)"))
     for r in rows:
         if r["windows_not_judged"]:
             out.append(f"{r['strategy']}: {r['windows_not_judged']} of "
@@ -242,8 +343,11 @@ def headline(summary: dict) -> list[Row]:
         seconds = "" if r["windows_judged"] == 0 else f"{r['time_in_cycle_s']:.2f} s in a cycle, "
         mean = r["transparency_mean"]
         shown = "n/a (no finite boundary)" if mean is None else f"{mean:.2f}"
+        k, b = r.get("rendered_stiffness_nm_rad"), r.get("rendered_damping_nms_rad")
+        felt = ("" if k is None else f" (renders {k:.3g} N m/rad" + (
+            ")" if b is None else f", {b:.2g} N m s/rad)"))
         text = (f"{verdict}, {seconds}K/K_lin mean "
-                f"{shown}, peak {r['peak_torque_nm']:.3f} N m, task RMS "
+                f"{shown}{felt}, peak {r['peak_torque_nm']:.3f} N m, task RMS "
                 f"{r['task_error_rms_nm']:.3f} N m")
         if r.get("target_error_rms_rad") is not None:
             text += f", target error RMS {1e3 * r['target_error_rms_rad']:.2f} mrad"

@@ -11,6 +11,7 @@ from experiments.framework.plots import save_figure
 __all__ = ["elbow_figure"]
 
 _VERDICT_COLOUR = {"stable": "#e8f3e8", "limit_cycle": "#fbe3c8", "diverged": "#f6c9c9",
+                   "undetermined": "#f3f0c8",
                    "unknown": "#eeeeee"}
 
 #: one colour per signal in every panel of the elbow figure

@@ -18,7 +18,8 @@ def integrator_study_figure(rows: list[dict], path: Path) -> Path:
     """Error against timestep per method, one panel per tendon, verdict of the last phase."""
     tendons = sorted({r["tendon"] for r in rows})
     fig, axes = plt.subplots(1, len(tendons), figsize=(5.2 * len(tendons), 4.4), squeeze=False)
-    markers = {"stable": "o", "limit_cycle": "s", "diverged": "x", "unknown": "."}
+    markers = {"stable": "o", "limit_cycle": "s", "diverged": "x", "undetermined": "^",
+               "unknown": "."}
     for ax, tendon in zip(axes[0], tendons, strict=True):
         methods = sorted({r["method"] for r in rows if r["tendon"] == tendon})
         for method in methods:

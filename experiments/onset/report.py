@@ -32,9 +32,14 @@ def safe_up_to(sim: dict, theory: dict, independent: dict, describing: dict,
     return conservative(parts, highest, PREDICTIONS["simulation"])
 
 
-def verdict_text(sim: dict, safe: dict, offset_rad: float) -> str:
-    """The run's answer in one line: unstable with the person relaxed, or safe up to a level
-    and which prediction set it."""
+def verdict_text(sim: dict, safe: dict, offset_rad: float, lowest: str = "limit_cycle") -> str:
+    """The run's answer in one line: unstable (or not shown stable: ``lowest``, the detector's
+    status at the lowest level, ``undetermined``) with the person relaxed, or safe up to a
+    level and which prediction set it."""
+    if sim["status"] == "unstable_at_lowest" and lowest == "undetermined":
+        return ("NOT SHOWN STABLE with the person relaxed: the record at co-contraction 0, the "
+                "lowest level swept, is undetermined (too short, drifting or at the noise "
+                "floor: counted unstable)")
     if sim["status"] == "unstable_at_lowest":
         return ("UNSTABLE with the person relaxed: the loop oscillates at co-contraction 0, "
                 "the lowest level swept (simulated)")

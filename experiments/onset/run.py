@@ -334,7 +334,7 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     return {
         "status": ("unstable_at_lowest" if sim["status"] == "unstable_at_lowest" else
                    "ok" if both else "no_onset"),
-        "verdict": verdict_text(sim, safe, device["initial_offset_rad"]),
+        "verdict": verdict_text(sim, safe, device["initial_offset_rad"], points[0]["status"]),
         "safe_up_to": safe,
         "device": device,
         "onset_sim": onset_sim,

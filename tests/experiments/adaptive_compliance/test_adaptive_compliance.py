@@ -34,7 +34,9 @@ ROW_KEYS = ("strategy", "source", "status", "limit_cycle", "time_in_cycle_s",
             "energy_in_cycle_j", "peak_torque_nm", "largest_cycle_amplitude_rad",
             "transparency_mean", "transparency_min", "time_above_boundary_s",
             "estimate_confident_fraction", "estimate_boundary_error_median",
-            "task_error_rms_nm", "windows")
+            "task_error_rms_nm", "windows", "rendered_stiffness_nm_rad",
+            "rendered_damping_nms_rad", "rendered_stiffness_relaxed_nm_rad",
+            "rendered_damping_max_level_nms_rad", "commanded_stiffness_end_nm_rad")
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +65,9 @@ def test_scheduled_stays_out_where_fixed_enters_the_cycle(ideal):
     assert not scheduled["limit_cycle"] and scheduled["time_in_cycle_s"] == 0.0
     # its estimate is refreshed every burst: over the 1 s ramp it lags by up to one burst
     # period (measured 1.40 s above the boundary, against the fixed wall's 3.77 s)
-    assert 0.0 < scheduled["time_above_boundary_s"] < config.burst_every_s
-    assert fixed["time_above_boundary_s"] > 2.0 * scheduled["time_above_boundary_s"]
+    lag, fixed_above = (r["commanded_time_above_boundary_s"] for r in (scheduled, fixed))
+    assert 0.0 < lag < config.burst_every_s
+    assert fixed_above > 2.0 * lag
     assert 0.3 < scheduled["estimate_confident_fraction"] < 1.0
     assert scheduled["windows_judged"] > scheduled["windows_not_judged"]
 
@@ -111,9 +114,10 @@ def test_summary_fields_are_present_and_consistent(ideal):
         assert 0.0 < r["transparency_min"] <= r["transparency_mean"]
         assert (r["estimate_confident_fraction"] is None) == (r["strategy"] != "scheduled")
     fixed = _rows(summary)["fixed"]
-    # the fixed wall renders K: its transparency is K over the boundary's time average
+    # the fixed wall, relaxed and out of the cycle, renders its K: its least transparency is
+    # about K over the relaxed boundary
     assert fixed["transparency_min"] == pytest.approx(110.0 / summary["theory"][0][
-        "linear_boundary_nm_rad"], rel=1e-9)
+        "linear_boundary_nm_rad"], rel=0.03)
     for name in ("adaptive_compliance.png", "trace.npz", "recording.rrd"):
         assert (folder / name).stat().st_size > 0
     json.dumps(summary)
@@ -128,7 +132,7 @@ def test_realistic_device_says_the_per_tick_estimate_was_never_confident(tmp_pat
     scheduled = _rows(summary)["scheduled"]
     assert scheduled["estimate_confident_fraction"] == 0.0
     assert scheduled["estimate_boundary_error_median"] is None
-    assert scheduled["rendered_stiffness_end_nm_rad"] == config.start_stiffness_nm_rad
+    assert scheduled["commanded_stiffness_end_nm_rad"] == config.start_stiffness_nm_rad
     assert any("never confident" in f and "start stiffness" in f for f in summary["findings"])
     # it dithered throughout: none of its windows is judged, and the table says so
     assert scheduled["windows_judged"] == 0 and scheduled["time_exciting_s"] > 8.0
@@ -297,3 +301,31 @@ def test_on_the_realistic_device_the_default_estimate_schedules_and_stays_out(tm
                            scheduled[f"boundary_{phase}_nm_rad"])
         assert 0.85 < estimate / truth < 1.25, phase
     assert not any("never confident" in f for f in summary["findings"])
+
+
+def test_what_each_strategy_renders_is_fitted_from_its_trace(ideal):
+    """The fit against a law known exactly: the fixed wall relaxed (out of its cycle) renders
+    its K = 110 N m/rad within 2 % and no damping; the passivity controller renders the same
+    stiffness within 3 % plus a damping it adds; fixed-damped is the fixed wall with that
+    damping, and what it renders is what the passivity controller renders within 10 %."""
+    _, summary, _ = ideal
+    rows = _rows(summary)
+    fixed, passive, damped = rows["fixed"], rows["passivity"], rows["fixed-damped"]
+    assert fixed["rendered_stiffness_relaxed_nm_rad"] == pytest.approx(110.0, rel=0.02)
+    assert abs(fixed["rendered_damping_relaxed_nms_rad"] or 0.0) < 0.02
+    assert passive["rendered_stiffness_nm_rad"] == pytest.approx(110.0, rel=0.03)
+    assert passive["rendered_damping_nms_rad"] > 0.02
+    assert damped["damping_nms_rad"] == passive["rendered_damping_nms_rad"]
+    assert damped["rendered_stiffness_nm_rad"] == pytest.approx(
+        passive["rendered_stiffness_nm_rad"], rel=0.10)
+    assert damped["rendered_damping_nms_rad"] == pytest.approx(
+        passive["rendered_damping_nms_rad"], rel=0.10)
+
+
+def test_fixed_damped_needs_the_passivity_strategy_or_its_damping(capsys):
+    assert main(["run", "adaptive-compliance", "--set", "strategies=fixed,fixed-damped"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "fixed-damped takes the damping the passivity strategy" in err
+    config = build_config(AdaptiveComplianceConfig, sets=[
+        "strategies=fixed,fixed-damped", "fixed_damped_damping_nms_rad=0.2"])
+    assert config.fixed_damped_damping_nms_rad == 0.2

@@ -509,3 +509,17 @@ def test_the_theory_closes_the_loop_with_the_laws_own_state(tmp_path):
     assert max(abs(np.linalg.eigvals(instantaneous))) > 1.0
     rows = dict((q, v) for q, v, _ in headline(summary))
     assert rows["theory's law"].startswith("with its 1 state(s)")
+
+
+def test_the_first_line_never_calls_an_undetermined_relaxed_record_stable_or_unstable():
+    from experiments.onset.report import verdict_text
+
+    sim = {"status": "unstable_at_lowest", "onset": 0.0, "bracket": None}
+    safe = {"level": None, "set_by": ["simulation (this device)"]}
+    assert verdict_text(sim, safe, 0.05, "undetermined").startswith(
+        "NOT SHOWN STABLE with the person relaxed")
+    assert verdict_text(sim, safe, 0.05, "diverged").startswith(
+        "UNSTABLE with the person relaxed")
+    ok = {"status": "onset", "onset": 0.8, "bracket": [0.79, 0.81]}
+    assert verdict_text(ok, {"level": 0.575, "set_by": ["linear theory"]}, 0.05) == (
+        "safe up to co-contraction 0.575 (set by linear theory)")
