@@ -94,8 +94,9 @@ _MIN_FIT_SAMPLES = 50
 
 
 def rendered(tau: np.ndarray, p: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
-    """What the device renders at the contact, from the joint torque ``tau`` against the true
-    penetration ``p`` and velocity ``v``: ``K`` (N m/rad), the least-squares ``tau = -K p``
+    """What the device renders at the contact, from the joint torque ``tau`` held over each
+    servo tick against the true penetration ``p`` and velocity ``v`` (at the middle of the
+    tick's hold, as :func:`score` passes them): ``K`` (N m/rad), the least-squares ``tau = -K p``
     without an offset (a wall pushes nothing at its surface; with the contact preloaded, the
     secant stiffness, what holds the limb where it is, also where a law's gains change within
     the samples), and ``B`` (N m s/rad), the least-squares damping of what ``K`` leaves,
@@ -147,9 +148,11 @@ def score(config: AdaptiveComplianceConfig, run: dict, theory: list[dict]) -> di
         if config.task == "target" else np.zeros_like(t)
     inside = run["measured_rad"] + config.wall_preload_rad - moved
     target = np.where(inside > 0.0, -(config.stiffness_nm_rad * inside), 0.0)
-    depth = q1 + config.wall_preload_rad - moved          # the true penetration
-    contact = depth > 0.0
+    # the true penetration at the middle of each hold interval, over which the torque of the
+    # record's tick is held: a sampled spring then renders -K T (d + 1/2) of damping
     v = run["q1_velocity_rad_s"]
+    depth = q1 + config.wall_preload_rad - moved + 0.5 * config.period_s * v
+    contact = depth > 0.0
 
     def fit(mask):
         m = mask & contact
@@ -216,17 +219,21 @@ def run_and_score(config: AdaptiveComplianceConfig, theory: list[dict],
                   run_many: Callable[[list[str]], list[dict]],
                   run_one: Callable[[str, float], dict]) -> tuple[list[dict], list[dict]]:
     """Every strategy of ``config`` run and scored, in its order: ``run_many(names)`` runs all
-    but ``fixed-damped``, then ``run_one("fixed-damped", damping)`` runs it with the damping
-    the passivity strategy rendered (``fixed_damped_damping_nms_rad`` where the config sets
-    it; the wall's own where the passivity run did not move enough to fit one)."""
+    but ``fixed-damped``, then ``run_one("fixed-damped", damping)`` runs it commanded to render
+    the damping the passivity strategy rendered: that damping plus the sampled spring's own
+    ``K T (d + 1/2)`` (the zero-order hold and the delay render ``-K T (d + 1/2)``), unless
+    ``fixed_damped_damping_nms_rad`` sets the command; the wall's own where the passivity run
+    did not move enough to fit one."""
     names = list(config.strategies)
     first = [n for n in names if n != "fixed-damped"]
     runs = dict(zip(first, run_many(first), strict=True))
     rows = {n: score(config, runs[n], theory) for n in first}
     if "fixed-damped" in names:
         damping = config.fixed_damped_damping_nms_rad
-        if damping is None:
-            damping = rows["passivity"]["rendered_damping_nms_rad"]
+        rendered_pc = rows["passivity"]["rendered_damping_nms_rad"] if damping is None else None
+        if damping is None and rendered_pc is not None:
+            damping = max(0.0, rendered_pc + config.stiffness_nm_rad * config.period_s
+                          * (config.delay_samples + 0.5))
         if damping is None:
             damping = config.damping_nms_rad
         runs["fixed-damped"] = run_one("fixed-damped", damping)

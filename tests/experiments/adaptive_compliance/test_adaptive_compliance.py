@@ -304,22 +304,44 @@ def test_on_the_realistic_device_the_default_estimate_schedules_and_stays_out(tm
 
 
 def test_what_each_strategy_renders_is_fitted_from_its_trace(ideal):
-    """The fit against a law known exactly: the fixed wall relaxed (out of its cycle) renders
-    its K = 110 N m/rad within 2 % and no damping; the passivity controller renders the same
-    stiffness within 3 % plus a damping it adds; fixed-damped is the fixed wall with that
-    damping, and what it renders is what the passivity controller renders within 10 %."""
-    _, summary, _ = ideal
+    """The fit against laws known exactly: the fixed wall relaxed (out of its cycle) renders
+    its K = 110 N m/rad within 2 % and the sampled spring's negative damping, -K T (d + 1/2)
+    = -0.165 N m s/rad (the zero-order hold and the delay: Colgate and Schenkel), within 5 %;
+    the passivity controller renders the same stiffness within 3 % plus damping of its own;
+    fixed-damped is the fixed wall with that damping, and renders what the passivity
+    controller renders within 10 %."""
+    config, summary, _ = ideal
     rows = _rows(summary)
     fixed, passive, damped = rows["fixed"], rows["passivity"], rows["fixed-damped"]
     assert fixed["rendered_stiffness_relaxed_nm_rad"] == pytest.approx(110.0, rel=0.02)
-    assert abs(fixed["rendered_damping_relaxed_nms_rad"] or 0.0) < 0.02
+    sampled = -110.0 * config.period_s * (config.delay_samples + 0.5)
+    assert fixed["rendered_damping_relaxed_nms_rad"] == pytest.approx(sampled, rel=0.05)
     assert passive["rendered_stiffness_nm_rad"] == pytest.approx(110.0, rel=0.03)
-    assert passive["rendered_damping_nms_rad"] > 0.02
-    assert damped["damping_nms_rad"] == passive["rendered_damping_nms_rad"]
+    # on the ideal finger the passivity controller holds the contact still: too little motion
+    # (RMS velocity under 1 mrad/s) to fit a damping, so fixed-damped takes the wall's own
+    assert passive["rendered_damping_nms_rad"] is None
+    assert damped["damping_nms_rad"] == config.damping_nms_rad
+
+
+def test_fixed_damped_renders_what_the_passivity_controller_renders(tmp_path):
+    """On the realistic wrist the passivity controller moves enough to fit its damping: it
+    renders its wall's K within 3 % plus positive damping; the fixed wall commanded that damping
+    plus the sampled spring's K T (d + 1/2) renders the same stiffness within 3 % and stays out
+    of the cycle as well. (The damping it renders is not the passivity controller's: with
+    friction and the encoder's quantised velocity the fit depends on how the contact moves.)"""
+    config = AdaptiveComplianceConfig(**{**SHORT, "limb": "wrist", "device": "realistic",
+                                         "stiffness_nm_rad": 100.0, "arx_decimate": 8,
+                                         "strategies": ("passivity", "fixed-damped")})
+    rows = _rows(ac.run_adaptive_compliance(config, tmp_path))
+    passive, damped = rows["passivity"], rows["fixed-damped"]
+    assert passive["rendered_stiffness_nm_rad"] == pytest.approx(100.0, rel=0.03)
+    assert passive["rendered_damping_nms_rad"] > 0.1
+    assert damped["damping_nms_rad"] == pytest.approx(
+        passive["rendered_damping_nms_rad"] + 100.0 * config.period_s * 1.5, rel=1e-12)
     assert damped["rendered_stiffness_nm_rad"] == pytest.approx(
-        passive["rendered_stiffness_nm_rad"], rel=0.10)
-    assert damped["rendered_damping_nms_rad"] == pytest.approx(
-        passive["rendered_damping_nms_rad"], rel=0.10)
+        passive["rendered_stiffness_nm_rad"], rel=0.03)
+    assert damped["rendered_damping_nms_rad"] > 0.0
+    assert not passive["limit_cycle"] and not damped["limit_cycle"]
 
 
 def test_fixed_damped_needs_the_passivity_strategy_or_its_damping(capsys):

@@ -17,7 +17,7 @@ def _row(name, cycle, seconds, mean, **more):
            "largest_cycle_amplitude_rad": 0.002 if cycle else 0.0, "transparency_mean": mean,
            "windows_judged": 56, "windows_not_judged": 0, "peak_torque_nm": 0.72,
            "task_error_rms_nm": 0.087, "estimate_confident_fraction": None,
-           "estimate_boundary_error_median": None, "rendered_stiffness_end_nm_rad": 100.0}
+           "estimate_boundary_error_median": None, "commanded_stiffness_end_nm_rad": 100.0}
     return {**row, **more}
 
 
@@ -27,7 +27,7 @@ def adaptive_summary(limb="finger", device="ideal", task="wall") -> dict:
                      estimate_confident_fraction=0.7913, estimate_boundary_error_median=0.2437,
                      estimate_relaxed_median_nm_rad=118.5, estimate_max_level_median_nm_rad=112.6,
                      boundary_relaxed_nm_rad=115.0, boundary_max_level_nm_rad=82.1,
-                     rendered_stiffness_end_nm_rad=78.0)
+                     commanded_stiffness_end_nm_rad=78.0)
     rows = [_row("passivity", False, 0.0, 1.018), scheduled, _row("tank", True, 1.5, 0.78),
             _row("fixed", True, 2.001, 1.018)]
     if task == "target":
@@ -73,7 +73,7 @@ def test_the_estimate_follows_when_it_moves_half_the_boundarys_drop(top, follows
 
 def test_never_confident_and_diverged_say_so():
     s = adaptive_summary(device="realistic")
-    s["strategies"][1].update(estimate_confident_fraction=0.0, rendered_stiffness_end_nm_rad=5.0)
+    s["strategies"][1].update(estimate_confident_fraction=0.0, commanded_stiffness_end_nm_rad=5.0)
     s["strategies"][3]["status"] = "diverged"
     text = _text(s)
     assert "was never confident: it stayed at 5 N m/rad" in text

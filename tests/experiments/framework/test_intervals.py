@@ -126,3 +126,24 @@ def test_the_conservative_headline_takes_the_lowest_and_flags_the_unsafe_side():
     stable = {"status": "stable", "onset": None, "bracket": None}
     assert safe_level(stable, 1.0) == 1.0
     assert conservative({"sim": stable, "lin": stable}, 1.0, "sim")["level"] == 1.0
+
+
+def test_the_edges_of_the_safe_level_and_the_reasons():
+    """An onset bracketed from the lowest level is safe up to that level (0), not safe
+    nowhere; an onset without a bracket is safe up to itself; a stable sweep names what was
+    stable up to the top; the reference's unsafe side without a bracket starts at its onset."""
+    at_zero = {"status": "onset", "onset": 0.05, "bracket": [0.0, 0.1]}
+    assert safe_level(at_zero, 1.0) == 0.0
+    assert conservative({"sim": at_zero}, 1.0, "sim")["level"] == 0.0
+    assert safe_level({"status": "onset", "onset": 0.3, "bracket": None}, 1.0) == 0.3
+    stable = sweep_intervals(LEVELS, [False] * len(LEVELS), what="linear theory")
+    assert stable["onset"] is None and stable["intervals"] == []
+    assert stable["reason"] == "linear theory: stable up to co-contraction 1"
+    lowest = sweep_intervals(LEVELS, [True] * len(LEVELS), what="simulation")
+    assert lowest["reason"] == ("simulation: unstable already at co-contraction 0, the lowest "
+                                "level swept")
+    ref = {"status": "onset", "onset": 0.5, "bracket": None}
+    above = {"status": "onset", "onset": 0.6, "bracket": [0.55, 0.65]}
+    below = {"status": "onset", "onset": 0.4, "bracket": [0.35, 0.45]}
+    out = conservative({"ref": ref, "above": above, "below": below}, 1.0, "ref")
+    assert out["unsafe_side"] == ["above"] and out["reference"] == "ref"
