@@ -31,6 +31,7 @@ from experiments.seed_map import results as seed_map
 from experiments.stability_map import results as stability_map
 from experiments.sysid import results as sysid
 from experiments.virtual_wall import results as virtual_wall
+from experiments.z_width import results as z_width
 
 __all__ = ["SECTIONS", "Section", "render_results", "write_results", "write_docs"]
 
@@ -52,6 +53,7 @@ _BY_RUN: dict[str, Section] = {
     **stability_map.SECTIONS,
     **sysid.SECTIONS,
     **virtual_wall.SECTIONS,
+    **z_width.SECTIONS,
 }
 
 SECTIONS: dict[str, Section] = {sub: _BY_RUN[sub] for sub in (
@@ -59,7 +61,7 @@ SECTIONS: dict[str, Section] = {sub: _BY_RUN[sub] for sub in (
     "integrator_study", "fig1_wrist", "fig1_wrist_overdamped", "pole_direction",
     "fig1_finger", "arx_noise_study", "virtual_wall", "stability_map",
     "stability_map_1dof", "onset", "adaptive_finger", "adaptive_wrist",
-    "adaptive_finger_target", "adaptive_finger_realistic", "adaptive_wrist_realistic",
+    "adaptive_finger_target", "adaptive_finger_realistic", "adaptive_wrist_realistic", "z_width",
 )}
 
 

@@ -39,6 +39,9 @@
 ``adaptive_finger_target/``    the finger following a slowly moving wall (task ``target``)
 ``adaptive_finger_realistic/`` the finger on the realistic device (friction, encoders)
 ``adaptive_wrist_realistic/``  the wrist on the realistic device
+``z_width/``                   Colgate and Brown's Z-width: the largest stable K against the
+                               wall damping B, fixed wall and passivity controller, relaxed
+                               and co-contracted, on the 1-DOF device and the PHANToM
 ``summary.json``               each run's status and headline numbers
 ``results.md``                 every run's question, headline table, discussion and figure,
                                written from summary.json (:mod:`experiments.document`);
@@ -87,6 +90,8 @@ PAPER_RUNS = [
      ["limb=finger", "device=ideal", "task=target", *_PER_TICK]),
     ("adaptive_finger_realistic", "adaptive-compliance", ["limb=finger", "device=realistic"]),
     ("adaptive_wrist_realistic", "adaptive-compliance", ["limb=wrist", "device=realistic"]),
+    # the default's curves with five 1-DOF dampings, to keep the paper's added time small
+    ("z_width", "z-width", ["damping_1dof_ns_m=-0.25,0,0.5,1,2"]),
 ]
 
 

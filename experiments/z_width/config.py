@@ -54,8 +54,8 @@ class ZWidthConfig:
                                     "z-domain boundary with it)", ge=0, le=10)
     tolerance_1dof: float = param(0.004, "relative bracket width of the 1-DOF bisections",
                                   gt=0, lt=0.5)
-    duration_1dof_s: float = param(2.5, "length of each 1-DOF run", unit="s", gt=0, le=60)
-    settle_1dof_s: float = param(0.5, "start of each 1-DOF run left out of the verdict",
+    duration_1dof_s: float = param(2.0, "length of each 1-DOF run", unit="s", gt=0, le=60)
+    settle_1dof_s: float = param(0.4, "start of each 1-DOF run left out of the verdict",
                                  unit="s", ge=0)
     # --- the PHANToM (experiments.onset) ---
     damping_phantom_nms_rad: tuple[float, ...] = param(
@@ -76,6 +76,12 @@ class ZWidthConfig:
     # --- the search ---
     search_bracket: float = param(1.25, "first bracket: the theory's K (the fixed wall's) "
                                   "divided and multiplied by this", gt=1, le=10)
+    passivity_widening: float = param(2.0, "bracket factor of the passivity strategy's searches "
+                                      "(its boundary lies far above the fixed wall's)", gt=1,
+                                      le=10)
+    tolerance_passivity: float = param(0.03, "relative bracket width of the passivity "
+                                       "strategy's bisections (it has no theory to meet)",
+                                       gt=0, lt=0.5)
     max_widenings: int = param(6, "widenings of the bracket before a curve point is reported "
                                "stable (unstable) over all it tried", ge=1, le=20)
     workers: int = param(2, "parallel processes (one job per curve point)", ge=1, le=64)
@@ -99,9 +105,9 @@ class ZWidthConfig:
 
     def sizes(self) -> list[Size]:
         """Runs (each bisection: its bracket, widenings and halvings) and steps."""
-        tol = min(self.tolerance_1dof, self.tolerance_phantom)
-        per = 2 + 2 * self.max_widenings + math.ceil(
-            math.log2(max(2.0, 2 * math.log(self.search_bracket) / tol)))
+        tol = min(self.tolerance_1dof, self.tolerance_phantom, self.tolerance_passivity)
+        per = 2 + 2 * self.max_widenings + math.ceil(math.log2(max(
+            2.0, 2 * math.log(max(self.search_bracket, self.passivity_widening)) / tol)))
         steps = max(self.duration_1dof_s / 2e-4, self.duration_phantom_s / 1e-3)
         return run_sizes(steps, steps, self.searches() * per,
                          ("duration_1dof_s", "duration_phantom_s"), workers=self.workers,
@@ -119,8 +125,18 @@ class ZWidthConfig:
             coupling="none" if level == "bare" else "pad", limb_stiffness_n_m=limb,
             wall_damping_ns_m=float(damping_ns_m), delay_samples=self.delay_samples_1dof,
             passivity_control=strategy == "passivity", duration_s=self.duration_1dof_s,
-            settle_s=self.settle_1dof_s, search_tolerance=self.tolerance_1dof,
-            search_bracket=self.search_bracket, limb_stiffness_sweep_n_m=(), workers=1)
+            settle_s=self.settle_1dof_s, search_tolerance=self.tolerance(strategy, "1dof"),
+            search_bracket=self.bracket(strategy), limb_stiffness_sweep_n_m=(), workers=1)
+
+    def tolerance(self, strategy: str, scene: str) -> float:
+        """The bisection's relative width for ``strategy`` on ``scene``."""
+        if strategy == "passivity":
+            return self.tolerance_passivity
+        return self.tolerance_1dof if scene == "1dof" else self.tolerance_phantom
+
+    def bracket(self, strategy: str) -> float:
+        """The search's first bracket and widening factor for ``strategy``."""
+        return self.passivity_widening if strategy == "passivity" else self.search_bracket
 
     def phantom_config(self, damping_nms_rad: float, strategy: str):
         """The onset config of one PHANToM curve (its ``stiffness_nm_rad`` is searched; the

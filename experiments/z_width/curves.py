@@ -172,8 +172,9 @@ def phantom_point(job) -> tuple[dict, None]:
         verdicts[k] = run
         return run["unstable"]
 
-    found = bisect_boundary(unstable, k_start, factor=zw.search_bracket,
-                            tolerance=zw.tolerance_phantom, max_widenings=zw.max_widenings)
+    found = bisect_boundary(unstable, k_start, factor=zw.bracket(strategy),
+                            tolerance=zw.tolerance(strategy, "phantom"),
+                            max_widenings=zw.max_widenings)
     k_sim = found["k_crit_sim"]
     hi = found["bracket"][1]
     return {"scene": "phantom", "level": float(level), "strategy": strategy,

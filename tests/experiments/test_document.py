@@ -70,6 +70,25 @@ def _map(scene, disagree):
                           "disagree_away_from_boundary": 0, "disagreeing_points": disagree}}
 
 
+def z_width_summary() -> dict:
+    """The keys the z-width headline and section read: one bare 1-DOF curve per strategy."""
+    point = {"damping": 0.0, "k_crit_sim": 1001.0, "k_crit_theory": 1000.8,
+             "colgate_schenkel": 1000.0, "sim_over_theory": 1.0002}
+    common = {"scene": "1dof", "level": "bare", "k_unit": "N/m", "b_unit": "N s/m",
+              "points": [point]}
+    return {"curves": [
+        {**common, "strategy": "fixed", "label": "1-DOF bare, fixed", "widest_k": 1001.0,
+         "widest_at_damping": 0.0, "unbracketed": [], "agrees": True,
+         "max_abs_sim_over_theory_minus_1": 0.0002, "colgate_schenkel_within_1pct_at": [0.0]},
+        {**common, "strategy": "passivity", "label": "1-DOF bare, passivity",
+         "widest_k": None, "widest_at_damping": None,
+         "unbracketed": [{"damping": 0.0, "note": "stable up to 6.4e+04"}],
+         "max_abs_sim_over_theory_minus_1": None}],
+        "agreement_1dof": {"tolerance": 0.01, "agrees": True, "delay_samples": 0,
+                           "max_abs_sim_over_theory_minus_1": 0.0002},
+        "wall_time_s": 150.0}
+
+
 def fake_paper() -> dict:
     """A paper summary with every run of PAPER_RUNS and the keys their headlines read."""
     runs = {
@@ -117,6 +136,7 @@ def fake_paper() -> dict:
         "adaptive_finger_target": adaptive_summary(task="target"),
         "adaptive_finger_realistic": adaptive_summary(device="realistic"),
         "adaptive_wrist_realistic": adaptive_summary("wrist", "realistic"),
+        "z_width": z_width_summary(),
     }
     return {"status": "ok", "runs": {
         sub: {"experiment": name, "set": sets, "status": "ok", **runs[sub]}
