@@ -7,4 +7,4 @@ EXPERIMENT = study(
     "z-width",
     "Z-width: the largest stable wall stiffness K against the wall damping B, per strategy, "
     "relaxed and co-contracted, on the 1-DOF device and the PHANToM, vs the theory",
-    "ZWidthConfig", "run_z_width", sweeps=True)
+    "ZWidthConfig", "run_z_width", sweeps=True, resumable=True)

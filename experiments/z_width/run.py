@@ -39,7 +39,7 @@ import time
 from pathlib import Path
 
 from experiments.framework.headline import Row
-from experiments.framework.sweep import run_jobs
+from experiments.framework.sweep import checkpoint_store, run_jobs
 from experiments.z_width.config import ZWidthConfig
 from experiments.z_width.curves import phantom_point, settle_job, wall_point
 from experiments.z_width.figure import z_width_figure
@@ -104,8 +104,10 @@ def _point_job(job) -> tuple[dict, None]:
     return wall_point(job[1]) if job[0] == "1dof" else phantom_point(job[1])
 
 
-def run_z_width(config: ZWidthConfig, folder: Path, *, spawn: bool = False) -> dict:
-    """Every curve point (parallel jobs), the figure, the summary."""
+def run_z_width(config: ZWidthConfig, folder: Path, *, spawn: bool = False,
+                checkpoint_dir: Path | None = None) -> dict:
+    """Every curve point (parallel jobs, checkpointed under ``checkpoint_dir`` so an
+    interrupted run resumes), the figure, the summary."""
     start = time.perf_counter()
     folder = Path(folder)
     jobs = []
@@ -119,7 +121,8 @@ def run_z_width(config: ZWidthConfig, folder: Path, *, spawn: bool = False) -> d
     # the PHANToM's points first: each compiles its law once in its worker
     order = sorted(range(len(jobs)), key=lambda i: jobs[i][0] != "phantom")
     results = run_jobs(_point_job, jobs, [f"point_{i:03d}" for i in range(len(jobs))],
-                       workers=config.workers, order=order, desc="z-width points")
+                       workers=config.workers, order=order, desc="z-width points",
+                       checkpoints=checkpoint_store(checkpoint_dir, "z-width", config))
     points = [r for r, _ in results]
     curves = []
     for p in points:
