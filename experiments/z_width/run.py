@@ -160,9 +160,11 @@ def headline(summary: dict) -> list[Row]:
         text = (f"{_k(c['widest_k'], c['k_unit'])} at B {c['widest_at_damping']:g} "
                 f"{c['b_unit']}" if c["widest_k"] is not None else "none found")
         dev = c["max_abs_sim_over_theory_minus_1"]
-        if dev is not None:
-            ref = "theory" if c["strategy"] == "fixed" else "fixed wall's theory"
-            text += f"; |sim/{ref} - 1| <= {100 * dev:.3g} %"
+        ratios = [p["sim_over_theory"] for p in c["points"] if p["sim_over_theory"] is not None]
+        if dev is not None and c["strategy"] == "fixed":
+            text += f"; |sim/theory - 1| <= {100 * dev:.3g} %"
+        elif ratios:
+            text += (f"; {min(ratios):.3g} to {max(ratios):.3g} x the fixed wall's theory")
         if c["unbracketed"]:
             text += "; " + ", ".join(f"B {u['damping']:g}: {u['note']}"
                                      for u in c["unbracketed"])
