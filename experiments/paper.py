@@ -91,7 +91,7 @@ PAPER_RUNS = [
     ("adaptive_finger_realistic", "adaptive-compliance", ["limb=finger", "device=realistic"]),
     ("adaptive_wrist_realistic", "adaptive-compliance", ["limb=wrist", "device=realistic"]),
     # the default's curves with five 1-DOF dampings, to keep the paper's added time small
-    ("z_width", "z-width", ["damping_1dof_ns_m=-0.25,0,0.5,1,2"]),
+    ("z_width", "z-width", []),
 ]
 
 

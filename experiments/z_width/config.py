@@ -39,7 +39,7 @@ class ZWidthConfig:
                                         "the passivity controller around it", choices=STRATEGIES)
     # --- the 1-DOF device (experiments.virtual_wall) ---
     damping_1dof_ns_m: tuple[float, ...] = param(
-        (-0.25, 0.0, 0.25, 0.5, 1.0, 1.5, 2.0), "wall dampings B on the 1-DOF device (the "
+        (-0.25, 0.0, 0.5, 1.0, 2.0), "wall dampings B on the 1-DOF device (the "
         "device's own b is device_damping_ns_m; B > -b for a stable wall)", unit="N s/m",
         ge=-10, le=50)
     levels_1dof: tuple[str, ...] = param(LEVELS_1DOF, "the 1-DOF device's curves: no limb, the "
