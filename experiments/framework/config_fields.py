@@ -172,7 +172,12 @@ def parse_value(field: dataclasses.Field, text: str):
             raise ValueError
         if kind is tuple:
             body = text[1:-1] if text.startswith("[") and text.endswith("]") else text
-            items = [s for s in body.split(",") if s.strip()]
+            items = [s.strip() for s in body.split(",")] if body.strip() else []
+            if "" in items:
+                raise ConfigError(f"{field.name}={text}: item {items.index('') + 1} of the "
+                                  "list is empty (two commas together, or one at an end); "
+                                  "separate the values by single commas, or give none for "
+                                  "an empty list")
             item_kind = typing.get_args(_strip_optional(field.type))[0]
             return tuple(item_kind(s) if item_kind is str else float(s) for s in items)
         if kind is int:
@@ -180,6 +185,8 @@ def parse_value(field: dataclasses.Field, text: str):
         if kind is float:
             return float(text)
         return text
+    except ConfigError:
+        raise
     except ValueError:
         expected = {bool: "true or false", tuple: "a comma-separated list of numbers",
                     int: "an integer", float: "a number"}.get(kind, "a string")

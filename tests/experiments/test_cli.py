@@ -37,6 +37,9 @@ def test_run_help_lists_parameters(capsys):
     (["--set", "tendon=rubber"], "tendon=rubber: must be one of linear, quartic"),
     (["--set", "bogus=1"], "bogus=1: unknown key"),
     (["--set", "timestep_s"], "--set timestep_s: expected key=value"),
+    (["--set", "cocontraction=0,,1"], "cocontraction=0,,1: item 2 of the list is empty"),
+    (["--set", "cocontraction=0,1,"], "cocontraction=0,1,: item 3 of the list is empty"),
+    (["--set", "cocontraction=[,0]"], "cocontraction=[,0]: item 1 of the list is empty"),
     (["--set", "integrator=rk4", "--set", "act_update=exact"], "act_update=exact"),
     (["--config", "/nonexistent/x.toml"], "no such file"),
 ])
