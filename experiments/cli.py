@@ -7,7 +7,7 @@
                      [--executor local|dask] [--scheduler ADDRESS]
     testbed run NAME --help          # the experiment's parameters
     testbed show RUN_FOLDER [--json] # a run's status and headline table again
-    testbed export RUN_FOLDER [--out DIR]          # its traces as CSV
+    testbed export RUN_FOLDER [--out DIR] [--force] # its traces as CSV
     testbed paper [--out DIR] [--docs DIR] [--set RUN.KEY=VALUE ...] [--workers N]
                                                    # every figure, and results.md
     testbed regress [--update] [--scenario NAME]   # default onsets against their baselines
@@ -50,9 +50,10 @@ EXIT_CODES = """exit codes:
        phases diverged")
   1    the environment: an OS error, MuJoCo, a missing optional dependency, no display, a
        numerical failure, another run holding the output's lock; regress: a baseline moved
-       beyond its tolerance; replay, show, export: no such file
+       beyond its tolerance; replay, show, export: no such file, or a damaged one
   2    bad input (unknown experiment or key, value out of range, option not allowed, an --out
-       that is not a new path or a previous run folder of the testbed)
+       that is not a new path or a previous run folder holding only the testbed's files, a
+       .DIR.partial or .DIR.lock that is not the testbed's, an export onto your file)
   130  interrupted (Ctrl-C); no run folder written
 --debug shows the traceback of a failure; see docs/cli.md"""
 
@@ -154,6 +155,8 @@ def _parser() -> argparse.ArgumentParser:
     export.add_argument("--csv", action="store_true", default=True,
                         help="CSV (the only format; the default)")
     export.add_argument("--out", metavar="DIR", type=Path, help="folder for the CSV files")
+    export.add_argument("--force", action="store_true",
+                        help="overwrite CSV files there that the testbed did not write")
     regress = sub.add_parser("regress", help="recompute the default onsets against baselines",
                              description="Recompute the limit-cycle onset of the default "
                              "scenarios and compare with experiments/baselines/; exit 1 when "
@@ -238,6 +241,7 @@ def _cmd_show(args) -> int:
     import json
 
     from experiments.framework import headline
+    from experiments.framework.errors import DamagedFile
 
     try:
         summary = headline.load_summary(args.folder)
@@ -246,26 +250,65 @@ def _cmd_show(args) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    runs = summary["runs"] if "runs" in summary and "experiment" not in summary else {
-        "": summary}
-    for sub, s in runs.items():
-        rows = get_experiment(s["experiment"]).headline(s)
-        print(headline.result_text(s["experiment"] + (f" ({sub})" if sub else ""), s,
-                                   args.folder / sub, rows))
+    path = args.folder / "summary.json"
+    texts = []
+    for sub, s in headline.summary_runs(args.folder, summary).items():
+        where = f"run {sub!r}" if sub else "it"
+        if s["experiment"] not in EXPERIMENTS:
+            raise DamagedFile(f"{path}: {where} names experiment {s['experiment']!r}, not one "
+                              f"of the testbed's ({', '.join(EXPERIMENTS)})")
+        try:
+            rows = get_experiment(s["experiment"]).headline(s)
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            what = f"key {exc.args[0]!r} missing" if isinstance(exc, KeyError) else (
+                f"a value of the wrong type ({type(exc).__name__}: {exc})")
+            raise DamagedFile(f"{path}: damaged, {where}: {what} for the "
+                              f"{s['experiment']} headline") from None
+        texts.append(headline.result_text(s["experiment"] + (f" ({sub})" if sub else ""), s,
+                                          args.folder / sub, rows))
+    print("\n".join(texts))
     return 0
 
 
-def _cmd_export(args) -> int:
+def _load_trace(path: Path):
+    """The trace in ``path``; :class:`DamagedFile` naming it and the damage when it is not
+    one."""
+    import zipfile
+
+    from experiments.framework.errors import DamagedFile, one_line
     from experiments.framework.trace import Trace
+
+    try:
+        return Trace.load(path)
+    except zipfile.BadZipFile as exc:
+        raise DamagedFile(one_line(f"{path}: damaged, not a trace (not a readable zip archive "
+                                   f"of arrays: {exc})")) from None
+    except KeyError as exc:
+        raise DamagedFile(one_line(f"{path}: damaged, not a trace (no array "
+                                   f"{str(exc.args[0]).split()[0]})")) from None
+    except (ValueError, EOFError) as exc:
+        raise DamagedFile(one_line(f"{path}: damaged, not a trace ({exc})")) from None
+
+
+def _cmd_export(args) -> int:
+    from experiments.framework.outpath import OutputError, add_to_manifest, is_run_folder, own_files
 
     files = sorted(args.folder.glob("trace*.npz"))
     if not files:
         return _error(f"export {args.folder}: no trace*.npz in it", 1)
+    traces = [_load_trace(f) for f in files]  # every one readable before anything is written
     out = args.out or args.folder
+    targets = [out / f.with_suffix(".csv").name for f in files]
+    own = own_files(out) if is_run_folder(out) else set()
+    clash = [t.name for t in targets if os.path.lexists(t) and t.name not in own]
+    if clash and not args.force:
+        raise OutputError(f"export --out {out}: would overwrite {', '.join(clash)}, which the "
+                          "testbed did not write; nothing was written: move them, choose "
+                          "another --out, or give --force to overwrite them")
     out.mkdir(parents=True, exist_ok=True)
-    for f in files:
-        path = Trace.load(f).to_csv(out / f.with_suffix(".csv").name)
-        print(path.resolve())
+    for trace, target in zip(traces, targets, strict=True):
+        print(trace.to_csv(target).resolve())
+    add_to_manifest(out, targets)
     return 0
 
 

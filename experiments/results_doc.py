@@ -20,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from experiments.framework.headline import Row, format_value, load_summary
+from experiments.framework.outpath import add_to_manifest
 from experiments.registry import get_experiment
 from experiments.results_adaptive import adaptive_account
 from experiments.results_direction import pole_direction_account
@@ -340,6 +341,7 @@ def write_results(folder: Path) -> Path:
     folder = Path(folder)
     path = folder / "results.md"
     path.write_text(render_results(load_summary(folder), _in_run(folder)) + "\n")
+    add_to_manifest(folder, [path])  # the testbed's: a later run into folder replaces it
     return path
 
 

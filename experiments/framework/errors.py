@@ -19,8 +19,8 @@ import os
 import sys
 from collections.abc import Callable
 
-__all__ = ["BadInput", "Busy", "EnvironmentProblem", "EXIT_USAGE", "EXIT_ENVIRONMENT",
-           "numerical_failures", "numerical_failure_summary",
+__all__ = ["BadInput", "Busy", "DamagedFile", "EnvironmentProblem", "EXIT_USAGE",
+           "EXIT_ENVIRONMENT", "numerical_failures", "numerical_failure_summary",
            "guarded", "describe", "one_line"]
 
 EXIT_USAGE = 2
@@ -96,6 +96,11 @@ def describe(exc: BaseException) -> tuple[int, str]:
 
 class EnvironmentProblem(RuntimeError):
     """Something the run needs is missing here (exit 1)."""
+
+
+class DamagedFile(EnvironmentProblem):
+    """A file of a run folder cannot be read back (exit 1); the message names it and what is
+    wrong with it."""
 
 
 def _silence_stdout() -> None:

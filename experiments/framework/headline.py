@@ -18,7 +18,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 __all__ = ["Row", "status_with", "failure_rows", "scalar_rows", "format_value", "format_table",
-           "result_text", "load_summary"]
+           "result_text", "load_summary", "summary_runs"]
 
 #: One headline row: ``(quantity, value, unit)``; a value of ``None`` prints as ``-``.
 Row = tuple[str, object, str]
@@ -100,8 +100,40 @@ def result_text(name: str, summary: dict, folder: Path, rows: list[Row]) -> str:
 
 
 def load_summary(folder: Path) -> dict:
-    """``summary.json`` of a run folder; ``FileNotFoundError`` naming it when missing."""
+    """``summary.json`` of a run folder; ``FileNotFoundError`` naming it when missing,
+    :class:`~experiments.framework.errors.DamagedFile` naming it and the damage when it is not
+    a JSON object."""
+    from experiments.framework.errors import DamagedFile, one_line
+
     path = Path(folder) / "summary.json"
     if not path.is_file():
         raise FileNotFoundError(f"{folder}: not a run folder (no summary.json)")
-    return json.loads(path.read_text())
+    try:
+        data = json.loads(path.read_bytes().decode())
+    except UnicodeDecodeError:
+        raise DamagedFile(f"{path}: damaged, not valid JSON (not UTF-8 text)") from None
+    except json.JSONDecodeError as exc:
+        raise DamagedFile(one_line(f"{path}: damaged, not valid JSON ({exc.msg}; line "
+                                   f"{exc.lineno}, column {exc.colno})")) from None
+    if not isinstance(data, dict):
+        raise DamagedFile(f"{path}: damaged, a JSON {type(data).__name__}, not an object")
+    return data
+
+
+def summary_runs(folder: Path, summary: dict) -> dict[str, dict]:
+    """The runs of a summary, by sub-folder: ``{"": summary}`` for a run, every run of a
+    ``testbed paper`` summary; :class:`~experiments.framework.errors.DamagedFile` for a
+    summary (or a paper's run) without a string ``experiment``."""
+    from experiments.framework.errors import DamagedFile
+
+    path = Path(folder) / "summary.json"
+    if "experiment" not in summary and isinstance(summary.get("runs"), dict):
+        runs = summary["runs"]
+    else:
+        runs = {"": summary}
+    for sub, s in runs.items():
+        where = f"run {sub!r}" if sub else "it"
+        if not isinstance(s, dict) or not isinstance(s.get("experiment"), str):
+            raise DamagedFile(f"{path}: damaged, {where} has no 'experiment' key (the name "
+                              "of the experiment that wrote it)")
+    return runs

@@ -13,6 +13,7 @@ result is a ``(record, trace)`` pair: a JSON-able dict and a
 Store layout, beside the run folder ``runs/study`` (see :func:`checkpoint_folder`)::
 
     runs/.study.partial/
+        .testbed-partial     the testbed's mark: a folder without it is never used or removed
         <config_key>/        one configuration (a hash of everything that changes the results);
                              sub-folders of any other configuration are removed on opening
             <key>.npz        the point's trace, written first
@@ -46,6 +47,7 @@ from pathlib import Path
 
 from experiments.framework import executors
 from experiments.framework.config import config_to_dict
+from experiments.framework.outpath import STORE_MARKER, check_store, is_store
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
 
@@ -142,7 +144,10 @@ class Checkpoints:
     Parameters
     ----------
     folder : path
-        The store (created if missing). Sub-folders for other configurations are removed.
+        The store (created if missing, with the testbed's mark
+        :data:`~experiments.framework.outpath.STORE_MARKER`). Sub-folders for other
+        configurations are removed. An existing folder without the mark is not the testbed's:
+        :class:`~experiments.framework.outpath.OutputError` (exit 2), and it is left alone.
     config_key : str
         What the points depend on, e.g. :func:`config_key` of the resolved config.
 
@@ -164,7 +169,11 @@ class Checkpoints:
         self.folder = Path(folder)
         self.config_key = _check_key(config_key)
         self.path = self.folder / self.config_key
-        self.path.mkdir(parents=True, exist_ok=True)
+        check_store(self.folder)
+        if not os.path.lexists(self.folder):
+            self.folder.mkdir(parents=True)
+            (self.folder / STORE_MARKER).write_text("haptic testbed checkpoint store\n")
+        self.path.mkdir(exist_ok=True)
         for other in self.folder.iterdir():  # stale: another configuration's points
             if other != self.path and _STORE_NAME.fullmatch(other.name) and other.is_dir() \
                     and not other.is_symlink():
@@ -213,8 +222,9 @@ class Checkpoints:
         (self.path / f"{key}.npz").unlink(missing_ok=True)
 
     def clear(self) -> None:
-        """Remove the whole store (every configuration)."""
-        shutil.rmtree(self.folder, ignore_errors=True)
+        """Remove the whole store (every configuration), if it is still the testbed's."""
+        if is_store(self.folder):
+            shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int = 1,

@@ -22,7 +22,15 @@ from experiments.cli import main
 from experiments.framework import errors
 from experiments.framework.config import BUDGETS, ConfigError, Size, build_config, check_sizes
 from experiments.framework.mjlog import warnings_to
-from experiments.framework.outpath import MARKER, OutputBusy, OutputError, OutputLock, check_out
+from experiments.framework.outpath import (
+    LOCK_TAG,
+    MARKER,
+    OutputBusy,
+    OutputError,
+    OutputLock,
+    check_out,
+    has_manifest,
+)
 from experiments.framework.runfolder import RunFolder
 from experiments.framework.sweep import Checkpoints, run_jobs
 from experiments.framework.trace import Trace
@@ -99,6 +107,7 @@ def test_a_previous_run_stays_intact_until_the_new_one_is_complete(sentinels):
     with RunFolder("run") as tmp:
         (tmp / "b.txt").write_text("second")
     assert sorted(p.name for p in (sentinels / "run").iterdir()) == [MARKER, "b.txt"]
+    assert json.loads((sentinels / "run" / MARKER).read_text())["files"] == ["b.txt"]
     assert sorted(p.name for p in sentinels.iterdir()) == sorted(
         ["thesis", "results.csv", "link-dir", "link-file", "link-cwd", "run"])
 
@@ -124,7 +133,7 @@ def test_a_stale_lock_and_a_killed_runs_leftovers_are_taken_over(sentinels):
     foreign = sentinels / ".run.tmp-mine"  # not the testbed's: kept
     foreign.mkdir()
     with RunFolder("run") as tmp:
-        assert (sentinels / ".run.lock").read_text().strip() == str(os.getpid())
+        assert (sentinels / ".run.lock").read_text() == f"{LOCK_TAG}{os.getpid()}\n"
         (tmp / "x").write_text("1")
     assert not leftover.exists() and foreign.is_dir()
     assert not (sentinels / ".run.lock").exists()
@@ -145,6 +154,173 @@ def test_a_lock_held_by_another_live_process_names_it(sentinels):
         holder.wait()
     with OutputLock(sentinels / "run"):  # the dead holder's lock is free
         pass
+
+
+SHORT_ELBOW = ["--set", "cocontraction=0", "--set", "phase_duration_s=2.5", "--set",
+               "ramp_period_s=2.5", "--set", "settle_s=1", "--quiet"]
+
+
+def _refused(capsys, argv, code=2) -> str:
+    """Run ``argv``; it must fail with ``code`` and one line on stderr, which is returned."""
+    capsys.readouterr()
+    assert main(argv) == code
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("testbed: error: ") and \
+        "Traceback" not in err, err
+    return err
+
+
+@pytest.fixture
+def elbow_run(sentinels, capsys):
+    """A finished run folder ``run`` of elbow-cocontraction in the working folder."""
+    assert main(["run", "elbow-cocontraction", *SHORT_ELBOW, "--out", "run"]) == 0
+    capsys.readouterr()
+    return sentinels / "run"
+
+
+@pytest.mark.parametrize("command", [["run", "elbow-cocontraction", *SHORT_ELBOW],
+                                     ["run", "sysid"], ["paper"]])
+def test_a_users_file_in_a_previous_run_folder_is_never_deleted(elbow_run, capsys, command):
+    """Rerunning into a run folder (the same experiment, another, the paper) that holds a
+    file of the user's is refused before anything is written; once it is gone, the run
+    replaces the previous one."""
+    (elbow_run / "notes.txt").write_text("my notes\n")
+    (elbow_run / "mine").mkdir()
+    (elbow_run / "mine" / "a.csv").write_text("1,2\n")
+    before = _tree(elbow_run.parent)
+    err = _refused(capsys, [*command, "--out", "run"])
+    assert ("--out 'run': the previous run folder holds files the testbed did not write "
+            "(mine/a.csv, notes.txt); nothing was changed") in err, err
+    assert _tree(elbow_run.parent) == before
+
+
+def test_a_previous_run_folder_holding_only_the_testbeds_files_is_replaced(elbow_run,
+                                                                          capsys):
+    assert main(["export", "run"]) == 0  # export's CSV is the testbed's too
+    assert json.loads((elbow_run / MARKER).read_text())["files"] == [
+        "config.toml", "elbow.png", "recording.rrd", "summary.json", "trace.csv", "trace.npz"]
+    assert main(["run", "elbow-cocontraction", *SHORT_ELBOW, "--out", "run"]) == 0
+    assert sorted(p.name for p in elbow_run.iterdir()) == [
+        MARKER, "config.toml", "elbow.png", "recording.rrd", "summary.json", "trace.npz"]
+
+
+def test_a_file_arriving_during_the_run_keeps_the_previous_run(sentinels):
+    with RunFolder("run") as tmp:
+        (tmp / "a.txt").write_text("first")
+    with pytest.raises(OutputError, match="appeared in it during the run"), \
+            RunFolder("run") as tmp:
+        (tmp / "a.txt").write_text("second")
+        (sentinels / "run" / "notes.txt").write_text("mine")
+    assert (sentinels / "run" / "a.txt").read_text() == "first"
+    assert (sentinels / "run" / "notes.txt").read_text() == "mine"
+    assert not list(sentinels.glob(".run.*"))
+
+
+def _legacy_run(folder: Path, experiment: str, names) -> None:
+    folder.mkdir()
+    (folder / MARKER).write_text("haptic testbed run folder\n")  # before the manifest
+    (folder / "summary.json").write_text(json.dumps({"experiment": experiment}))
+    for name in names:
+        (folder / name).write_text(name)
+
+
+@pytest.mark.parametrize("extra, refused", [
+    ([], None), (["trace.csv"], None), (["notes.txt"], "notes.txt"),
+    (["onset.png"], "onset.png"),  # not a file elbow-cocontraction writes
+])
+def test_a_run_folder_from_before_the_manifest_counts_its_experiments_files(
+        sentinels, capsys, extra, refused):
+    _legacy_run(sentinels / "run", "elbow-cocontraction",
+                ["config.toml", "elbow.png", "recording.rrd", "trace.npz", "mujoco.log",
+                 *extra])
+    before = _tree(sentinels)
+    argv = ["run", "elbow-cocontraction", *SHORT_ELBOW, "--out", "run"]
+    if refused is None:
+        assert main(argv) == 0
+        assert (sentinels / "run" / "config.toml").read_text() != "config.toml"
+        assert not (sentinels / "run" / "trace.csv").exists()
+        assert has_manifest(sentinels / "run")
+    else:
+        err = _refused(capsys, argv)
+        assert f"holds files the testbed did not write ({refused})" in err, err
+        assert _tree(sentinels) == before
+
+
+def test_a_users_partial_folder_beside_out_is_refused_and_kept(sentinels, capsys):
+    """A folder ``.o.partial`` without the testbed's mark is not a checkpoint store: a
+    resumable run refuses (it would use it and delete it at the end)."""
+    (sentinels / ".o.partial" / "0123abcd").mkdir(parents=True)
+    (sentinels / ".o.partial" / "0123abcd" / "data.npz").write_bytes(b"mine")
+    before = _tree(sentinels)
+    err = _refused(capsys, ["run", "onset", "--set", "points=2", "--out", "o"])
+    assert err == (f"testbed: error: {sentinels / '.o.partial'}: exists and is not a checkpoint "
+                   "store of the testbed (no .testbed-partial file); it is kept: move it or "
+                   "choose another --out")
+    assert _tree(sentinels) == before
+
+
+@pytest.mark.parametrize("content", [b"hello\n", b"", b"pid 12 of my own\n"])
+def test_a_users_lock_file_beside_out_is_refused_and_kept(sentinels, capsys, content):
+    (sentinels / ".run.lock").write_bytes(content)
+    before = _tree(sentinels)
+    err = _refused(capsys, ["run", "elbow-cocontraction", *SHORT_ELBOW, "--out", "run"])
+    assert err == (f"testbed: error: {sentinels / '.run.lock'}: exists and is not a lock file of "
+                   "the testbed (it does not start 'haptic testbed lock, pid'); it is kept: "
+                   "move it or choose another --out")
+    assert _tree(sentinels) == before
+    with pytest.raises(OutputError, match="not a lock file"), OutputLock(sentinels / "run"):
+        pass
+    assert _tree(sentinels) == before
+
+
+def test_export_never_overwrites_a_file_it_did_not_write(elbow_run, capsys):
+    other = elbow_run.parent / "other"
+    other.mkdir()
+    (other / "trace.csv").write_text("my own table\n")
+    before = _tree(elbow_run.parent)
+    err = _refused(capsys, ["export", "run", "--out", "other"])
+    assert err == ("testbed: error: export --out other: would overwrite trace.csv, which the "
+                   "testbed did not write; nothing was written: move them, choose another "
+                   "--out, or give --force to overwrite them")
+    assert _tree(elbow_run.parent) == before
+    assert main(["export", "run", "--out", "other", "--force"]) == 0
+    assert (other / "trace.csv").read_text().startswith("time_s,")
+    assert main(["export", "run"]) == 0 and main(["export", "run"]) == 0  # its own: rewritten
+    (elbow_run / "trace.csv").unlink()
+    (elbow_run / "trace.csv").write_text("mine now\n")  # a user's file under the same name
+    assert main(["export", "run", "--out", "new"]) == 0 and (elbow_run.parent / "new").is_dir()
+
+
+DAMAGE = {
+    "invalid JSON": ("summary.json", b'{"experiment": "elbow-co',
+                     "summary.json: damaged, not valid JSON (Unterminated string starting at; "
+                     "line 1, column 16)"),
+    "binary": ("summary.json", b"\x89PNG\r\n\x1a\n\xff",
+               "summary.json: damaged, not valid JSON (not UTF-8 text)"),
+    "a list": ("summary.json", b"[1, 2]\n", "summary.json: damaged, a JSON list, not an object"),
+    "no experiment": ("summary.json", b'{"status": "ok"}\n',
+                      "summary.json: damaged, it has no 'experiment' key"),
+    "unknown experiment": ("summary.json", b'{"experiment": "wrist-magic"}\n',
+                           "summary.json: it names experiment 'wrist-magic', not one of"),
+    "headline keys": ("summary.json", b'{"experiment": "elbow-cocontraction", "status": "ok"}',
+                      "summary.json: damaged, it: key"),
+    "trace not a zip": ("trace.npz", b"not a zip at all\n", "trace.npz: damaged, not a trace"),
+    "trace truncated": ("trace.npz", None, "trace.npz: damaged, not a trace (not a readable zip"),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGE))
+def test_damaged_run_folder_files_are_one_line_naming_them(elbow_run, capsys, damage):
+    name, content, fragment = DAMAGE[damage]
+    path = elbow_run / name
+    path.write_bytes(content if content is not None else path.read_bytes()[:300])
+    before = _tree(elbow_run.parent)
+    command = ["show", "run"] if name == "summary.json" else ["export", "run"]
+    err = _refused(capsys, command, code=1)
+    assert err.startswith(f"testbed: error: run/{fragment}"), err
+    assert _tree(elbow_run.parent) == before
+    if name == "summary.json":  # export reads the traces only: they are intact
+        assert main(["export", "run"]) == 0
 
 
 # --- 2. Validate everything before simulating ----------------------------------------------
@@ -401,11 +577,20 @@ def test_a_corrupt_checkpoint_is_recomputed_with_one_warning(tmp_path, capsys, d
 
 
 def test_a_foreign_file_in_the_store_is_left_alone(tmp_path):
-    (tmp_path / ".s.partial").mkdir()
+    Checkpoints(tmp_path / ".s.partial", "k0")
     (tmp_path / ".s.partial" / "notes.txt").write_text("mine")
     Checkpoints(tmp_path / ".s.partial", "k1")
     assert (tmp_path / ".s.partial" / "notes.txt").read_text() == "mine"
     assert zipfile  # (npz damage above)
+
+
+def test_a_folder_at_the_stores_path_without_its_mark_is_refused_and_kept(tmp_path):
+    (tmp_path / ".s.partial" / "k1").mkdir(parents=True)
+    (tmp_path / ".s.partial" / "k1" / "notes.txt").write_text("mine")
+    before = _tree(tmp_path)
+    with pytest.raises(OutputError, match=r"\.s\.partial: exists and is not a checkpoint store"):
+        Checkpoints(tmp_path / ".s.partial", "k2")
+    assert _tree(tmp_path) == before
 
 
 @pytest.mark.parametrize("content, fragment", [

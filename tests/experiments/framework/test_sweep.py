@@ -139,7 +139,7 @@ def test_study_serial_parallel_and_resumed_are_bit_identical(tmp_path):
     assert_same_traces(serial[2], parallel[2])
     # Resume from a store that lost half its points: the kept ones are loaded, not rerun
     # (a rerun would not reproduce their wall times), and the result is the same.
-    (points,) = [p for p in store.iterdir()]
+    (points,) = [p for p in store.iterdir() if p.is_dir()]
     kept = sorted(points.glob("*.json"))[::2]
     for f in sorted(points.glob("*.json")):
         if f not in kept:
