@@ -25,6 +25,8 @@ if TYPE_CHECKING:
 __all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "OnsetConfig"]
 
 CONTROLLERS = ("spring", "wall")
+_VERDICT_SAMPLES = 16  # experiments.analysis.limit_cycle's fewest samples in a window
+_CYCLE_CHECK_MIN_S = 2.0
 DEVICES = ("realistic", "ideal")
 
 _P = PhantomParams()
@@ -134,6 +136,20 @@ class OnsetConfig:
         if self.verdict_settle_s >= self.duration_s:
             raise ValueError(f"verdict_settle_s={self.verdict_settle_s}: must be < "
                              f"duration_s={self.duration_s}")
+        # the verdict's window [verdict_settle_s, end of the run] needs the limit-cycle
+        # detector's 16 samples, one a servo period; the cycle check reads the amplitude over
+        # its run's last second and the second before (experiments/studies/onset_device.py)
+        samples = (self.duration_s - self.verdict_settle_s) / self.period_s
+        if samples < _VERDICT_SAMPLES - 1e-9:
+            raise ValueError(f"duration_s={self.duration_s}, verdict_settle_s="
+                             f"{self.verdict_settle_s}, period_s={self.period_s}: the verdict's "
+                             f"window holds {math.floor(samples + 1e-9)} servo samples, at "
+                             f"least {_VERDICT_SAMPLES} are needed (duration_s - verdict_settle_s >= "
+                             f"{_VERDICT_SAMPLES * self.period_s:g} s)")
+        if 0 < self.cycle_check_s < _CYCLE_CHECK_MIN_S:
+            raise ValueError(f"cycle_check_s={self.cycle_check_s}: must be 0 (no check) or at "
+                             f"least {_CYCLE_CHECK_MIN_S:g} s (the check compares the cycle's "
+                             "amplitude over the run's last second with the second before)")
 
     def sizes(self) -> list[Size]:
         """Steps, runs (coarse sweep and both bisections) and memory (:func:`check_sizes`)."""

@@ -351,6 +351,13 @@ MANY = ",".join(f"{x:.7f}" for x in np.linspace(0, 1, 1_000_000))
     ("virtual-wall", ["limb_stiffness_sweep_n_m=1000,1e3"], "same value"),
     ("sysid", ["servo_period_s=1e-300", "timestep_s=1e-300"], "physics steps"),
     ("onset", ["duration_s=600", "timestep_s=1e-6"], "physics steps in all"),
+    ("onset", ["points=2", "duration_s=1.2", "verdict_settle_s=0.2", "cycle_check_s=1",
+               "settle_s=0.2", "tolerance=0.4"],
+     "cycle_check_s=1.0: must be 0 (no check) or at least 2 s (the check compares the "
+     "cycle's amplitude over the run's last second with the second before)"),
+    ("onset", ["duration_s=0.3", "verdict_settle_s=0.29"],
+     "duration_s=0.3, verdict_settle_s=0.29, period_s=0.001: the verdict's window holds 10 "
+     "servo samples, at least 16 are needed"),
     ("stability-map", ["scene=1dof", "x_param=delay_samples", "x_values=0.3,2",
                        "x_scale=log"], "a log axis needs values > 0, got 0, 2"),
     ("stability-map", ["x_points=200", "y_points=200", "duration_s=600"], "physics steps"),
@@ -358,6 +365,16 @@ MANY = ",".join(f"{x:.7f}" for x in np.linspace(0, 1, 1_000_000))
 def test_sizes_and_rules_are_refused_before_simulating(cli_rejects, experiment, sets,
                                                        fragment):
     assert fragment in cli_rejects(experiment, sets)
+
+
+def test_onset_windows_at_their_edges_are_admitted():
+    """The edges of the two window rules above: 16 samples in the verdict's window, a cycle
+    check of 2 s (its last second and the second before inside the run), or none."""
+    from experiments.configs.onset import OnsetConfig
+
+    build_config(OnsetConfig, sets=["duration_s=0.3", "verdict_settle_s=0.284"])
+    build_config(OnsetConfig, sets=["cycle_check_s=2"])
+    build_config(OnsetConfig, sets=["cycle_check_s=0"])
 
 
 @pytest.mark.parametrize("kind", sorted(BUDGETS))
