@@ -144,7 +144,8 @@ class OnsetConfig:
             raise ValueError(f"duration_s={self.duration_s}, verdict_settle_s="
                              f"{self.verdict_settle_s}, period_s={self.period_s}: the verdict's "
                              f"window holds {math.floor(samples + 1e-9)} servo samples, at "
-                             f"least {_VERDICT_SAMPLES} are needed (duration_s - verdict_settle_s >= "
+                             f"least {_VERDICT_SAMPLES} are needed ("
+                             f"duration_s - verdict_settle_s >= "
                              f"{_VERDICT_SAMPLES * self.period_s:g} s)")
         if 0 < self.cycle_check_s < _CYCLE_CHECK_MIN_S:
             raise ValueError(f"cycle_check_s={self.cycle_check_s}: must be 0 (no check) or at "
