@@ -120,6 +120,9 @@ def study_key(config: IntegratorStudyConfig) -> str:
     return checkpoint_key("integrator-study", config, extra={"runs": runs})
 
 
+store_key = study_key  # the name every resumable study gives its key (tests/experiments)
+
+
 def study_rows(config: IntegratorStudyConfig, *, progress: bool = True,
                checkpoint_dir: Path | None = None):
     """Run the study: ``(rows, reference_phases, traces)``, a row and an angle trace per

@@ -112,10 +112,9 @@ import numpy as np
 
 from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.configs.onset import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
-from experiments.framework.config import config_to_dict
 from experiments.framework.plots import loop_figures
 from experiments.framework.progress import progress as _progress
-from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.scenes.operating_point import STATE
 from experiments.studies.onset_device import device_of, device_report
@@ -279,17 +278,19 @@ def _bisect(fn, lo: float, hi: float, tol: float) -> tuple[float, float, list]:
     return lo, hi, tried
 
 
+def store_key(config: OnsetConfig) -> str:
+    """The key of the sweep's checkpoints: everything but the run-only fields
+    (:func:`experiments.framework.sweep.checkpoint_key`)."""
+    return checkpoint_key("onset", config)
+
+
 def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
               checkpoint_dir: Path | None = None) -> dict:
     """Coarse sweep, both bisections, figure, traces and recording into ``folder``."""
     start = time.perf_counter()
     folder = Path(folder)
     levels = [float(x) for x in np.linspace(0.0, 1.0, config.points)]
-    store = None
-    if checkpoint_dir is not None:
-        data = {k: v for k, v in config_to_dict(config).items()
-                if k not in ("workers", "scene_rate_hz")}
-        store = Checkpoints(checkpoint_dir, config_key({"experiment": "onset", **data}))
+    store = None if checkpoint_dir is None else Checkpoints(checkpoint_dir, store_key(config))
     results = run_jobs(_point_job, [(config, x) for x in levels],
                        [f"level_{i:03d}" for i in range(len(levels))], workers=config.workers,
                        checkpoints=store, desc="onset sweep")

@@ -91,9 +91,9 @@ from experiments.configs.stability_map import (
     axis_values,
     typed_value,
 )
-from experiments.framework.config import config_to_dict, field_kind
+from experiments.framework.config import field_kind
 from experiments.framework.headline import Row
-from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.studies import phantom_map
 from experiments.studies.map_figure import STATUS_CODES, cell_edges, log_map_recording, map_figure
 from experiments.studies.onset import OnsetConfig
@@ -170,12 +170,14 @@ def map_points(config: StabilityMapConfig, *, checkpoint_dir: Path | None = None
     return xs, ys, [record for record, _ in results]
 
 
+def store_key(config: StabilityMapConfig) -> str:
+    """The key of the map's checkpoints: the resolved config but the run-only fields
+    (:func:`experiments.framework.sweep.checkpoint_key`)."""
+    return checkpoint_key("stability-map", config.resolved())
+
+
 def _store(config: StabilityMapConfig, checkpoint_dir: Path | None) -> Checkpoints | None:
-    if checkpoint_dir is None:
-        return None
-    data = {k: v for k, v in config_to_dict(config).items()
-            if k not in ("workers", "scene_rate_hz")}
-    return Checkpoints(checkpoint_dir, config_key({"experiment": "stability-map", **data}))
+    return None if checkpoint_dir is None else Checkpoints(checkpoint_dir, store_key(config))
 
 
 def _span(values, scale: str, m: int) -> np.ndarray:

@@ -75,10 +75,9 @@ from pathlib import Path
 import numpy as np
 
 from experiments.configs.virtual_wall import SHORT_NAMES, VirtualWallConfig
-from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row
 from experiments.framework.plots import loop_figures
-from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.scenes.device_1dof import device_1dof_model, device_1dof_spec
 from experiments.studies.wall_figure import log_wall_recording, wall_figure
 from experiments.studies.wall_search import (
@@ -125,6 +124,12 @@ def _direction_changes(values) -> int:
     return int(np.count_nonzero(np.diff(signs)))
 
 
+def store_key(config: VirtualWallConfig) -> str:
+    """The key of the limb sweep's checkpoints: the resolved config but the run-only fields
+    (:func:`experiments.framework.sweep.checkpoint_key`)."""
+    return checkpoint_key("virtual-wall", config.resolved())
+
+
 def limb_sweep(config: VirtualWallConfig, *, checkpoint_dir: Path | None = None,
                progress: bool = True) -> dict:
     """``k_crit`` against the limb's stiffness, theory and simulation (module docstring).
@@ -137,11 +142,7 @@ def limb_sweep(config: VirtualWallConfig, *, checkpoint_dir: Path | None = None,
     stiffnesses = [float(k) for k in config.limb_stiffness_sweep_n_m]
     jobs = [(config, k) for k in stiffnesses]
     keys = [f"limb_{k!r}" for k in stiffnesses]
-    store = None
-    if checkpoint_dir is not None:
-        data = {k: v for k, v in config_to_dict(config).items()
-                if k not in ("workers", "scene_rate_hz")}
-        store = Checkpoints(checkpoint_dir, config_key({"experiment": "virtual-wall", **data}))
+    store = None if checkpoint_dir is None else Checkpoints(checkpoint_dir, store_key(config))
     order = sorted(range(len(jobs)), key=lambda i: -stiffnesses[i])
     results = run_jobs(_sweep_point, jobs, keys, workers=config.workers, checkpoints=store,
                        order=order, desc="virtual-wall sweep", progress=progress)
