@@ -1,10 +1,15 @@
-"""Fuzz test of the ``testbed run`` command line.
+"""Fuzz test of the ``testbed run``, ``show`` and ``export`` command lines.
 
 Random keys, values, types, TOML documents and ``--out`` targets, over every experiment, run
 in a fresh temporary working folder that holds sentinel files (a thesis, a results file, links
-to them, a previous run folder). Every input must end with exit code 0, 1 or 2, at most three
-lines on stderr and no traceback; every sentinel must be intact and nothing may be left behind
-but one complete run folder (with the testbed's marker and a ``summary.json``).
+to them, a previous run folder, a run folder holding the user's notes, a user's folder and file
+where a run's checkpoint store and lock would go, run folders with a damaged summary and
+trace). Every input must end with exit code 0, 1 or 2, at most three lines on stderr and no
+traceback; every sentinel must be intact and nothing may be left behind but one complete run
+folder (with the testbed's marker and a ``summary.json``), or the CSV files of an export.
+``show`` and ``export`` get the same treatment over the tree's folders; a damaged file is one
+line, exit 1. :func:`test_each_family_has_its_case` runs one fixed input of each family through
+the same checks and asserts its exit code and message.
 
 The size budgets (:data:`experiments.framework.config.BUDGETS`) are lowered for the test so
 that an input that passes validation is small by construction; a tiny base configuration per
@@ -20,6 +25,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import pytest
 import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -43,7 +49,7 @@ TINY = {
     "limb-stiffness": ["cocontraction=0", "mechanisms=hill+tendon", "periods=2", "lines=2",
                        "timestep_s=0.005", "period_s=0.5", "band_hz=2,8", "scene_rate_hz=5"],
     "onset": ["points=2", "duration_s=0.3", "settle_s=0.1", "verdict_settle_s=0.1",
-              "tolerance=0.4", "workers=1", "scene_rate_hz=5"],
+              "cycle_check_s=0", "tolerance=0.4", "workers=1", "scene_rate_hz=5"],
     "sysid": ["trials=1", "cocontraction=0", "perturbation_std_nm=0.01", "duration_s=0.2",
               "window_s=0.1", "settle_s=0.1", "scene_rate_hz=5"],
     "virtual-wall": ["duration_s=0.3", "settle_s=0.1", "limit_cycle_duration_s=0.3",
@@ -53,12 +59,22 @@ TINY = {
 
 TARGETS = [".", "", "..", "./", "thesis", "thesis/..", "results.csv", "link-dir", "link-file",
            "link-cwd", "results.csv/x", "prev", "link-prev", "new", "new/deeper/run",
-           ".new.partial", "prev/inner"]
+           ".new.partial", "prev/inner", "noted", "stored", "locked"]
+
+#: Targets that must never give a run folder: a run folder holding the user's notes, and a
+#: name whose lock file is the user's (``stored``, whose ``.stored.partial`` is the user's, is
+#: refused by the resumable experiments only).
+NEVER_RUN = ("noted", "locked")
+
+#: Folders ``show`` and ``export`` are given.
+FOLDERS = ["prev", "noted", "thesis", "damaged-json", "damaged-key", "damaged-trace", "missing",
+           "results.csv", "link-prev", "."]
 
 SPECIAL = ["", "auto", "none", "true", "false", "0", "-0", "-1", "1", "2", "1e308", "-1e308",
            "5e-324", "1e-300", "nan", "inf", "-inf", "1" + "0" * 400, "0.01,1e-2", "1,1.0001",
            "100,2000", "+srs,srs", "[0.5]", "0,0.5,1", "rk4", "euler", "linear", "phantom",
-           "1dof", "wrist", "finger", "elbow", "log", "0x10", "1_000", " 3 ", "1,", ",", "a,b"]
+           "1dof", "wrist", "finger", "elbow", "log", "0x10", "1_000", " 3 ", "1,", ",", "a,b",
+           "0,,1", ",0", "[0,,1]", "1.5", "0.3"]
 
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
                     st.integers(-10**30, 10**30).map(str),
@@ -88,7 +104,8 @@ def inputs(draw):
     if name in TINY and draw(st.integers(0, 5)) == 0:  # a small run, perhaps mutated
         sets = TINY[name] + [f"{k}={v}" for k, v in
                              draw(st.lists(st.tuples(keys, values), max_size=1))]
-        target = draw(st.sampled_from(["new", "prev", "new/deeper/run", "thesis", "."]))
+        target = draw(st.sampled_from(["new", "prev", "new/deeper/run", "thesis", ".",
+                                       "noted", "stored", "locked"]))
         return name, sets, None, target
     sets = [f"{k}={v}" for k, v in draw(st.lists(st.tuples(keys, values), max_size=3))]
     if draw(st.booleans()):  # a bare or malformed --set
@@ -127,29 +144,40 @@ def _tree() -> Path:
                          ("link-cwd", "."), ("link-prev", "prev")):
         (work / link).symlink_to(target)
     (root / "outside.txt").write_text("beside the working folder\n")
+    noted = work / "noted"  # a finished run folder (its manifest) with the user's notes
+    noted.mkdir()
+    (noted / MARKER).write_text('{"written_by": "haptic testbed run folder", "files": '
+                                '["summary.json"]}\n')
+    (noted / "summary.json").write_text('{"experiment": "onset", "status": "ok"}\n')
+    (noted / "notes.txt").write_text("my notes\n")
+    (work / ".stored.partial" / "0123abcd").mkdir(parents=True)  # the user's, not a store
+    (work / ".stored.partial" / "0123abcd" / "level_000.json").write_text("{}\n")
+    (work / ".locked.lock").write_text("my own lock\n")
+    for name, summary, trace in (("damaged-json", b'{"experiment": "on', None),
+                                 ("damaged-key", b'{"status": "ok"}', None),
+                                 ("damaged-trace", b'{"experiment": "onset"}', b"PK\x03\x04x")):
+        (work / name).mkdir()
+        (work / name / MARKER).write_text("haptic testbed run folder\n")
+        (work / name / "summary.json").write_bytes(summary)
+        if trace is not None:
+            (work / name / "trace.npz").write_bytes(trace)
     return work
 
 
-TRIED = {"inputs": 0, "accepted": 0}
-
-
-@settings(max_examples=200, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
-                                 HealthCheck.data_too_large, HealthCheck.filter_too_much])
-@given(case=inputs())
-def test_fuzz_the_command_line(monkeypatch, case):
+def check_run(monkeypatch, case) -> tuple[int, str]:
+    """Run ``testbed run`` on ``case`` in a fresh tree and check the invariants (module
+    docstring); the exit code and stderr."""
     name, sets, toml, target = case
     for kind, budget in FUZZ_BUDGETS.items():
         monkeypatch.setitem(config_module.BUDGETS, kind, budget)
     work = _tree()
     root = work.parent
-    before = _snapshot(root)
     argv = ["run", name, *[a for s in sets for a in ("--set", s)]]
     if toml is not None:
         (root / "c.toml").write_text(toml)
-        before = _snapshot(root)
         argv += ["--config", str(root / "c.toml")]
     argv += ["--out", target]
+    before = _snapshot(root)
     cwd = os.getcwd()
     err, out = io.StringIO(), io.StringIO()
     try:
@@ -157,13 +185,12 @@ def test_fuzz_the_command_line(monkeypatch, case):
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
             code = main(argv)
         after = _snapshot(root)
-        TRIED["inputs"] += 1
-        TRIED["accepted"] += code == 0
         assert code in (0, 1, 2), (argv, code, err.getvalue())
         lines = err.getvalue().strip().splitlines()
         assert len(lines) <= 3 and "Traceback" not in err.getvalue(), (argv, err.getvalue())
         replaced = None
         if code == 0:
+            assert target not in NEVER_RUN, (argv, err.getvalue())
             run = Path(os.path.abspath(target))
             assert (run / MARKER).is_file() and (run / "summary.json").is_file(), argv
             replaced = str(run.relative_to(root))
@@ -175,14 +202,129 @@ def test_fuzz_the_command_line(monkeypatch, case):
             assert not new, (argv, sorted(new), err.getvalue())
         else:
             assert all(p.startswith(replaced + "/") for p in new), (argv, sorted(new))
-        leftovers = [p for p in after if any(s in p for s in (".tmp-", ".lock", ".partial/",
-                                                               ".old-", "MUJOCO_LOG"))]
+        leftovers = [p for p in new if any(s in p for s in (".tmp-", ".lock", ".partial/",
+                                                             ".old-", "MUJOCO_LOG"))
+                     and not (replaced and p.startswith(replaced + "/"))]  # --out .x.partial
         assert not leftovers, (argv, leftovers)
+        return code, err.getvalue()
     finally:
         os.chdir(cwd)
         shutil.rmtree(root, ignore_errors=True)
 
 
-def test_fuzz_report():
-    """How many inputs the fuzz test tried (run after it; shown with ``pytest -s``)."""
-    print(f"\nfuzz: {TRIED['inputs']} inputs tried, {TRIED['accepted']} ran to a run folder")
+def check_folder_command(argv) -> tuple[int, str]:
+    """Run ``testbed show`` or ``export`` (``argv``) in a fresh tree: exit 0, 1 or 2, at most
+    one line on stderr, no traceback, and nothing changed but new CSV files of an export."""
+    work = _tree()
+    root = work.parent
+    before = _snapshot(root)
+    cwd = os.getcwd()
+    err, out = io.StringIO(), io.StringIO()
+    try:
+        os.chdir(work)
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            code = main(argv)
+        after = _snapshot(root)
+        assert code in (0, 1, 2), (argv, code, err.getvalue())
+        lines = err.getvalue().strip().splitlines()
+        assert len(lines) <= 1 and "Traceback" not in err.getvalue(), (argv, err.getvalue())
+        assert code == 0 or lines[0].startswith("testbed: error: "), (argv, err.getvalue())
+        for path, content in before.items():
+            if after.get(path) != content:  # only a run folder's own marker may change
+                assert argv[0] == "export" and path.endswith(MARKER), (argv, path)
+        new = [p for p in after if p not in before]
+        assert all(p.endswith(".csv") for p in new) and (code == 0 or not new), (argv, new)
+        return code, err.getvalue()
+    finally:
+        os.chdir(cwd)
+        shutil.rmtree(root, ignore_errors=True)
+
+
+@settings(max_examples=200, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
+                                 HealthCheck.data_too_large, HealthCheck.filter_too_much])
+@given(case=inputs())
+def test_fuzz_the_command_line(monkeypatch, case):
+    check_run(monkeypatch, case)
+
+
+folder_commands = st.one_of(
+    st.tuples(st.just("show"), st.sampled_from(FOLDERS),
+              st.sampled_from([[], ["--json"]])).map(lambda c: [c[0], c[1], *c[2]]),
+    st.tuples(st.just("export"), st.sampled_from(FOLDERS),
+              st.sampled_from([[], ["--out", "prev"], ["--out", "noted"], ["--out", "thesis"],
+                               ["--out", "csv"], ["--force"]])).map(
+        lambda c: [c[0], c[1], *c[2]]))
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(argv=folder_commands)
+def test_fuzz_show_and_export(argv):
+    check_folder_command(argv)
+
+
+# One fixed input of each family, through the same checks: (case, exit code, message part).
+TINY_ONSET = TINY["onset"]
+FAMILIES = {
+    "a tiny run": (("elbow-cocontraction", TINY["elbow-cocontraction"], None, "new"), 0, ""),
+    "a tiny resumable run": (("onset", TINY_ONSET, None, "new"), 0, ""),
+    "a run replacing a previous one": (
+        ("elbow-cocontraction", TINY["elbow-cocontraction"], None, "prev"), 0,
+        "replacing the previous run"),
+    "a user's notes in the run folder": (
+        ("elbow-cocontraction", TINY["elbow-cocontraction"], None, "noted"), 2,
+        "holds files the testbed did not write (notes.txt)"),
+    "a user's folder at the store's path": (
+        ("onset", TINY_ONSET, None, "stored"), 2,
+        "stored.partial: exists and is not a checkpoint store of the testbed"),
+    "a user's lock file": (
+        ("elbow-cocontraction", TINY["elbow-cocontraction"], None, "locked"), 2,
+        ".locked.lock: exists and is not a lock file of the testbed"),
+    "an empty list item": (
+        ("elbow-cocontraction", ["cocontraction=0,,1"], None, "new"), 2,
+        "cocontraction=0,,1: item 2 of the list is empty"),
+    "a cycle check too short": (
+        ("onset", [*TINY_ONSET, "cycle_check_s=1"], None, "new"), 2,
+        "cycle_check_s=1.0: must be 0 (no check) or at least 2 s"),
+    "a verdict window without samples": (
+        ("onset", [*TINY_ONSET, "verdict_settle_s=0.29"], None, "new"), 2,
+        "the verdict's window holds 10 servo samples, at least 16 are needed"),
+}
+FOLDER_FAMILIES = {
+    "show a damaged summary": (["show", "damaged-json"], 1,
+                               "damaged-json/summary.json: damaged, not valid JSON"),
+    "show a summary without its experiment": (
+        ["show", "damaged-key"], 1, "damaged-key/summary.json: damaged, it has no 'experiment'"),
+    "export a damaged trace": (["export", "damaged-trace"], 1,
+                               "damaged-trace/trace.npz: damaged, not a trace"),
+    "show a previous run": (["show", "prev"], 1, "prev/summary.json: damaged, it has no"),
+}
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_each_family_has_its_case(monkeypatch, family):
+    case, expected, fragment = FAMILIES[family]
+    code, err = check_run(monkeypatch, case)
+    assert code == expected and fragment in err, (family, code, err)
+
+
+@pytest.mark.parametrize("family", sorted(FOLDER_FAMILIES))
+def test_each_folder_family_has_its_case(family):
+    argv, expected, fragment = FOLDER_FAMILIES[family]
+    code, err = check_folder_command(argv)
+    assert code == expected and fragment in err, (family, code, err)
+
+
+def test_export_onto_a_users_file_has_its_case(tmp_path, monkeypatch, capsys):
+    """Export of a finished run onto a folder holding the user's ``trace.csv``: refused, exit
+    2, the file intact; with ``--force`` it is overwritten."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "elbow-cocontraction", *[a for s in TINY["elbow-cocontraction"]
+                                                 for a in ("--set", s)], "--out", "r",
+                 "--quiet"]) == 0
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / "trace.csv").write_text("mine\n")
+    assert main(["export", "r", "--out", "o"]) == 2
+    assert (tmp_path / "o" / "trace.csv").read_text() == "mine\n"
+    assert main(["export", "r", "--out", "o", "--force"]) == 0
+    assert (tmp_path / "o" / "trace.csv").read_text().startswith("time_s,")
