@@ -38,7 +38,7 @@ import sys
 from pathlib import Path
 
 from experiments.framework.errors import BadInput, EnvironmentProblem, guarded
-from experiments.framework.outpath import check_out
+from experiments.framework.outpath import check_lock_file, check_out, check_store
 from experiments.registry import EXPERIMENTS, get_experiment
 
 __all__ = ["main"]
@@ -206,6 +206,9 @@ def _cmd_run(args) -> int:
     except ConfigError as exc:
         return _error(str(exc))
     out = check_out(args.out if args.out is not None else _default_out(args.name))
+    check_lock_file(out)  # the user's files beside it, before saying it will be replaced
+    if is_resumable(experiment):
+        check_store(checkpoint_folder(out))
     _check_environment(spawn=args.spawn)
     if (out / "summary.json").is_file():
         print(f"testbed: replacing the previous run in {os.path.abspath(out)}", file=sys.stderr)
@@ -278,6 +281,9 @@ def _load_trace(path: Path):
     from experiments.framework.errors import DamagedFile, one_line
     from experiments.framework.trace import Trace
 
+    if path.is_file() and not zipfile.is_zipfile(path):
+        raise DamagedFile(f"{path}: damaged, not a trace (not a zip archive of arrays, as "
+                          "numpy.savez writes)")
     try:
         return Trace.load(path)
     except zipfile.BadZipFile as exc:

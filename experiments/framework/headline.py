@@ -113,7 +113,8 @@ def load_summary(folder: Path) -> dict:
     except UnicodeDecodeError:
         raise DamagedFile(f"{path}: damaged, not valid JSON (not UTF-8 text)") from None
     except json.JSONDecodeError as exc:
-        raise DamagedFile(one_line(f"{path}: damaged, not valid JSON ({exc.msg}; line "
+        at = "" if exc.msg.endswith(" at") else " at"  # "Unterminated string starting at"
+        raise DamagedFile(one_line(f"{path}: damaged, not valid JSON ({exc.msg}{at} line "
                                    f"{exc.lineno}, column {exc.colno})")) from None
     if not isinstance(data, dict):
         raise DamagedFile(f"{path}: damaged, a JSON {type(data).__name__}, not an object")

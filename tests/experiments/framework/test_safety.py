@@ -246,9 +246,14 @@ def test_a_run_folder_from_before_the_manifest_counts_its_experiments_files(
         assert _tree(sentinels) == before
 
 
-def test_a_users_partial_folder_beside_out_is_refused_and_kept(sentinels, capsys):
+@pytest.mark.parametrize("previous", [False, True])
+def test_a_users_partial_folder_beside_out_is_refused_and_kept(sentinels, capsys, previous):
     """A folder ``.o.partial`` without the testbed's mark is not a checkpoint store: a
-    resumable run refuses (it would use it and delete it at the end)."""
+    resumable run refuses (it would use it and delete it at the end), beside a new path or a
+    previous run folder alike."""
+    if previous:
+        with RunFolder("o") as tmp:
+            (tmp / "summary.json").write_text('{"experiment": "onset"}')
     (sentinels / ".o.partial" / "0123abcd").mkdir(parents=True)
     (sentinels / ".o.partial" / "0123abcd" / "data.npz").write_bytes(b"mine")
     before = _tree(sentinels)
@@ -259,8 +264,13 @@ def test_a_users_partial_folder_beside_out_is_refused_and_kept(sentinels, capsys
     assert _tree(sentinels) == before
 
 
+@pytest.mark.parametrize("previous", [False, True])
 @pytest.mark.parametrize("content", [b"hello\n", b"", b"pid 12 of my own\n"])
-def test_a_users_lock_file_beside_out_is_refused_and_kept(sentinels, capsys, content):
+def test_a_users_lock_file_beside_out_is_refused_and_kept(sentinels, capsys, content,
+                                                         previous):
+    if previous:
+        with RunFolder("run") as tmp:
+            (tmp / "summary.json").write_text('{"experiment": "elbow-cocontraction"}')
     (sentinels / ".run.lock").write_bytes(content)
     before = _tree(sentinels)
     err = _refused(capsys, ["run", "elbow-cocontraction", *SHORT_ELBOW, "--out", "run"])
@@ -293,7 +303,7 @@ def test_export_never_overwrites_a_file_it_did_not_write(elbow_run, capsys):
 
 DAMAGE = {
     "invalid JSON": ("summary.json", b'{"experiment": "elbow-co',
-                     "summary.json: damaged, not valid JSON (Unterminated string starting at; "
+                     "summary.json: damaged, not valid JSON (Unterminated string starting at "
                      "line 1, column 16)"),
     "binary": ("summary.json", b"\x89PNG\r\n\x1a\n\xff",
                "summary.json: damaged, not valid JSON (not UTF-8 text)"),
@@ -304,8 +314,10 @@ DAMAGE = {
                            "summary.json: it names experiment 'wrist-magic', not one of"),
     "headline keys": ("summary.json", b'{"experiment": "elbow-cocontraction", "status": "ok"}',
                       "summary.json: damaged, it: key"),
-    "trace not a zip": ("trace.npz", b"not a zip at all\n", "trace.npz: damaged, not a trace"),
-    "trace truncated": ("trace.npz", None, "trace.npz: damaged, not a trace (not a readable zip"),
+    "trace not a zip": ("trace.npz", b"not a zip at all\n",
+                        "trace.npz: damaged, not a trace (not a zip archive of arrays"),
+    "trace truncated": ("trace.npz", None,
+                        "trace.npz: damaged, not a trace (not a zip archive of arrays"),
 }
 
 
