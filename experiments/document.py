@@ -23,6 +23,7 @@ from experiments.adaptive_compliance import results as adaptive_compliance
 from experiments.arx_noise_study import results as arx_noise_study
 from experiments.elbow_cocontraction import results as elbow_cocontraction
 from experiments.framework.headline import Row, format_value, load_summary
+from experiments.framework.outpath import add_to_manifest
 from experiments.integrator_study import results as integrator_study
 from experiments.onset import results as onset
 from experiments.pole_direction import results as pole_direction
@@ -124,6 +125,7 @@ def write_results(folder: Path) -> Path:
     folder = Path(folder)
     path = folder / "results.md"
     path.write_text(render_results(load_summary(folder), _in_run(folder)) + "\n")
+    add_to_manifest(folder, [path])  # the testbed's: a later run into folder replaces it
     return path
 
 

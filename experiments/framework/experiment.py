@@ -31,7 +31,8 @@ class Experiment:
     ``--executor`` applies. ``resumable``: its run function takes ``checkpoint_dir`` (the store
     :func:`experiments.framework.sweep.checkpoint_folder` names beside the run folder) and keeps
     finished points there, so an interrupted run resumes where it stopped
-    (:func:`experiments.framework.sweep.checkpoint_store` builds the store); the declaration is
+    (keyed by its run module's ``store_key(config)``, built on
+    :func:`experiments.framework.sweep.checkpoint_key`); the declaration is
     held to the run function's signature by ``tests/experiments/test_registry.py``.
     ``config``, ``runner`` and ``headliner`` are ``module:attribute`` paths, imported when first
     used.

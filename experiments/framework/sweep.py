@@ -13,6 +13,7 @@ result is a ``(record, trace)`` pair: a JSON-able dict and a
 Store layout, beside the run folder ``runs/study`` (see :func:`checkpoint_folder`)::
 
     runs/.study.partial/
+        .testbed-partial     the testbed's mark: a folder without it is never used or removed
         <config_key>/        one configuration (a hash of everything that changes the results);
                              sub-folders of any other configuration are removed on opening
             <key>.npz        the point's trace, written first
@@ -46,11 +47,12 @@ from pathlib import Path
 
 from experiments.framework import executors
 from experiments.framework.config import config_to_dict
+from experiments.framework.outpath import STORE_MARKER, check_store, is_store
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
 
 __all__ = ["RUN_ONLY_FIELDS", "Checkpoints", "CorruptCheckpoint", "checkpoint_folder",
-           "checkpoint_key", "checkpoint_store", "config_key", "run_jobs"]
+           "checkpoint_key", "config_key", "run_jobs"]
 
 RUN_ONLY_FIELDS = ("workers", "scene_rate_hz")
 """Config fields that change how a run is carried out but not its results, so not its key."""
@@ -96,19 +98,6 @@ def checkpoint_key(experiment: str, config, *, extra: dict | None = None) -> str
     return config_key({"experiment": experiment, **data, **(extra or {})})
 
 
-def checkpoint_store(checkpoint_dir: Path | None, experiment: str, config, *,
-                     extra: dict | None = None) -> Checkpoints | None:
-    """The store of a resumable experiment's run: ``None`` without ``checkpoint_dir`` (a run
-    that is not to be resumed), else :class:`Checkpoints` keyed by :func:`checkpoint_key`.
-
-    The run function of an experiment declared ``resumable`` in :mod:`experiments.registry`
-    takes ``checkpoint_dir`` and passes this store to :func:`run_jobs`.
-    """
-    if checkpoint_dir is None:
-        return None
-    return Checkpoints(checkpoint_dir, checkpoint_key(experiment, config, extra=extra))
-
-
 def _json_default(value):
     if hasattr(value, "tolist"):  # numpy scalars and arrays (numpy floats are floats already)
         return value.tolist()
@@ -142,7 +131,10 @@ class Checkpoints:
     Parameters
     ----------
     folder : path
-        The store (created if missing). Sub-folders for other configurations are removed.
+        The store (created if missing, with the testbed's mark
+        :data:`~experiments.framework.outpath.STORE_MARKER`). Sub-folders for other
+        configurations are removed. An existing folder without the mark is not the testbed's:
+        :class:`~experiments.framework.outpath.OutputError` (exit 2), and it is left alone.
     config_key : str
         What the points depend on, e.g. :func:`config_key` of the resolved config.
 
@@ -164,7 +156,11 @@ class Checkpoints:
         self.folder = Path(folder)
         self.config_key = _check_key(config_key)
         self.path = self.folder / self.config_key
-        self.path.mkdir(parents=True, exist_ok=True)
+        check_store(self.folder)
+        if not os.path.lexists(self.folder):
+            self.folder.mkdir(parents=True)
+            (self.folder / STORE_MARKER).write_text("haptic testbed checkpoint store\n")
+        self.path.mkdir(exist_ok=True)
         for other in self.folder.iterdir():  # stale: another configuration's points
             if other != self.path and _STORE_NAME.fullmatch(other.name) and other.is_dir() \
                     and not other.is_symlink():
@@ -213,8 +209,9 @@ class Checkpoints:
         (self.path / f"{key}.npz").unlink(missing_ok=True)
 
     def clear(self) -> None:
-        """Remove the whole store (every configuration)."""
-        shutil.rmtree(self.folder, ignore_errors=True)
+        """Remove the whole store (every configuration), if it is still the testbed's."""
+        if is_store(self.folder):
+            shutil.rmtree(self.folder, ignore_errors=True)
 
 
 def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int = 1,

@@ -79,9 +79,9 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-from experiments.framework.config import config_to_dict, field_kind
+from experiments.framework.config import field_kind
 from experiments.framework.intervals import sweep_intervals
-from experiments.framework.sweep import Checkpoints, config_key, run_jobs
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.onset.device import device_of
 from experiments.onset.run import OnsetConfig
 from experiments.onset.run import spectral_radius as loop_spectral_radius
@@ -170,12 +170,14 @@ def map_points(config: StabilityMapConfig, *, checkpoint_dir: Path | None = None
     return xs, ys, [record for record, _ in results]
 
 
+def store_key(config: StabilityMapConfig) -> str:
+    """The key of the map's checkpoints: the resolved config but the run-only fields
+    (:func:`experiments.framework.sweep.checkpoint_key`)."""
+    return checkpoint_key("stability-map", config.resolved())
+
+
 def _store(config: StabilityMapConfig, checkpoint_dir: Path | None) -> Checkpoints | None:
-    if checkpoint_dir is None:
-        return None
-    data = {k: v for k, v in config_to_dict(config).items()
-            if k not in ("workers", "scene_rate_hz")}
-    return Checkpoints(checkpoint_dir, config_key({"experiment": "stability-map", **data}))
+    return None if checkpoint_dir is None else Checkpoints(checkpoint_dir, store_key(config))
 
 
 def _span(values, scale: str, m: int) -> np.ndarray:

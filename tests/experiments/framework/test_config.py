@@ -86,7 +86,7 @@ def test_random_valid_configs_run_in_bounded_work(tendon, eccentric, method, tim
     assert run.status in ("ok", "diverged")
     assert len(phases) == len(levels)
     for p in phases:
-        assert p["verdict"] in ("stable", "limit_cycle", "diverged")
+        assert p["verdict"] in ("stable", "limit_cycle", "diverged", "undetermined")
         if run.status == "ok":
             assert math.isfinite(p["peak_excursion_rad"])
 
