@@ -21,6 +21,7 @@ from pathlib import Path
 
 from experiments.adaptive_compliance import results as adaptive_compliance
 from experiments.arx_noise_study import results as arx_noise_study
+from experiments.df_accuracy import results as df_accuracy
 from experiments.elbow_cocontraction import results as elbow_cocontraction
 from experiments.framework.headline import Row, format_value, load_summary
 from experiments.integrator_study import results as integrator_study
@@ -45,6 +46,7 @@ Section = tuple[str, str, Callable[[dict, dict], list[str]], str]
 _BY_RUN: dict[str, Section] = {
     **adaptive_compliance.SECTIONS,
     **arx_noise_study.SECTIONS,
+    **df_accuracy.SECTIONS,
     **elbow_cocontraction.SECTIONS,
     **integrator_study.SECTIONS,
     **onset.SECTIONS,
@@ -62,6 +64,7 @@ SECTIONS: dict[str, Section] = {sub: _BY_RUN[sub] for sub in (
     "fig1_finger", "arx_noise_study", "virtual_wall", "stability_map",
     "stability_map_1dof", "onset", "adaptive_finger", "adaptive_wrist",
     "adaptive_finger_target", "adaptive_finger_realistic", "adaptive_wrist_realistic", "z_width",
+    "df_accuracy",
 )}
 
 

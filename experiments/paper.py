@@ -42,6 +42,9 @@
 ``z_width/``                   Colgate and Brown's Z-width: the largest stable K against the
                                wall damping B, fixed wall and passivity controller, relaxed
                                and co-contracted, on the 1-DOF device and the PHANToM
+``df_accuracy/``               the describing functions' onset against the simulated one
+                               over limbs x devices x spring K x start amplitude: the
+                               error's distribution and the unsafe side
 ``summary.json``               each run's status and headline numbers
 ``results.md``                 every run's question, headline table, discussion and figure,
                                written from summary.json (:mod:`experiments.document`);
@@ -92,6 +95,7 @@ PAPER_RUNS = [
     ("adaptive_wrist_realistic", "adaptive-compliance", ["limb=wrist", "device=realistic"]),
     # the default's curves with five 1-DOF dampings, to keep the paper's added time small
     ("z_width", "z-width", []),
+    ("df_accuracy", "df-accuracy", []),
 ]
 
 

@@ -16,7 +16,10 @@ Over the grid (:func:`distribution`)
     count, median, quartiles (numpy's linear interpolation between order statistics), min and
     max of the errors; how many and which scenarios are on the unsafe side, their fraction of
     all scenarios and of those with a simulated onset, the largest unsafe error; which
-    scenarios had no onset in the simulation, in the describing functions, in both.
+    scenarios had no onset in the simulation, in the describing functions, in both; which
+    had more than one simulated unstable interval (``intervals_sim``: a verdict that changes
+    back and forth along the sweep, where the first interval, and so the onset, can be a
+    single level).
 """
 
 from __future__ import annotations
@@ -102,4 +105,6 @@ def distribution(scenarios: Sequence[dict]) -> dict:
                      "describing functions": named("describing functions"),
                      "both": named("both")},
         "no_onset_count": sum(s["no_onset"] is not None for s in scenarios),
+        "several_sim_intervals": [s["label"] for s in scenarios
+                                  if len(s.get("intervals_sim") or ()) > 1],
     }

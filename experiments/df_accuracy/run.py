@@ -146,6 +146,8 @@ def headline(summary: dict) -> list[Row]:
             if d["unsafe_without_df_onset"] else ""), "co-contraction"),
         ("no onset: simulation only, df only, both",
          f"{len(no['simulation'])}, {len(no['describing functions'])}, {len(no['both'])}", ""),
+        ("simulated sweeps with more than one unstable interval",
+         len(d.get("several_sim_intervals", ())), ""),
         ("simulated runs", summary["simulated_runs"], ""),
         ("wall time", summary["wall_time_s"], "s"),
     ]

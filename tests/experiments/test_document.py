@@ -89,6 +89,21 @@ def z_width_summary() -> dict:
         "wall_time_s": 150.0}
 
 
+def df_accuracy_summary() -> dict:
+    """The keys the df-accuracy headline and section read: two scenarios, one unsafe."""
+    return {"distribution": {
+        "scenarios": 2, "count": 1, "median": 0.099, "q1": 0.099, "q3": 0.099, "min": 0.099,
+        "max": 0.099, "mean_abs": 0.099, "both_at_lowest": 0, "unsafe": 2,
+        "unsafe_labels": ["wrist realistic K=17 A=0.05", "wrist realistic K=17 A=0.02"],
+        "unsafe_fraction": 1.0, "sim_onsets": 2, "unsafe_fraction_of_sim_onsets": 1.0,
+        "largest_unsafe_error": 0.099, "unsafe_without_df_onset": 1,
+        "no_onset": {"simulation": [], "describing functions": ["wrist realistic K=17 A=0.02"],
+                     "both": []}, "no_onset_count": 1},
+        "grid": {"limbs": ["wrist"], "devices": ["realistic"],
+                 "stiffness_nm_rad": {"wrist": [17.0]}, "offsets_rad": [0.02, 0.05]},
+        "simulated_runs": 30, "wall_time_s": 20.0}
+
+
 def fake_paper() -> dict:
     """A paper summary with every run of PAPER_RUNS and the keys their headlines read."""
     runs = {
@@ -137,6 +152,7 @@ def fake_paper() -> dict:
         "adaptive_finger_realistic": adaptive_summary(device="realistic"),
         "adaptive_wrist_realistic": adaptive_summary("wrist", "realistic"),
         "z_width": z_width_summary(),
+        "df_accuracy": df_accuracy_summary(),
     }
     return {"status": "ok", "runs": {
         sub: {"experiment": name, "set": sets, "status": "ok", **runs[sub]}
@@ -164,6 +180,8 @@ def test_every_paper_run_has_a_section_that_renders_its_headline_and_discussion(
     assert "1 of 4 points agree" not in text and "4 of 4 points agree" in text
     assert "**No parameter set of the grid holds all four statements**" in text
     assert "The target is met by oe and not by ls." in text
+    assert "error df - sim has median +0.099 co-contraction" in text
+    assert "in 2 of 2 scenarios (2 of the 2 with a simulated onset, 1 of them with no" in text
     over = _section(text, SECTIONS["fig1_wrist_overdamped"][0])
     assert "the fast real pole moves -44.6 1/s -> -13.5 1/s" in over
     assert "the seed's observation lies on the overdamped side" in over

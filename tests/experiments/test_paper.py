@@ -31,6 +31,9 @@ SMALL = [
     "stability_map.x_points=3", "stability_map.y_points=3",
     "stability_map_1dof.x_points=3", "stability_map_1dof.y_points=3",
     "onset.points=3", "onset.tolerance=0.05",
+    "df_accuracy.limbs=wrist", "df_accuracy.devices=realistic",
+    "df_accuracy.stiffness_wrist_nm_rad=17", "df_accuracy.offsets_rad=0.1",
+    "df_accuracy.points=3", "df_accuracy.tolerance=0.1",
 ]
 
 
