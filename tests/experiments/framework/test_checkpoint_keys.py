@@ -33,6 +33,7 @@ BASES = {
                       {"controller": USER, "controller_params": (("damping", 0.1),)}],
     "virtual-wall": [{}, {"controller": USER, "controller_params": (("damping", 0.1),)}],
     "z-width": [{}],
+    "df-accuracy": [{}],
 }
 
 #: Values tried for a field that is ``none`` (auto) and resolves to nothing.
