@@ -23,8 +23,10 @@ def _cycle(row: dict) -> str:
 def _out(row: dict) -> str:
     mean = row["transparency_mean"]
     at = "" if mean is None else f" at K/K_lin {_v(mean)} on average"
-    if row["strategy"] == "passivity" and mean is not None:
-        at += " (its wall's K; the damping it adds is not counted)"
+    k, b = row.get("rendered_stiffness_nm_rad"), row.get("rendered_damping_nms_rad")
+    if k is not None:
+        at += f" (rendering {_v(k, 'N m/rad')}" + ("" if b is None else
+                                                    f" and {_v(b, 'N m s/rad')}") + ")"
     judged = row["windows_judged"]
     total = judged + row["windows_not_judged"]
     return f"{row['strategy']}{at}" + ("" if judged == total else
@@ -90,11 +92,12 @@ def adaptive_account(s: dict, runs: dict) -> list[str]:
 #: (:data:`experiments.document.Section`)
 SECTIONS = {
     "adaptive_finger": (
-        "Keeping the wall stable as the finger co-contracts: four strategies",
+        "Keeping the wall stable as the finger co-contracts: five strategies",
         "While the person's co-contraction ramps from relaxed to maximal and back under a "
         "virtual wall, which strategy (fixed gains, the passivity observer/controller, an "
-        "energy tank, the wall scheduled on an online estimate) stays out of a limit cycle, "
-        "and how much of the stable stiffness does each still render?", adaptive_account,
+        "energy tank, the wall scheduled on an online estimate, and the fixed wall with the "
+        "damping the passivity controller rendered) stays out of a limit cycle, and how much "
+        "of the stable stiffness does each render, fitted from its trace?", adaptive_account,
         "adaptive_compliance.png"),
     "adaptive_wrist": (
         "Keeping the wall stable as the wrist co-contracts",

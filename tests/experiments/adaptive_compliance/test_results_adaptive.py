@@ -28,7 +28,8 @@ def adaptive_summary(limb="finger", device="ideal", task="wall") -> dict:
                      estimate_relaxed_median_nm_rad=118.5, estimate_max_level_median_nm_rad=112.6,
                      boundary_relaxed_nm_rad=115.0, boundary_max_level_nm_rad=82.1,
                      commanded_stiffness_end_nm_rad=78.0)
-    rows = [_row("passivity", False, 0.0, 1.018), scheduled, _row("tank", True, 1.5, 0.78),
+    rows = [_row("passivity", False, 0.0, 1.018, rendered_stiffness_nm_rad=98.5,
+                 rendered_damping_nms_rad=0.21), scheduled, _row("tank", True, 1.5, 0.78),
             _row("fixed", True, 2.001, 1.018)]
     if task == "target":
         for r, e in zip(rows, (1.729e-3, 8.318e-3, 5.361e-3, 1.748e-3), strict=True):
@@ -50,7 +51,8 @@ def _text(summary):
 def test_cycled_and_stayed_out_are_the_tables():
     text = _text(adaptive_summary())
     assert "Entered a limit cycle: tank (1.5 s in a cycle, largest 2 mrad); fixed (2.001 s" in text
-    assert "Stayed out: passivity at K/K_lin 1.018 on average (its wall's K; the damping" in text
+    assert ("Stayed out: passivity at K/K_lin 1.018 on average (rendering 98.5 N m/rad and "
+            "0.21 N m s/rad)") in text
     assert "scheduled at K/K_lin 0.6805 on average (45 of 56 windows judged)" in text
     assert "passivity rendered the stiffest wall" in text
     s = adaptive_summary()
