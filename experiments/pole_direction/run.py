@@ -8,7 +8,7 @@ while ``B^2 > 4 J K`` and then the pair meets and rises up the imaginary axis. A
 limb's pair moves up the imaginary axis from the start. Which one a limb shows depends on its
 damping ratio, so :func:`damping_sweep` linearises the splinted limb (its own equations,
 :class:`experiments.references.limb.LimbEquations`) relaxed and tensed over a range of passive
-damping ``BP`` and classifies each with :func:`describe_direction`.
+damping ``BP`` and classifies each with :func:`experiments.analysis.pole_moves.describe_direction`.
 
 :func:`run_pole_direction` (``testbed run pole-direction``) makes it a measured result: a fine
 log grid of ``BP`` per limb, the ``BP`` at which each limb's relaxed pair becomes critically
@@ -29,44 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.analysis.pole_moves import SEED_SIDE, describe_direction
 from experiments.framework.headline import Row
 
-__all__ = ["SEED_SIDE", "PUBLISHED", "describe_direction", "limb_poles", "damping_sweep",
+__all__ = ["PUBLISHED", "limb_poles", "damping_sweep",
            "equivalent_damping_ratio", "crossover", "sweep_limb", "run_pole_direction",
            "headline"]
-
-#: The seed's observation, as :func:`describe_direction` names it.
-SEED_SIDE = "fast real pole toward the origin"
-
-
-def describe_direction(relaxed, tensed, *, tol: float = 1e-9) -> dict:
-    """Classify the move of a dominant pair from ``relaxed`` to ``tensed`` (complex poles).
-
-    Returns ``{"direction": ..., "seed_side": bool, ...}`` with ``direction`` one of
-    ``"fast real pole toward the origin"`` (both pairs real, the faster pole's modulus falls:
-    the seed's observation), ``"fast real pole away from the origin"``, ``"pair up the imaginary
-    axis"`` (both complex, the imaginary part grows), ``"pair down the imaginary axis"``,
-    ``"real pair became complex"`` or ``"complex pair became real"``.
-    """
-    lo, hi = np.asarray(relaxed, complex), np.asarray(tensed, complex)
-    real_lo, real_hi = np.all(np.abs(lo.imag) <= tol), np.all(np.abs(hi.imag) <= tol)
-    out = {}
-    if real_lo and real_hi:
-        f_lo, f_hi = lo.real.min(), hi.real.min()
-        out = {"fast_pole_from_1_s": float(f_lo), "fast_pole_to_1_s": float(f_hi),
-               "direction": SEED_SIDE if abs(f_hi) < abs(f_lo)
-               else "fast real pole away from the origin"}
-    elif not real_lo and not real_hi:
-        i_lo, i_hi = np.abs(lo.imag).max(), np.abs(hi.imag).max()
-        out = {"pair_from_1_s": [float(lo[0].real), float(i_lo)],
-               "pair_to_1_s": [float(hi[0].real), float(i_hi)],
-               "direction": "pair up the imaginary axis" if i_hi > i_lo
-               else "pair down the imaginary axis"}
-    else:
-        out = {"direction": "real pair became complex" if real_lo else "complex pair became real"}
-    out["seed_side"] = out["direction"] == SEED_SIDE
-    return out
-
 
 def limb_poles(preset, limb: str, level: float, *, horizon_s: float = 1.0) -> dict:
     """Dominant pair of a splinted limb's torque-to-angle response at co-contraction ``level``.

@@ -9,8 +9,8 @@ import math
 import numpy as np
 
 from experiments.analysis.modes import complex_poles, pole_pairs
+from experiments.analysis.pole_moves import describe_direction
 from experiments.framework.headline import status_with
-from experiments.pole_direction.run import describe_direction
 from experiments.sysid.trials import SysidConfig, SysidResult, Truth
 from phantom import device
 from phantom.encoder import counts_per_rad

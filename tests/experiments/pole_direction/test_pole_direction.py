@@ -11,13 +11,12 @@ import math
 import numpy as np
 import pytest
 
+from experiments.analysis.pole_moves import SEED_SIDE, describe_direction
 from experiments.pole_direction.config import PoleDirectionConfig
 from experiments.pole_direction.run import (
     PUBLISHED,
-    SEED_SIDE,
     crossover,
     damping_sweep,
-    describe_direction,
     equivalent_damping_ratio,
     headline,
     limb_poles,

@@ -10,7 +10,7 @@ For each default onset scenario of :mod:`experiments.regress` this computes
 * ``simulation``: the simulated onset kept in the scenario's baseline
   (``experiments/baselines/<scenario>.json``), bracket 1/160.
 
-``python -m experiments.onset.theory_comparison [--tolerance 1e-4]`` prints the table written into
+``python -m experiments.theory_comparison [--tolerance 1e-4]`` prints the table written into
 ``docs/theory.md``.
 """
 
