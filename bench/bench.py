@@ -37,10 +37,14 @@ import mujoco
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from experiments.elbow_cocontraction.run import ElbowCocontractionConfig, simulate_elbow
+from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.framework.sweep import run_jobs
-from experiments.onset.run import OnsetConfig, _point_job, operating_point, start_closed_loop
+from experiments.onset.config import OnsetConfig
+from experiments.onset.run import _point_job
 from experiments.references.elbow import elbow_reference, elbow_rhs
+from experiments.scenes.elbow_protocol import simulate_elbow
+from experiments.scenes.phantom_loop import start_closed_loop
+from experiments.scenes.phantom_loop_theory import operating_point
 from humanarm import HillMuscleCallbacks
 from humanarm.elbow import elbow_spec
 from humanarm.muscle import fit_keyframes

@@ -25,7 +25,9 @@ import time
 
 import numpy as np
 
-from experiments.onset.run import OnsetConfig, operating_point, start_closed_loop
+from experiments.onset.config import OnsetConfig
+from experiments.scenes.phantom_loop import start_closed_loop
+from experiments.scenes.phantom_loop_theory import operating_point
 from humanarm import HillMuscleCallbacks
 from phantom.compiled_servo import CompiledServo
 from phantom.control_law import ControlLaw

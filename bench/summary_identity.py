@@ -19,6 +19,13 @@ refactoring this guards must not move a bit), ignoring what a run cannot repeat:
 times, the version, dates and paths (:data:`IGNORED`). Exit 0 when every shared experiment is
 identical, 1 otherwise; experiments present in one folder only are listed and count as a
 difference.
+
+One exception to "exactly": in ``stability-map`` a point that decayed (``status`` ``stable``)
+fits its growth to a decay down at the noise floor, and its ``growth_ratio``,
+``growth_rate_per_s`` and ``growth_rate_se_per_s`` differ between two runs of the same code
+(measured: 1e-6 relative in ``growth_ratio``, 3e-5 in the rate, a factor 2 in its standard
+error of 1e-7 1/s). Those keys of decayed points are left out of the comparison
+(:data:`DECAYED_NOISE`); the point's status and every other key are still compared exactly.
 """
 
 from __future__ import annotations
@@ -35,6 +42,10 @@ from pathlib import Path
 # physics: a run cannot repeat them. Matched against the key's name, case-insensitively.
 IGNORED = re.compile(r"wall_time|timings|real_time_factor|testbed_version|^version$|"
                      r"(^|_)date(_|$)|hostname", re.IGNORECASE)
+
+# Per experiment, the keys of a decayed point (a dict whose "status" is "stable") that do not
+# repeat on the same code and are not compared (module docstring).
+DECAYED_NOISE = {"stability-map": re.compile(r"^growth_ra(te|tio)")}
 
 _ENTRY = ("import sys; sys.argv[0] = 'testbed'; from experiments.console import entry; entry()")
 
@@ -69,21 +80,22 @@ def run(folder: Path, names: list[str]) -> int:
     return 1 if failed else 0
 
 
-def _differences(a, b, where: str):
+def _differences(a, b, where: str, noise: re.Pattern | None = None):
     if isinstance(a, dict) and isinstance(b, dict):
+        decayed = noise is not None and a.get("status") == b.get("status") == "stable"
         for key in sorted(set(a) | set(b)):
-            if IGNORED.search(str(key)):
+            if IGNORED.search(str(key)) or (decayed and noise.search(str(key))):
                 continue
             path = f"{where}.{key}" if where else str(key)
             if key not in a or key not in b:
                 yield f"{path}: only in {'B' if key not in a else 'A'}"
             else:
-                yield from _differences(a[key], b[key], path)
+                yield from _differences(a[key], b[key], path, noise)
     elif isinstance(a, list) and isinstance(b, list):
         if len(a) != len(b):
             yield f"{where}: length {len(a)} != {len(b)}"
         for i, (x, y) in enumerate(zip(a, b, strict=False)):
-            yield from _differences(x, y, f"{where}[{i}]")
+            yield from _differences(x, y, f"{where}[{i}]", noise)
     elif isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return
     elif type(a) is not type(b) or a != b:
@@ -101,7 +113,8 @@ def compare(first: Path, second: Path) -> int:
         bad += 1
     for name in sorted(a & b):
         diffs = list(_differences(json.loads((first / name / "summary.json").read_text()),
-                                  json.loads((second / name / "summary.json").read_text()), ""))
+                                  json.loads((second / name / "summary.json").read_text()), "",
+                                  DECAYED_NOISE.get(name)))
         print(f"{name}: {'identical' if not diffs else f'{len(diffs)} differences'}")
         for line in diffs[:40]:
             print(f"    {line}")

@@ -21,7 +21,8 @@ import time
 from pathlib import Path
 
 from experiments.framework import executors
-from experiments.onset.run import OnsetConfig, run_onset
+from experiments.onset.config import OnsetConfig
+from experiments.onset.run import run_onset
 
 
 def main(argv=None) -> int:

@@ -20,7 +20,8 @@ import sys
 
 import numpy as np
 
-from experiments.elbow_cocontraction.run import ElbowCocontractionConfig, simulate_elbow
+from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
+from experiments.scenes.elbow_protocol import simulate_elbow
 
 
 def phase_table(frame, phase_duration_s: float, phases: int):

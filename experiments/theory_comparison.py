@@ -20,10 +20,11 @@ import argparse
 import json
 
 from experiments.framework.config import build_config
-from experiments.onset.device import loop_model
-from experiments.onset.run import OnsetConfig, theory_at
+from experiments.onset.config import OnsetConfig
 from experiments.references.phantom import independent_onset
 from experiments.regress import BASELINES, SCENARIOS
+from experiments.scenes.phantom_device import loop_model
+from experiments.scenes.phantom_loop_theory import theory_at
 
 __all__ = ["mujoco_onset", "compare", "main"]
 

@@ -157,15 +157,15 @@ class AdaptiveComplianceConfig:
             timestep_s=self.timestep_s, device_friction_nm=friction_nm)
 
     def onset_config(self):
-        """The onset experiment's config of the same scene without friction (its operating
-        point and linearisation)."""
-        from experiments.onset.config import OnsetConfig
+        """The PHANToM closed loop's config of the same scene without friction (its operating
+        point and linearisation, :mod:`experiments.scenes.phantom_loop_theory`)."""
+        from experiments.scenes.phantom_loop_config import PhantomRunConfig
 
-        return OnsetConfig(limb=self.limb, controller="wall",
-                           stiffness_nm_rad=self.stiffness_nm_rad,
-                           damping_nms_rad=self.damping_nms_rad, period_s=self.period_s,
-                           delay_samples=self.delay_samples,
-                           pad_stiffness_n_m=self.pad_stiffness_n_m,
-                           pad_damping_ns_m=self.pad_damping_ns_m, device_friction_nm=0.0,
-                           timestep_s=self.timestep_s, integrator=self.integrator,
-                           settle_s=self.settle_s)
+        return PhantomRunConfig(limb=self.limb, controller="wall",
+                                stiffness_nm_rad=self.stiffness_nm_rad,
+                                damping_nms_rad=self.damping_nms_rad, period_s=self.period_s,
+                                delay_samples=self.delay_samples,
+                                pad_stiffness_n_m=self.pad_stiffness_n_m,
+                                pad_damping_ns_m=self.pad_damping_ns_m, device_friction_nm=0.0,
+                                timestep_s=self.timestep_s, integrator=self.integrator,
+                                settle_s=self.settle_s)

@@ -150,7 +150,7 @@ def device_of(config: AdaptiveComplianceConfig) -> dict:
 
 def _boundary_job(job) -> tuple[dict, None]:
     """The linear boundary of the wall at one level (in a worker)."""
-    from experiments.onset.run import closed_loop, operating_point
+    from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 
     config, level = job
     onset = config.onset_config()
@@ -274,7 +274,7 @@ class StrategyScene:
 def strategy_scene(config: AdaptiveComplianceConfig, name: str) -> StrategyScene:
     """What :func:`run_strategy` runs ``name`` on (also the environment's,
     :mod:`experiments.adaptive_compliance.env`)."""
-    from experiments.onset.run import operating_point
+    from experiments.scenes.phantom_loop_theory import operating_point
 
     device = device_of(config)
     onset = config.onset_config()

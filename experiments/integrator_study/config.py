@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.framework.config import Size, param, run_sizes
+from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
 __all__ = ["IntegratorStudyConfig", "METHODS"]
 
@@ -63,9 +63,9 @@ class IntegratorStudyConfig:
                 Size("physics steps", sum(steps) * runs, keys + ("methods", "tendons"),
                      "physics steps in all")]
 
-    def elbow(self, tendon: str, method: str, timestep_s: float) -> ElbowCocontractionConfig:
+    def elbow(self, tendon: str, method: str, timestep_s: float) -> ElbowProtocolConfig:
         integrator, act_update = METHODS[method]
-        return ElbowCocontractionConfig(
+        return ElbowProtocolConfig(
             tendon=tendon, eccentric=self.eccentric, integrator=integrator,
             act_update=act_update, timestep_s=timestep_s,
             muscle_strength_n=self.muscle_strength_n, cocontraction=self.cocontraction,

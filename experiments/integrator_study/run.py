@@ -36,12 +36,6 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from experiments.elbow_cocontraction.run import (
-    ElbowCocontractionConfig,
-    analyse_phases,
-    elbow_trace,
-    simulate_elbow,
-)
 from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row, status_with
 from experiments.framework.runfolder import write_json
@@ -49,6 +43,8 @@ from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.integrator_study.config import METHODS, IntegratorStudyConfig
 from experiments.references.elbow import elbow_reference
+from experiments.scenes.elbow_protocol import analyse_phases, elbow_trace, simulate_elbow
+from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
 __all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows",
            "headline"]
@@ -96,7 +92,7 @@ def _init_worker(references):
     _REFERENCES.update(references)
 
 
-def reference_run(base: ElbowCocontractionConfig, rtol: float):
+def reference_run(base: ElbowProtocolConfig, rtol: float):
     """Reference state function and its per-phase analysis on a 1 kHz grid."""
     preset, protocol = base.preset(), base.protocol()
     start = time.perf_counter()

@@ -39,8 +39,10 @@ import numpy as np
 from experiments.analysis import describing as dfm
 from experiments.analysis.device_describing import crossing_frequency, envelope
 from experiments.framework.config import build_config
-from experiments.onset.run import OnsetConfig, operating_point, start_closed_loop
+from experiments.onset.config import OnsetConfig
 from experiments.references.phantom import LoopModel
+from experiments.scenes.phantom_loop import start_closed_loop
+from experiments.scenes.phantom_loop_theory import operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom.compiled_servo import make_servo
 from phantom.params import PhantomParams

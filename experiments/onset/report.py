@@ -11,7 +11,7 @@ from experiments.framework.headline import Row
 from experiments.framework.intervals import conservative, interval_text
 from experiments.framework.plots import save_figure
 from experiments.onset.config import OnsetConfig
-from experiments.onset.device import device_text
+from experiments.scenes.phantom_device import device_text
 
 __all__ = ["headline", "onset_figure", "safe_up_to", "verdict_text", "PREDICTIONS"]
 

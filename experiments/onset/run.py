@@ -100,131 +100,30 @@ bracketing the onset),
 
 from __future__ import annotations
 
-import math
-import statistics
 import time
-from dataclasses import replace
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
-from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.framework.config import config_to_dict
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.plots import loop_figures
 from experiments.framework.progress import progress as _progress
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
-from experiments.onset.config import CONTROLLERS, DEVICE_DEFAULTS, DEVICES, OnsetConfig
-from experiments.onset.device import device_of, device_report
+from experiments.onset.config import OnsetConfig
+from experiments.onset.device import device_report
 from experiments.onset.report import headline, onset_figure, safe_up_to, verdict_text
-from experiments.onset.theory import (
-    OperatingPoint,
-    closed_loop,
+from experiments.scenes.phantom_loop import controller_summary, simulate_level
+from experiments.scenes.phantom_loop_theory import (
     loop_gains,
     open_loop,
     operating_point,
     spectral_radius,
     theory_at,
 )
-from experiments.scenes.operating_point import STATE
-from humanarm.callbacks import HillMuscleCallbacks
-from phantom import coupling
-from phantom.compiled_servo import CompiledServo, make_servo
-from phantom.control_law import load_controller
-from phantom.controllers import VirtualSpringDamper, VirtualWall
 
-__all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "OnsetConfig", "OperatingPoint",
-           "operating_point", "closed_loop", "loop_gains", "spectral_radius", "open_loop",
-           "theory_at", "start_closed_loop", "make_controller", "simulate_level", "run_onset",
-           "headline"]
-
-
-# --- simulation ----------------------------------------------------------------------------
-
-
-def make_controller(config: OnsetConfig, model, q1_0: float):
-    """The controller of ``config`` and the encoder's zero for it: a built-in anchored at the
-    operating point ``q1_0`` on an encoder reading ``q1`` itself (zero 0, the numbers of the
-    regression baselines), or a user's on an encoder zeroed at ``q1_0`` (module docstring)."""
-    if config.user_controller:
-        return load_controller(config.controller, **config.controller_arguments()), q1_0
-    gear = coupling.CoupledLayout.from_model(model).yaw_gear
-    k, b = config.stiffness_nm_rad / gear, config.damping_nms_rad / gear
-    if config.controller == "wall":
-        return VirtualWall(k, b, position=q1_0), 0.0
-    return VirtualSpringDamper(k, b, anchor=q1_0), 0.0
-
-
-def start_closed_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
-                      ) -> tuple[mujoco.MjData, dict, object]:
-    """Data at ``point`` with ``q1`` displaced by ``initial_offset_rad``; the servo's joint,
-    actuator, period, delay and encoder zero (keywords of
-    :func:`phantom.compiled_servo.make_servo` and of ``CompiledServo``); the controller."""
-    layout = coupling.CoupledLayout.from_model(model)
-    data = mujoco.MjData(model)
-    mujoco.mj_setState(model, data, point.state, STATE)
-    data.ctrl[:] = point.ctrl
-    data.qpos[layout.yaw_qpos] += config.offset_rad
-    mujoco.mj_forward(model, data)
-    joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
-                              int(model.dof_jntid[layout.yaw_dof]))
-    controller, zero = make_controller(config, model, point.q1_rad)
-    device = device_of(config, model)
-    limit = device["motor_torque_limit_nm"]
-    servo = dict(joint=joint, actuator=layout.yaw_actuator, period_s=config.period_s,
-                 delay_samples=config.delay_samples, encoder_offset=zero,
-                 encoder_resolution=device["encoder_resolution_rad"],
-                 force_limits=None if config.motor_torque_limit_nm is None else (-limit, limit))
-    return data, servo, controller
-
-
-def simulate_level(config: OnsetConfig, model: mujoco.MjModel, level: float,
-                   point: OperatingPoint | None = None, *,
-                   duration_s: float | None = None) -> dict:
-    """One closed-loop run at ``level`` (for ``duration_s``, default the config's): the
-    verdict on ``q1``, the record, the servo's route (``compiled`` or ``python``) and the
-    run's wall time and real-time factor."""
-    point = point if point is not None else operating_point(config, model, level)
-    duration_s = config.duration_s if duration_s is None else float(duration_s)
-    data, servo, controller = start_closed_loop(config, model, point)
-    loop = make_servo(model, controller, **servo)
-    start = time.perf_counter()
-    with HillMuscleCallbacks():
-        rec = loop.run(data, duration_s, max_abs_position=math.pi)
-    wall = time.perf_counter() - start
-    t = rec.time_s
-    if rec.status != "ok" or t.size < 32 or config.verdict_settle_s >= t[-1]:
-        verdict = LimitCycleVerdict("diverged", math.nan, math.nan, math.nan,
-                                    rec.cause or "run too short to analyse")
-    else:
-        verdict = detect_limit_cycle(t, rec.position[:, 0] - point.q1_rad,
-                                     window=(config.verdict_settle_s, float(t[-1])),
-                                     min_amplitude=config.min_amplitude_rad,
-                                     divergence_amplitude=1.0,
-                                     rate_tolerance_per_s=config.growth_rate_tolerance_per_s,
-                                     unit="rad")
-    v = verdict.as_dict()
-    return {"level": float(level), "status": v["status"],
-            "unstable": v["status"] in ("limit_cycle", "diverged"),
-            "amplitude_rad": v["amplitude"], "frequency_hz": v["frequency_hz"],
-            "growth_ratio": v["growth_ratio"], "growth_rate_per_s": v["growth_rate_per_s"],
-            "growth_rate_se_per_s": v["growth_rate_se_per_s"], "cause": v["cause"],
-            "amplitude_end_rad": _end_amplitude(rec, point.q1_rad),
-            "saturated_ticks": int(np.count_nonzero(np.abs(rec.applied[:, 0]) >= device_of(
-                config, model)["motor_torque_limit_nm"] * (1 - 1e-9))),
-            "wall_time_s": wall, "real_time_factor": float(t[-1] - t[0] + config.period_s)
-            / wall if t.size and wall > 0 else math.nan,
-            "route": "compiled" if isinstance(loop, CompiledServo) else "python",
-            "record": rec, "q1_0": point.q1_rad}
-
-
-def _end_amplitude(rec, q1_0: float) -> float:
-    """Half the peak-to-peak of q1 over the last 10 % of the run (rad)."""
-    y = rec.position[:, 0] - q1_0
-    tail = y[int(0.9 * y.size):]
-    return float(0.5 * np.ptp(tail)) if tail.size else math.nan
+__all__ = ["run_onset", "headline"]
 
 
 def _point_job(job) -> tuple[dict, Trace]:
@@ -364,49 +263,6 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
                       "total": time.perf_counter() - start},
         "wall_time_s": time.perf_counter() - start,
     }
-
-
-#: length of each of the two timing runs of a user's controller (:func:`controller_summary`)
-TIMING_DURATION_S = 1.0
-
-
-def controller_summary(config: OnsetConfig, model: mujoco.MjModel, runs: list[dict]) -> dict:
-    """Which controller ran and how fast: its name, arguments, route, the ``K`` and ``B`` the
-    theory used (:func:`loop_gains`) and the real-time factor (simulated over wall-clock
-    time) of ``runs`` (median; the sweep's ran in parallel workers). For a user's controller
-    also one run of it and one of the compiled built-in spring (same ``K`` and ``B`` keys of
-    the config) of :data:`TIMING_DURATION_S` each, back to back in this process from the same
-    operating point (co-contraction 0): the two real-time factors side by side."""
-    gains = loop_gains(config, model)
-    factors = [r["real_time_factor"] for r in runs if math.isfinite(r["real_time_factor"])]
-    out = {"name": config.controller, "user": config.user_controller,
-           "arguments": config.controller_arguments() if config.user_controller else {},
-           "route": runs[0]["route"],
-           **{k: v for k, v in gains.items() if k != "state_space"},
-           "real_time_factor_median": statistics.median(factors) if factors else None}
-    if gains.get("states"):
-        out["theory_law"] = (f"linearised with its {gains['states']} state(s) about its "
-                             "initial state (MuJoCo linearisation); the independent theory "
-                             "and the describing functions take its instantaneous K, B only")
-    elif gains.get("stateful"):
-        out["note"] = ("the law's state changed under the linearisation's probe: the linear "
-                       "theory closes the loop with its instantaneous response from its "
-                       "initial state only, not with its state's dynamics")
-    if gains.get("kink"):
-        out["theory_side"] = (f"the law has a kink at the operating point: the theory takes "
-                              f"the engaged side's slopes ({gains['kink']})")
-    if config.user_controller:
-        duration = min(TIMING_DURATION_S, config.duration_s)
-        point = operating_point(config, model, 0.0)
-        builtin = replace(config, controller="spring", controller_params=(),
-                          controller_stiffness_key=None)
-        mine = simulate_level(config, model, 0.0, point, duration_s=duration)
-        spring = simulate_level(builtin, model, 0.0, point, duration_s=duration)
-        out["timing"] = {"duration_s": duration, "level": 0.0, "route": mine["route"],
-                         "real_time_factor": mine["real_time_factor"],
-                         "builtin_spring_real_time_factor": spring["real_time_factor"],
-                         "builtin_spring_route": spring["route"]}
-    return out
 
 
 def _pair_trace(below: dict, above: dict) -> Trace:

@@ -110,9 +110,9 @@ def regions(config: SeedMapConfig, grid: dict) -> dict:
 
 def paper_configuration() -> dict:
     """The elbow experiment's default muscle (``testbed paper``'s Fig 3 and Fig 4 runs)."""
-    from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
+    from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
-    cfg = ElbowCocontractionConfig(tendon="quartic")
+    cfg = ElbowProtocolConfig(tendon="quartic")
     return {"muscle_strength_n": cfg.muscle_strength_n, "quartic_tendon_k": cfg.tendon_k,
             "filter_cutoff_rad_s": cfg.filter_cutoff_rad_s,
             "linear_tendon_k": cfg.linear_tendon_k}

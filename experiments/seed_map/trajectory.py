@@ -66,9 +66,9 @@ UNSTABLE_VERDICTS = ("limit_cycle", "diverged", "departed")
 def sample_config(config: SeedMapConfig, strength, tendon, k, cutoff, integrator="rk4",
                   timestep_s=0.001):
     """The elbow experiment's config of a sampled point (the seed map's protocol)."""
-    from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
+    from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
-    return ElbowCocontractionConfig(
+    return ElbowProtocolConfig(
         tendon=tendon, integrator=integrator, timestep_s=timestep_s, muscle_strength_n=strength,
         quartic_tendon_k=k, filter_cutoff_rad_s=cutoff, linear_tendon_k=config.linear_tendon_k,
         phase_duration_s=config.phase_duration_s, ramp_period_s=config.ramp_period_s,
@@ -218,7 +218,7 @@ def simulate_sample(config: SeedMapConfig, strength, k, cutoff, references: dict
     """Both tendons under Euler at the seed's step and RK4 at ``rk4_timestep_s``: the
     detector's and the judged verdicts; ``references`` the reference ``state(t)`` per tendon
     (:func:`trajectory_theory`)."""
-    from experiments.elbow_cocontraction.run import analyse_phases, simulate_elbow
+    from experiments.scenes.elbow_protocol import analyse_phases, simulate_elbow
 
     out = {}
     for tendon in ("linear", "quartic"):

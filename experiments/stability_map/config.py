@@ -15,8 +15,8 @@ from experiments.framework.config import (
     run_sizes,
     validate_value,
 )
-from experiments.onset.config import OnsetConfig
-from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig, replace_unchecked
+from experiments.scenes.phantom_loop_config import PhantomRunConfig
+from experiments.scenes.wall_1dof_config import SHORT_NAMES, Wall1DofConfig, replace_unchecked
 
 __all__ = ["SCENES", "WALL", "PHANTOM_K", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "MAP_FIELDS",
            "ONSET_FIELDS", "PHANTOM_FIELDS", "StabilityMapConfig", "axis_field", "axis_values",
@@ -31,9 +31,9 @@ _NOT_MAPPED = {"workers", "scene_rate_hz", "search_tolerance", "search_bracket",
 
 
 def _numeric_fields() -> dict:
-    hints = typing.get_type_hints(VirtualWallConfig)
+    hints = typing.get_type_hints(Wall1DofConfig)
     out = {}
-    for f in fields(VirtualWallConfig):
+    for f in fields(Wall1DofConfig):
         kind, _ = field_kind(hints[f.name])
         if kind in (float, int) and f.name not in _NOT_MAPPED and f.name not in SHORT_NAMES:
             f.type = hints[f.name]
@@ -48,9 +48,9 @@ MAP_PARAMS = tuple(MAP_FIELDS) + tuple(a for a, n in SHORT_NAMES.items() if n in
 
 
 def _onset_fields() -> dict:
-    hints = typing.get_type_hints(OnsetConfig)
+    hints = typing.get_type_hints(PhantomRunConfig)
     out = {}
-    for f in fields(OnsetConfig):
+    for f in fields(PhantomRunConfig):
         f.type = hints[f.name]
         out[f.name] = f
     return out
@@ -75,14 +75,14 @@ PHANTOM_MAP_PARAMS = tuple(_PHANTOM_AXES)
 """Parameters a ``scene=phantom`` map axis may be: co-contraction and the numeric parameters of
 the onset experiment's scene and controller."""
 
-#: parameters of the PHANToM scene that the 1-DOF scene does not have, named as in OnsetConfig
+#: parameters of the PHANToM scene that the 1-DOF scene does not have, named as in PhantomRunConfig
 _PHANTOM_ONLY = ("limb", "controller", "controller_params", PHANTOM_K, "damping_nms_rad",
                  "pad_mass_kg", "device", "device_friction_nm", "encoder_counts_per_rev",
                  "motor_torque_limit_nm", "initial_offset_rad", "min_amplitude_rad",
                  "cocontraction", "operating_point_settle_s", "controller_stiffness_key")
-#: the controller keys: the PHANToM map's (OnsetConfig's); a scene=1dof map refuses them
+#: the controller keys: the PHANToM map's (PhantomRunConfig's); a scene=1dof map refuses them
 _CONTROLLER_KEYS = ("controller", "controller_params", "controller_stiffness_key")
-#: parameters both scenes have; the PHANToM's are checked against OnsetConfig's rules
+#: parameters both scenes have; the PHANToM's are checked against PhantomRunConfig's rules
 _SHARED = ("period_s", "delay_samples", "pad_stiffness_n_m", "pad_damping_ns_m", "timestep_s",
            "integrator", "duration_s", "growth_rate_tolerance_per_s", "workers")
 _MAP_KEYS = ("scene", "x_param", "y_param", "x_values", "x_range", "x_points", "x_scale",
@@ -123,16 +123,16 @@ def _from_onset(name: str, help: str | None = None):
 
 
 @dataclass(frozen=True)
-class StabilityMapConfig(VirtualWallConfig):
+class StabilityMapConfig(Wall1DofConfig):
     """The scene, its parameters (held fixed) and the two axes of the map.
 
     ``scene=phantom`` (default) maps the onset experiment's scene: parameters named as in
-    :class:`experiments.onset.run.OnsetConfig` (``limb``, ``controller``, ``stiffness_nm_rad``,
+    :class:`experiments.onset.config.OnsetConfig` (``limb``, ``controller``, ``stiffness_nm_rad``,
     the pad, ``period_s``, ``delay_samples`` ...) plus ``cocontraction``; ``settle_s`` is the start
     of each run left out of the verdict (the onset's ``verdict_settle_s``) and
     ``operating_point_settle_s`` the settling of each level (the onset's ``settle_s``).
     ``scene=1dof`` maps the virtual-wall model, every parameter of
-    :class:`experiments.virtual_wall.run.VirtualWallConfig`. A parameter the two scenes share
+    :class:`experiments.scenes.wall_1dof_config.Wall1DofConfig`. A parameter the two scenes share
     whose default differs (delay, pad stiffness, timestep, integrator, run length, verdict
     settings, axes) is ``auto`` until :meth:`resolved`; setting a parameter of the other scene
     is an error.
@@ -163,7 +163,7 @@ class StabilityMapConfig(VirtualWallConfig):
     timestep_s: float | None = _auto("timestep_s", "physics timestep (must divide period_s)",
                                      unit="s", gt=0)
     integrator: str | None = _auto("integrator", "MuJoCo integrator",
-                                   choices=VirtualWallConfig.__dataclass_fields__[
+                                   choices=Wall1DofConfig.__dataclass_fields__[
                                        "integrator"].metadata["choices"])
     duration_s: float | None = _auto("duration_s", "length of each simulation of the map",
                                      unit="s", gt=0)
@@ -262,7 +262,7 @@ class StabilityMapConfig(VirtualWallConfig):
             return
         mine = set(_SHARED) | set(_MAP_KEYS) | set(
             _PHANTOM_ONLY if self.scene == "phantom" else
-            (f.name for f in fields(VirtualWallConfig) if f.name not in _PHANTOM_ONLY))
+            (f.name for f in fields(Wall1DofConfig) if f.name not in _PHANTOM_ONLY))
         other = "1dof" if self.scene == "phantom" else "phantom"
         for f in fields(self):
             if f.name not in mine and getattr(self, f.name) != f.default:
@@ -279,7 +279,7 @@ class StabilityMapConfig(VirtualWallConfig):
 
     def resolved(self) -> StabilityMapConfig:
         """The scene's defaults written into every ``auto`` parameter (scene=1dof: and the
-        virtual-wall model's own resolution, :meth:`VirtualWallConfig.resolved`)."""
+        virtual-wall model's own resolution, :meth:`Wall1DofConfig.resolved`)."""
         scene = self.scene if self.scene in SCENES else "phantom"
         changes = {k: v for k, v in _SCENE_DEFAULTS[scene].items() if getattr(self, k) is None}
         filled = replace_unchecked(self, changes)
@@ -293,7 +293,7 @@ class StabilityMapConfig(VirtualWallConfig):
             if getattr(filled, f"{axis}_scale") is None:
                 changes[f"{axis}_scale"] = auto[1]
         filled = replace_unchecked(self, changes)
-        return VirtualWallConfig.resolved(filled) if scene == "1dof" else filled
+        return Wall1DofConfig.resolved(filled) if scene == "1dof" else filled
 
     def axis_names(self) -> tuple[str, str]:
         """The x and y parameters, aliases folded into the unit-carrying names."""
@@ -303,11 +303,11 @@ class StabilityMapConfig(VirtualWallConfig):
         return SHORT_NAMES.get(cfg.x_param, cfg.x_param), SHORT_NAMES.get(cfg.y_param,
                                                                           cfg.y_param)
 
-    def wall_config(self) -> VirtualWallConfig:
-        """The fixed parameters as a (resolved) :class:`VirtualWallConfig` (scene=1dof)."""
+    def wall_config(self) -> Wall1DofConfig:
+        """The fixed parameters as a (resolved) :class:`Wall1DofConfig` (scene=1dof)."""
         cfg = self.resolved()
-        return VirtualWallConfig(**{f.name: getattr(cfg, f.name)
-                                    for f in fields(VirtualWallConfig)
+        return Wall1DofConfig(**{f.name: getattr(cfg, f.name)
+                                    for f in fields(Wall1DofConfig)
                                     if f.name not in _CONTROLLER_KEYS})
 
     def check_controller_keys(self) -> None:
@@ -315,16 +315,17 @@ class StabilityMapConfig(VirtualWallConfig):
         :meth:`__post_init__` (the stiffness axis and its keyword), a ``scene=1dof`` map
         refuses them (:meth:`_check_scene_keys`); not the virtual-wall experiment's rules."""
 
-    def onset_config(self, **changes) -> OnsetConfig:
-        """The fixed parameters, and ``changes``, as an :class:`OnsetConfig` (scene=phantom)."""
+    def onset_config(self, **changes) -> PhantomRunConfig:
+        """The fixed parameters, and ``changes``, as a
+        :class:`~experiments.scenes.phantom_loop_config.PhantomRunConfig` (scene=phantom)."""
         cfg = self.resolved()
-        kw = {name: getattr(cfg, name) for name in _SHARED}
+        kw = {name: getattr(cfg, name) for name in _SHARED if name in ONSET_FIELDS}
         kw.update({name: getattr(cfg, name) for name in _PHANTOM_ONLY
                    if name in ONSET_FIELDS})
         kw.update(settle_s=cfg.operating_point_settle_s, verdict_settle_s=cfg.settle_s,
                   controller_stiffness_key=cfg.stiffness_key())
         kw.update(changes)
-        return OnsetConfig(**kw)
+        return PhantomRunConfig(**kw)
 
     def stiffness_key(self) -> str | None:
         """The user's constructor keyword the stiffness axis sets (None: a built-in

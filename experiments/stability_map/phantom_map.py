@@ -2,7 +2,8 @@
 
 The scene is the onset experiment's (:mod:`experiments.onset.run`): the PHANToM holding a
 splinted limb through a pad, a sampled controller on the base joint ``q1``. A grid point is a
-co-contraction level and an :class:`~experiments.onset.run.OnsetConfig`; the point is
+co-contraction level and a
+:class:`~experiments.scenes.phantom_loop_config.PhantomRunConfig`; the point is
 
 simulated
     one closed-loop run of :func:`experiments.onset.run.simulate_level` from the settled
@@ -36,15 +37,11 @@ import numpy as np
 
 from experiments.analysis.device_describing import start_oscillates
 from experiments.analysis.unit_crossings import unit_crossings
-from experiments.onset.device import device_of, loop_model, nonlinearities
-from experiments.onset.run import (
-    OnsetConfig,
-    OperatingPoint,
-    loop_gains,
-    operating_point,
-    simulate_level,
-)
-from experiments.onset.run import spectral_radius as loop_spectral_radius
+from experiments.scenes.phantom_device import device_of, loop_model, nonlinearities
+from experiments.scenes.phantom_loop import simulate_level
+from experiments.scenes.phantom_loop_config import PhantomRunConfig
+from experiments.scenes.phantom_loop_theory import OperatingPoint, loop_gains, operating_point
+from experiments.scenes.phantom_loop_theory import spectral_radius as loop_spectral_radius
 
 __all__ = ["SCENE_PARAMS", "operating_point_job", "point_from_record", "critical_stiffness",
            "point_job"]
@@ -78,7 +75,7 @@ def point_from_record(record: dict) -> OperatingPoint:
                           dict(record["info"]))
 
 
-def critical_stiffness(config: OnsetConfig, model, point: OperatingPoint, *,
+def critical_stiffness(config: PhantomRunConfig, model, point: OperatingPoint, *,
                        scan: tuple[float, float, int] = K_SCAN, rtol: float = 1e-5) -> dict:
     """Smallest controller stiffness at which the sampled loop's spectral radius reaches 1.
 

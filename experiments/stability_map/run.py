@@ -40,7 +40,7 @@ closed loop and compares its verdict with the linear theory at the same point. T
     its route and the real-time factors (its own and the compiled built-in spring's).
 
 ``1dof``
-    The 1-DOF virtual-wall model (:class:`experiments.virtual_wall.run.VirtualWallConfig`), by
+    The 1-DOF virtual-wall model (:class:`experiments.scenes.wall_1dof_config.Wall1DofConfig`), by
     default the limb's stiffness (log) against the wall's stiffness (log) behind the compliant
     pad, where the same mechanism shows: the critical wall stiffness rises with the limb's
     stiffness while the limb's damping still reaches the device, then falls toward
@@ -82,9 +82,11 @@ from experiments.analysis.sampled_theory import critical_stiffness, spectral_rad
 from experiments.framework.config import config_to_dict, field_kind
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
-from experiments.onset.device import device_of
-from experiments.onset.run import OnsetConfig
-from experiments.onset.run import spectral_radius as loop_spectral_radius
+from experiments.scenes.phantom_device import device_of
+from experiments.scenes.phantom_loop_config import PhantomRunConfig
+from experiments.scenes.phantom_loop_theory import spectral_radius as loop_spectral_radius
+from experiments.scenes.wall_1dof import is_unstable, simulate_wall
+from experiments.scenes.wall_1dof_config import Wall1DofConfig
 from experiments.stability_map import phantom_map
 from experiments.stability_map.config import (
     MAP_FIELDS,
@@ -99,11 +101,6 @@ from experiments.stability_map.config import (
     typed_value,
 )
 from experiments.stability_map.figure import STATUS_CODES, cell_edges, log_map_recording, map_figure
-from experiments.virtual_wall.run import (
-    VirtualWallConfig,
-    is_unstable,
-    simulate_wall,
-)
 
 __all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
            "map_points", "theory_curve", "run_stability_map"]
@@ -113,8 +110,8 @@ PHANTOM_CURVE_N = 41
 
 
 
-def _point_config(base: VirtualWallConfig, names: tuple[str, str],
-                  values: tuple[float, float]) -> VirtualWallConfig:
+def _point_config(base: Wall1DofConfig, names: tuple[str, str],
+                  values: tuple[float, float]) -> Wall1DofConfig:
     changes = {}
     for name, value in zip(names, values, strict=True):
         changes[name] = int(value) if field_kind(MAP_FIELDS[name].type)[0] is int else value
@@ -183,7 +180,7 @@ def _span(values, scale: str, m: int) -> np.ndarray:
     return space(min(values), max(values), m)
 
 
-def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[OnsetConfig, float,
+def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[PhantomRunConfig, float,
                                                                          tuple]:
     """The onset config, the co-contraction level and the settled scene's identity of the
     axis ``values`` (name -> value) over the fixed parameters."""
@@ -195,7 +192,7 @@ def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[OnsetCon
     return onset, level, scene
 
 
-def settle_scenes(config: StabilityMapConfig, settings: list[tuple[OnsetConfig, float, tuple]],
+def settle_scenes(config: StabilityMapConfig, settings: list[tuple[PhantomRunConfig, float, tuple]],
                   scenes: dict | None = None) -> dict:
     """Settle each distinct scene of ``settings`` once (``run_jobs``, ``workers`` processes):
     identity -> :func:`experiments.stability_map.phantom_map.operating_point_job` record. ``scenes``
@@ -462,7 +459,7 @@ def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
     """Which controller the map ran, its route and real-time factors
     (:func:`experiments.onset.run.controller_summary` at the first stiffness of the map,
     co-contraction 0 for a user's controller's timing runs), and the stiffness keyword."""
-    from experiments.onset.run import controller_summary
+    from experiments.scenes.phantom_loop import controller_summary
 
     onset = config.onset_config()
     if config.stiffness_key() is not None:

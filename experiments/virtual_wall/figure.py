@@ -11,8 +11,9 @@ import numpy as np
 
 from experiments.analysis.sampled_theory import spectral_radius
 from experiments.framework.plots import save_figure
+from experiments.scenes.wall_1dof import WallRun
 from experiments.virtual_wall.config import VirtualWallConfig
-from experiments.virtual_wall.search import WallRun, pair_trace
+from experiments.virtual_wall.search import pair_trace
 from experiments.virtual_wall.theory import plant_matrices, radius_at
 
 __all__ = ["wall_figure", "WALL_GROUPS", "log_wall_recording"]

@@ -78,17 +78,13 @@ from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row
 from experiments.framework.plots import loop_figures
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
-from experiments.scenes.device_1dof import device_1dof_model, device_1dof_spec
-from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig
+from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.virtual_wall.figure import log_wall_recording, wall_figure
 from experiments.virtual_wall.search import (
-    WallRun,
-    is_unstable,
     limit_cycle_summary,
     long_run,
     pair_trace,
     search_critical_stiffness,
-    simulate_wall,
 )
 from experiments.virtual_wall.theory import (
     critical_value,
@@ -101,9 +97,7 @@ from experiments.virtual_wall.theory import (
     wall_bounds,
 )
 
-__all__ = ["SHORT_NAMES", "VirtualWallConfig", "WallRun", "device_1dof_spec",
-           "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
-           "limb_sweep", "open_loop", "run_virtual_wall", "headline"]
+__all__ = ["limb_sweep", "run_virtual_wall", "headline"]
 
 
 def _sweep_point(job) -> tuple[dict, None]:

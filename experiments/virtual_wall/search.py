@@ -6,101 +6,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
-from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cycle
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
+from experiments.scenes.wall_1dof import WallRun, simulate_wall
 from experiments.virtual_wall.config import VirtualWallConfig
-from experiments.virtual_wall.law import make_controller, resting_wall
-from phantom.servo import ServoLoop, ServoRecord
 
-__all__ = ["WallRun", "is_unstable", "simulate_wall", "search_critical_stiffness", "long_run",
-           "limit_cycle_summary", "pair_trace"]
-
-
-@dataclass
-class WallRun:
-    """One closed-loop run at wall stiffness ``stiffness_n_m`` and its verdict."""
-
-    stiffness_n_m: float
-    record: ServoRecord
-    verdict: object
-    wall_time_s: float
-
-    @property
-    def unstable(self) -> bool:
-        return is_unstable(self.verdict)
-
-    def trace(self, suffix: str = "") -> Trace:
-        r = self.record
-        tr = Trace(r.time_s)
-        tr.add(f"position{suffix}", r.position[:, 0], "m", "device position (into the wall > 0)")
-        tr.add(f"measured{suffix}", r.measured[:, 0], "m", "encoder reading")
-        tr.add(f"velocity{suffix}", r.velocity[:, 0], "m/s", "servo velocity estimate")
-        tr.add(f"force{suffix}", r.applied[:, 0], "N", "motor force held over the tick")
-        return tr
-
-
-def is_unstable(verdict) -> bool:
-    """A sustained or growing oscillation (``limit_cycle`` or ``diverged``)."""
-    return verdict.status in ("limit_cycle", "diverged")
-
-
-def _initial_state(config: VirtualWallConfig, model, data, stiffness: float,
-                   controller) -> float:
-    """Put the model at rest at the equilibrium (:func:`experiments.virtual_wall.law.
-    resting_wall`) with the device ``initial_offset_fraction`` deeper; the controller's force
-    at the equilibrium (the command the servo starts holding)."""
-    rest = resting_wall(config, stiffness, controller)
-    mujoco.mj_resetData(model, data)
-    x0 = rest.x_device_m * (1.0 + config.initial_offset_fraction)
-    data.qpos[model.joint("device").qposadr[0]] = x0
-    if config.coupling == "pad":
-        data.qpos[model.joint("pad").qposadr[0]] = rest.x_limb_m - x0
-    mujoco.mj_forward(model, data)
-    return rest.force_n
-
-
-def simulate_wall(config: VirtualWallConfig, stiffness_n_m: float, duration_s: float, *,
-                  window: tuple[float, float] | None = None,
-                  rate_tolerance_per_s: float | None = None,
-                  model: mujoco.MjModel | None = None) -> WallRun:
-    """Run the servo-rendered wall at ``stiffness_n_m`` (a user's controller: that value of its
-    stiffness keyword, :func:`experiments.virtual_wall.law.make_controller`) for
-    ``duration_s``; the run and the
-    verdict of :func:`detect_limit_cycle` on the device position over ``window`` (default
-    ``[settle_s, end]``) with ``rate_tolerance_per_s`` (1/s; default the config's
-    ``growth_rate_tolerance_per_s``)."""
-    config = config.resolved()
-    model = model if model is not None else config.model()
-    data = mujoco.MjData(model)
-    controller = make_controller(config, stiffness_n_m)
-    servo = ServoLoop(model, controller, joints=["device"], actuators=["motor"],
-                      period_s=config.period_s, delay_samples=config.delay_samples,
-                      encoder_resolution=config.encoder_resolution_m,
-                      velocity_cutoff_hz=config.velocity_cutoff_hz)
-    start = time.perf_counter()
-    held = _initial_state(config, model, data, stiffness_n_m, controller)
-    record = servo.run(data, duration_s, initial_command=held, max_abs_position=0.09)
-    wall = time.perf_counter() - start
-    t = record.time_s
-    if window is None:
-        window = (config.settle_s, float(t[-1]) if t.size else duration_s)
-    tol = config.growth_rate_tolerance_per_s if rate_tolerance_per_s is None \
-        else rate_tolerance_per_s
-    if record.status != "ok" or t.size < 32 or window[0] >= t[-1]:
-        verdict = LimitCycleVerdict("diverged", math.nan, math.nan, math.nan,
-                                    record.cause or "run too short to analyse")
-    else:
-        verdict = detect_limit_cycle(t, record.position[:, 0], window=window,
-                                     min_amplitude=config.min_amplitude_m,
-                                     divergence_amplitude=0.05, rate_tolerance_per_s=tol,
-                                     unit="m")
-    return WallRun(float(stiffness_n_m), record, verdict, wall)
+__all__ = ["search_critical_stiffness", "long_run", "limit_cycle_summary", "pair_trace"]
 
 
 # --- the search ----------------------------------------------------------------------------

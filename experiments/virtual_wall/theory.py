@@ -34,8 +34,8 @@ from experiments.analysis.sampled_theory import (
     passivity_bound,
     reference_stiffness,
 )
+from experiments.scenes.wall_1dof_law import RestingWall, resting_wall
 from experiments.virtual_wall.config import VirtualWallConfig
-from experiments.virtual_wall.law import RestingWall, resting_wall
 
 __all__ = ["engaged_loop", "plant_matrices", "radius_at", "critical_value", "predict",
            "search_start", "theory_text", "sim_over_theory", "wall_bounds", "open_loop"]

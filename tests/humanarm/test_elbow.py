@@ -9,12 +9,9 @@ import control
 import numpy as np
 import pytest
 
-from experiments.elbow_cocontraction.run import (
-    ElbowCocontractionConfig,
-    analyse_phases,
-    simulate_elbow,
-)
+from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.references.elbow import elbow_reference
+from experiments.scenes.elbow_protocol import analyse_phases, simulate_elbow
 
 SHORT = dict(cocontraction=(0.0, 0.5, 1.0), phase_duration_s=3.0, ramp_period_s=3.0,
              settle_s=1.0)

@@ -260,7 +260,7 @@ def test_act_layout_puts_activation_last():
 
 
 def test_elbow_trace_follows_the_layout_of_a_muscle_with_mechanisms():
-    from experiments.elbow_cocontraction.run import elbow_trace
+    from experiments.scenes.elbow_protocol import elbow_trace
     from experiments.scenes.runner import simulate
 
     preset = ElbowPreset().with_muscle(srs=True, stretch_reflex=True, gto=True,

@@ -104,7 +104,7 @@ def test_elbow_preset_and_its_compiled_model_are_table1():
     _check_table1(elbow_model(p))
 
 def test_elbow_experiment_defaults_are_table1():
-    from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
+    from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
     c = ElbowCocontractionConfig()
     t = SEED_TABLE1
     assert (c.inertia_kg_m2, c.stiffness_nm_rad, c.damping_nms_rad, c.hill_af,

@@ -24,8 +24,8 @@ from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
 from experiments.adaptive_compliance.run import device_of
 from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.onset.config import OnsetConfig
-from experiments.onset.run import closed_loop, operating_point
 from experiments.scenes.operating_point import STATE, excitations
+from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.arx_online import ArxScheduledWall

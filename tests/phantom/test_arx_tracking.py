@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from experiments.onset.config import OnsetConfig
-from experiments.onset.run import closed_loop, operating_point
 from experiments.scenes.operating_point import STATE, excitations
+from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
 from phantom.arx_online import ArxScheduledWall

@@ -215,7 +215,7 @@ def test_the_moving_targets_following_is_the_linearised_static_gain(tmp_path):
     q1 from MuJoCo's linearisation (10.16 N m/rad, the same relaxed and co-contracted: the
     muscles have no force-length relation), 0.747. Measured 0.8 % below it (the 0.2 Hz
     motion is not quite static); the bound is 2 %."""
-    from experiments.onset.run import operating_point
+    from experiments.scenes.phantom_loop_theory import operating_point
     from phantom import coupling
 
     config = AdaptiveComplianceConfig(limb="finger", device="ideal", task="target",

@@ -10,13 +10,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from experiments.cli import main
-from experiments.elbow_cocontraction.run import (
-    ElbowCocontractionConfig,
-    analyse_phases,
-    simulate_elbow,
-)
+from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.framework.config import ConfigError, build_config
 from experiments.integrator_study.run import IntegratorStudyConfig
+from experiments.scenes.elbow_protocol import analyse_phases, simulate_elbow
 from humanarm.paths import model_path
 
 NUMERIC = {f.name: f for f in dataclasses.fields(ElbowCocontractionConfig)

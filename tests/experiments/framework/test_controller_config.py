@@ -8,7 +8,7 @@ import pytest
 
 from experiments.cli import _param_help, main
 from experiments.framework.config import ConfigError, build_config, config_to_toml
-from experiments.onset.run import OnsetConfig
+from experiments.onset.config import OnsetConfig
 from experiments.stability_map.run import StabilityMapConfig
 
 USER = "tests.phantom.user_controllers"

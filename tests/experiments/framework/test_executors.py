@@ -13,7 +13,8 @@ from experiments.framework.config import build_config
 from experiments.framework.sweep import Checkpoints, run_jobs
 from experiments.integrator_study.run import IntegratorStudyConfig, study_rows
 from experiments.stability_map.run import StabilityMapConfig, _map_point, map_points
-from experiments.virtual_wall.run import VirtualWallConfig, limb_sweep
+from experiments.virtual_wall.config import VirtualWallConfig
+from experiments.virtual_wall.run import limb_sweep
 
 distributed = pytest.importorskip("dask.distributed",
                                   reason="dask[distributed] is not installed (pip install "

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
+from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.framework import errors
 from experiments.framework.config import BUDGETS, ConfigError, Size, build_config, check_sizes
 from experiments.framework.mjlog import warnings_to

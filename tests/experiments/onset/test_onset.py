@@ -17,18 +17,17 @@ from experiments.cli import main
 from experiments.framework.config import build_config
 from experiments.framework.rerun_log import read_recording
 from experiments.framework.trace import Trace
+from experiments.onset.config import OnsetConfig
 from experiments.onset.report import headline
-from experiments.onset.run import (
-    OnsetConfig,
+from experiments.onset.run import run_onset
+from experiments.scenes.phantom_loop import simulate_level, start_closed_loop
+from experiments.scenes.phantom_loop_theory import (
     closed_loop,
+    loop_gains,
     operating_point,
-    run_onset,
-    simulate_level,
     spectral_radius,
-    start_closed_loop,
     theory_at,
 )
-from experiments.onset.theory import loop_gains
 from phantom.coupling import CoupledLayout
 from phantom.params import PhantomParams
 from phantom.servo import substeps_per_period
@@ -180,7 +179,7 @@ def test_open_loop_closes_into_the_sampled_loop_and_figures_are_written(default_
     Nyquist curve is the one of the loop the theory's spectral radius describes."""
     import control
 
-    from experiments.onset.run import open_loop
+    from experiments.scenes.phantom_loop_theory import open_loop
 
     config, summary, folder = default_run
     model = config.model()
@@ -313,7 +312,8 @@ def test_user_law_equal_to_the_builtin_spring_reproduces_its_points():
     operating point is the built-in spring anchored there: at co-contraction 0, 0.5 and 1 (two
     stable, one oscillating, the onset lying near 0.58) the theory's spectral radius is the
     same to rounding and so is the simulated verdict, on the compiled route."""
-    from experiments.onset.run import _point_job, loop_gains
+    from experiments.onset.run import _point_job
+    from experiments.scenes.phantom_loop_theory import loop_gains
     from phantom import coupling
 
     builtin = OnsetConfig(**_QUICK)
@@ -339,7 +339,11 @@ def test_user_law_equal_to_the_builtin_spring_reproduces_its_points():
 def test_python_controller_reports_both_real_time_factors():
     """A plain Python controller runs through ServoLoop; the summary gives its real-time
     factor and the compiled built-in spring's, measured back to back on the same scene."""
-    from experiments.onset.run import TIMING_DURATION_S, controller_summary, simulate_level
+    from experiments.scenes.phantom_loop import (
+        TIMING_DURATION_S,
+        controller_summary,
+        simulate_level,
+    )
 
     config = OnsetConfig(**{**_QUICK, "duration_s": 0.4, "verdict_settle_s": 0.1},
                          controller="examples.own_controller:PythonPD",
@@ -363,7 +367,7 @@ def test_a_users_controller_runs_on_the_realistic_device_by_default(realistic_ru
     counts whole 4096-count steps of the capstan's joint, its command is clamped at the motor
     limit, and it is the device's friction that stops a 2 mrad start at co-contraction 1
     (where the same law is unstable from 0.05 rad, as the built-in spring is)."""
-    from experiments.onset.run import loop_gains
+    from experiments.scenes.phantom_loop_theory import loop_gains
     from phantom import coupling
 
     builtin, summary, _ = realistic_run
@@ -421,7 +425,8 @@ def test_passivity_controller_by_name_keeps_a_buzzing_wall_stable():
     arguments and the observer's from TOML values) decays (measured -1.57 1/s). Both on the
     compiled route; the linearisation calls the PO/PC stateful."""
     from experiments.framework.config import build_config
-    from experiments.onset.run import loop_gains, simulate_level
+    from experiments.scenes.phantom_loop import simulate_level
+    from experiments.scenes.phantom_loop_theory import loop_gains
 
     # on the ideal device, where the rates above were measured
     k = ["controller.stiffness=3.609", "delay_samples=1", "duration_s=3", "device=ideal"]

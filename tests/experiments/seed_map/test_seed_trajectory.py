@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments.elbow_cocontraction.run import analyse_phases, simulate_elbow
 from experiments.references.elbow_linear import elbow_jacobian
+from experiments.scenes.elbow_protocol import analyse_phases, simulate_elbow
 from experiments.seed_map.config import SeedMapConfig
 from experiments.seed_map.steps import rk4_map, spectral_radius
 from experiments.seed_map.trajectory import (

@@ -17,7 +17,7 @@ import pytest
 from experiments.cli import main
 from experiments.framework.config import ConfigError, build_config
 from experiments.framework.rerun_log import read_recording
-from experiments.onset.run import spectral_radius
+from experiments.scenes.phantom_loop_theory import spectral_radius
 from experiments.stability_map import phantom_map
 from experiments.stability_map.run import (
     StabilityMapConfig,

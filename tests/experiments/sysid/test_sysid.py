@@ -342,8 +342,9 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
 
     import mujoco
 
-    from experiments.onset.run import OnsetConfig, operating_point
+    from experiments.onset.config import OnsetConfig
     from experiments.scenes.operating_point import STATE, _transition_fd_rk4, linearise
+    from experiments.scenes.phantom_loop_theory import operating_point
     from humanarm import HillMuscleCallbacks
 
     cfg = OnsetConfig(limb="wrist", integrator="implicitfast", timestep_s=5e-4)

@@ -17,14 +17,12 @@ from experiments.analysis.sampled_theory import critical_stiffness
 from experiments.cli import main
 from experiments.framework.rerun_log import read_recording
 from experiments.framework.trace import Trace
-from experiments.virtual_wall.run import (
-    SHORT_NAMES,
-    VirtualWallConfig,
-    device_1dof_spec,
-    limb_sweep,
-    search_critical_stiffness,
-    simulate_wall,
-)
+from experiments.scenes.device_1dof import device_1dof_spec
+from experiments.scenes.wall_1dof import simulate_wall
+from experiments.scenes.wall_1dof_config import SHORT_NAMES
+from experiments.virtual_wall.config import VirtualWallConfig
+from experiments.virtual_wall.run import limb_sweep
+from experiments.virtual_wall.search import search_critical_stiffness
 
 #: Short runs: the verdict resolves the growth of the critical mode well enough for 2 %.
 FAST = dict(duration_s=1.5, settle_s=0.3, search_tolerance=0.005)
@@ -193,7 +191,7 @@ def test_open_loop_passes_through_minus_one_at_the_critical_stiffness():
     import control
 
     from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-    from experiments.virtual_wall.run import open_loop
+    from experiments.virtual_wall.theory import open_loop
 
     config = VirtualWallConfig(delay_samples=1).resolved()
     crit = critical_stiffness(config.loop())

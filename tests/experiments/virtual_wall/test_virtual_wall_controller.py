@@ -18,9 +18,9 @@ import pytest
 from experiments.analysis.sampled_theory import critical_stiffness, mass_damper_critical_stiffness
 from experiments.cli import main
 from experiments.framework.config import build_config
+from experiments.scenes.wall_1dof_law import force_at_rest, make_controller, resting_wall
 from experiments.stability_map.config import StabilityMapConfig
 from experiments.virtual_wall.config import VirtualWallConfig
-from experiments.virtual_wall.law import force_at_rest, make_controller, resting_wall
 from experiments.virtual_wall.search import search_critical_stiffness
 from experiments.virtual_wall.theory import critical_value, predict, search_start
 

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from experiments.analysis.sampled_theory import static_equilibrium
-from experiments.virtual_wall.config import VirtualWallConfig
+from experiments.scenes.wall_1dof_config import Wall1DofConfig
 from phantom.control_law import ControlLaw, linearise_controller, load_controller
 from phantom.controllers import PassivityController, VirtualWall
 
@@ -65,7 +65,7 @@ class RestingWall:
     stateful: bool
 
 
-def make_controller(config: VirtualWallConfig, value: float):
+def make_controller(config: Wall1DofConfig, value: float):
     """The controller of ``config`` at stiffness ``value`` (module docstring)."""
     if config.user_controller:
         return load_controller(config.controller, **config.controller_arguments(value))
@@ -88,7 +88,7 @@ def force_at_rest(controller, x: float) -> float:
     return float(np.asarray(out, dtype=float).reshape(-1)[0])
 
 
-def _limb(config: VirtualWallConfig, x: float) -> float | None:
+def _limb(config: Wall1DofConfig, x: float) -> float | None:
     if config.coupling == "none":
         return None
     if config.coupling == "rigid":
@@ -97,7 +97,7 @@ def _limb(config: VirtualWallConfig, x: float) -> float | None:
     return (config.push_n + kp * x) / (kp + kl)
 
 
-def _balance(config: VirtualWallConfig, controller, x: float) -> float:
+def _balance(config: Wall1DofConfig, controller, x: float) -> float:
     """Net static force on the device at ``x`` (> 0: pushed deeper)."""
     force, push = force_at_rest(controller, x), config.push_n
     if config.coupling == "none":
@@ -107,7 +107,7 @@ def _balance(config: VirtualWallConfig, controller, x: float) -> float:
     return force - config.pad_stiffness_n_m * (x - _limb(config, x))
 
 
-def _equilibrium(config: VirtualWallConfig, controller) -> float:
+def _equilibrium(config: Wall1DofConfig, controller) -> float:
     """The root of :func:`_balance` nearest the surface, outward from ``x = 0``."""
     r0 = _balance(config, controller, 0.0)
     if r0 == 0.0:
@@ -129,7 +129,7 @@ def _equilibrium(config: VirtualWallConfig, controller) -> float:
                      f"(its force at rest does not balance the push)")
 
 
-def resting_wall(config: VirtualWallConfig, value: float, controller=None) -> RestingWall:
+def resting_wall(config: Wall1DofConfig, value: float, controller=None) -> RestingWall:
     """The equilibrium and the linearised law at stiffness ``value`` (module docstring);
     ``controller``: the one :func:`make_controller` built (default: built here)."""
     config = config.resolved()

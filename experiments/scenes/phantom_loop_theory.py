@@ -1,4 +1,5 @@
-"""The onset experiment's linear theory: the settled operating point and its sampled closed loop.
+"""The PHANToM closed loop's linear theory: the settled operating point and its sampled closed loop
+(onset, stability map, adaptive compliance).
 
 At each co-contraction level the coupled scene is settled without the servo
 (:func:`operating_point`), linearised by finite differences of the MuJoCo step
@@ -17,8 +18,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from experiments.onset.config import OnsetConfig
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
+from experiments.scenes.phantom_loop_config import PhantomRunConfig
 from phantom import coupling
 from phantom.control_law import linearise_controller, load_controller
 from phantom.servo import substeps_per_period
@@ -41,7 +42,8 @@ class OperatingPoint:
     info: dict
 
 
-def operating_point(config: OnsetConfig, model: mujoco.MjModel, level: float) -> OperatingPoint:
+def operating_point(config: PhantomRunConfig, model: mujoco.MjModel, level: float
+                    ) -> OperatingPoint:
     """Settle ``model`` at ``level`` (no servo) and linearise one physics step there; ``b_q1``
     is the input column of the base motor's command (ctrl units)."""
     layout = coupling.CoupledLayout.from_model(model)
@@ -140,7 +142,7 @@ def _closed_loop_with_state(a, b, output, substeps, gear, stiffness, damping, pe
     return m
 
 
-def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint):
+def open_loop(config: PhantomRunConfig, model: mujoco.MjModel, point: OperatingPoint):
     """The sampled open loop ``L(z) = C(z) P(z)`` at ``point``, a discrete ``control`` system.
 
     ``P``: the linearised scene over one servo period, from the held motor command (ctrl
@@ -174,7 +176,7 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     return control.ss(controller) * plant
 
 
-def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
+def loop_gains(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
     """The stiffness ``K`` (N m/rad) and damping ``B`` (N m s/rad) at ``q1`` the linear theory
     closes the loop with, and the law's own state.
 
@@ -199,7 +201,7 @@ def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
             "states": lin.states, "kink": lin.kink, "state_space": lin.state_space}
 
 
-def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
+def spectral_radius(config: PhantomRunConfig, model: mujoco.MjModel, point: OperatingPoint
                     ) -> tuple[float, float]:
     """Spectral radius of the closed sampled loop at ``point`` and the frequency (Hz) of its
     largest eigenvalue (the loop closed with :func:`loop_gains`)."""
@@ -216,7 +218,7 @@ def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: Operating
     return float(abs(z)), float(abs(np.angle(z)) / (2.0 * math.pi * config.period_s))
 
 
-def theory_at(config: OnsetConfig, model: mujoco.MjModel, level: float) -> dict:
+def theory_at(config: PhantomRunConfig, model: mujoco.MjModel, level: float) -> dict:
     """The linear theory at ``level``: spectral radius, its frequency, the operating point."""
     point = operating_point(config, model, level)
     rho, freq = spectral_radius(config, model, point)
