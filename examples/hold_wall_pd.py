@@ -1,6 +1,6 @@
 """Drive the dm_control suite with a simple policy: a PD wall against a co-contracting wrist.
 
-The ``hold_wall`` task (``experiments.scenes.haptic_suite``): the person pushes into a virtual wall
+The ``hold_wall`` task (``experiments.haptic_suite``): the person pushes into a virtual wall
 at the settled base angle while ramping co-contraction from 0 to 1. The policy renders the
 wall as a one-sided spring-damper on ``q1`` from what the device gives it: the encoder's
 quantised angle and a backward-difference velocity,
@@ -32,7 +32,7 @@ import tomllib
 
 import numpy as np
 
-from experiments.scenes import haptic_suite
+from experiments import haptic_suite
 from experiments.scenes.suite_controller import ControllerPolicy
 
 CAPSTAN_Q1 = 13.3

@@ -1,4 +1,4 @@
-"""A servo controller as a policy of the haptic suite (:mod:`experiments.scenes.haptic_suite`).
+"""A servo controller as a policy of the haptic suite (:mod:`experiments.haptic_suite`).
 
 The experiments run a controller (:mod:`phantom.control_law`: a :class:`~phantom.control_law.
 ControlLaw` or any object with ``reset()`` and ``__call__(t, x, v)``) inside the servo loop;

@@ -1,6 +1,6 @@
 """The coupled scene as a dm_control ``Physics``: the muscle callbacks and named accessors.
 
-:class:`HapticPhysics` is the physics of :mod:`experiments.scenes.haptic_suite`: the scene of
+:class:`HapticPhysics` is the physics of :mod:`experiments.haptic_suite`: the scene of
 :func:`phantom.coupling.coupled_model` wrapped with ``Physics.from_model`` (``dm_control.mjcf``
 cannot parse it, ``docs/dm_control.md``), with accessors by name for what the tasks read and
 write (motor and muscle actuators, encoder counts, the thimble, the pad's force, the muscles'

@@ -1,6 +1,6 @@
 """The tasks of the haptic suite: the person's schedule, the action, the observation, rewards.
 
-:class:`CoupledTask` is what both tasks of :mod:`experiments.scenes.haptic_suite` share; its
+:class:`CoupledTask` is what both tasks of :mod:`experiments.haptic_suite` share; its
 subclasses :class:`HoldWall` and :class:`TrackTarget` give the reference and the reward. In both
 the person's co-contraction follows a :class:`CocontractionSchedule` (torque-balanced
 excitations, :func:`humanarm.limbs.cocontraction_ctrl`, held over each control step).

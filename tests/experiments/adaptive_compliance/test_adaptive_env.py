@@ -18,10 +18,10 @@ import math
 import numpy as np
 import pytest
 
+from experiments import haptic_suite as hs
 from experiments.adaptive_compliance import env as ae
 from experiments.adaptive_compliance import run as ac
 from experiments.framework.config import ConfigError
-from experiments.scenes import haptic_suite as hs
 from experiments.scenes.operating_point import excitations
 from phantom import coupling
 from phantom.params import PhantomParams

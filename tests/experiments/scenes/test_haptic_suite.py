@@ -1,4 +1,4 @@
-"""The coupled device and limb as a dm_control suite (experiments.scenes.haptic_suite)."""
+"""The coupled device and limb as a dm_control suite (experiments.haptic_suite)."""
 
 import copy
 import math
@@ -10,7 +10,7 @@ import pytest
 from dm_control.rl import control
 from dm_env import StepType, test_utils
 
-from experiments.scenes import haptic_suite as hs
+from experiments import haptic_suite as hs
 from humanarm.callbacks import HillMuscleCallbacks, callbacks_installed
 from humanarm.limbs import cocontraction_ctrl
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from dm_env import specs
 
-from experiments.scenes import haptic_suite as hs
+from experiments import haptic_suite as hs
 from experiments.scenes.suite_controller import ControllerPolicy
 from phantom.controllers import VirtualWall
 

@@ -3,7 +3,7 @@
 A controller under test drives the device as it would drive the real one, through the
 interface dm_control users know::
 
-    from experiments.scenes import haptic_suite
+    from experiments import haptic_suite
     env = haptic_suite.load("phantom_wrist", "hold_wall",
                             task_kwargs={"time_limit_s": 2.0, "random": 0})
     step = env.reset()
@@ -53,6 +53,12 @@ What of dm_control works with MuJoCo 4 here is written in ``docs/dm_control.md``
 composed with ``MjSpec`` (``dm_control.mjcf`` cannot parse it) and wrapped with
 ``Physics.from_model``; ``physics.named.data.act`` is wrong for muscles with several act states
 (use :meth:`HapticPhysics.muscle_activations`).
+
+It stands above the experiments (beside the command line and the registry), its parts below
+them (:mod:`experiments.scenes.suite_physics`, :mod:`experiments.scenes.suite_tasks`,
+:mod:`experiments.scenes.suite_controller`): its ``adaptive_compliance`` task is that
+experiment's own environment (:mod:`experiments.adaptive_compliance.env`), which the shared
+scenes must not import.
 """
 
 from __future__ import annotations
