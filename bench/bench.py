@@ -48,8 +48,8 @@ from experiments.scenes.phantom_loop_theory import operating_point
 from humanarm import HillMuscleCallbacks
 from humanarm.elbow import elbow_spec
 from humanarm.muscle import fit_keyframes
-from phantom.compiled_servo import CompiledServo
-from phantom.servo import ServoLoop
+from phantom.servo.compiled import CompiledServo
+from phantom.servo.loop import ServoLoop
 
 
 def best_of(fn, repeats: int) -> float:

@@ -6,12 +6,12 @@
 The PHANToM holds a wrist through the pad at co-contraction 0.5 (the onset experiment's scene:
 RK4 at 1 ms, compiled muscles, 1 kHz servo), closed by
 
-* the built-in spring (:class:`phantom.controllers.VirtualSpringDamper`), compiled;
+* the built-in spring (:class:`phantom.controllers.builtin.VirtualSpringDamper`), compiled;
 * the same spring written as a user's law in this file (:class:`UserSpring`), compiled, which
   must give the built-in's record bit for bit (checked, printed);
 * a user's stateful law, a PID with a clamped integral (:class:`UserPid`), compiled;
 * the Hannaford-Ryu passivity controller around the built-in spring, compiled;
-* the user's spring through :class:`phantom.servo.ServoLoop` (one Python tick per period).
+* the user's spring through :class:`phantom.servo.loop.ServoLoop` (one Python tick per period).
 
 Each figure is simulated seconds per wall second, the best of several interleaved repeats,
 and the ratios are taken between figures of this one run (a shared machine is noisy). Not part
@@ -29,10 +29,10 @@ from experiments.onset.config import OnsetConfig
 from experiments.scenes.phantom_loop import start_closed_loop
 from experiments.scenes.phantom_loop_theory import operating_point
 from humanarm import HillMuscleCallbacks
-from phantom.compiled_servo import CompiledServo
-from phantom.control_law import ControlLaw
-from phantom.controllers import PassivityController, VirtualSpringDamper
-from phantom.servo import ServoLoop
+from phantom.controllers.builtin import PassivityController, VirtualSpringDamper
+from phantom.controllers.law import ControlLaw
+from phantom.servo.compiled import CompiledServo
+from phantom.servo.loop import ServoLoop
 
 
 def user_spring_law(t, x, v, state, params):

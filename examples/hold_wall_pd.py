@@ -20,7 +20,7 @@ through :class:`experiments.scenes.suite_controller.ControllerPolicy` (it sees `
 wall's surface in rad and returns the base motor's torque in N m). The built-in wall in motor
 units renders this PD::
 
-    python examples/hold_wall_pd.py --controller phantom.controllers:VirtualWall \
+    python examples/hold_wall_pd.py --controller phantom.controllers.builtin:VirtualWall \
         --controller-arg stiffness=0.7518796992481203 --controller-arg damping=0.0015037593984962407
 """
 

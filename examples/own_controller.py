@@ -3,12 +3,12 @@
 Two controllers of the base joint ``q1``, written as a user would:
 
 ``FilteredPD``
-    a PD with a first-order low-pass on the velocity, as a :class:`phantom.control_law.
+    a PD with a first-order low-pass on the velocity, as a :class:`phantom.controllers.law.
     ControlLaw`: its law is plain Python that numba compiles into the servo's callback (no
     Python per servo tick), and its filter is the law's own state vector;
 ``PythonPD``
     the same PD without the filter as a plain Python object with ``reset()`` and
-    ``__call__(t, x, v)``: it runs tick by tick in Python (:class:`phantom.servo.ServoLoop`).
+    ``__call__(t, x, v)``: it runs tick by tick in Python (:class:`phantom.servo.loop.ServoLoop`).
 
 What a controller sees and returns on the PHANToM (``testbed run onset``, ``stability-map``):
 ``x`` is ``q1`` in rad from the operating point (the encoder is zeroed there, as the device's
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from phantom.control_law import ControlLaw
+from phantom.controllers.law import ControlLaw
 
 __all__ = ["filtered_pd_law", "FilteredPD", "PythonPD"]
 
@@ -82,7 +82,7 @@ class PythonPD:
 
 
 if __name__ == "__main__":
-    from phantom.control_law import linearise_controller
+    from phantom.controllers.law import linearise_controller
 
     gear = 13.3
     for name, controller in (("FilteredPD, no filter", FilteredPD(1.278, 0.002)),

@@ -2,7 +2,7 @@
 
 A numba ``cfunc`` installed as a MuJoCo callback (the muscles' ``mjcb_act_dyn`` and
 ``mjcb_act_gain`` in :mod:`humanarm.compiled`, the servo's ``mjcb_control`` in
-:mod:`phantom.compiled_servo`) receives raw ``const mjModel*`` and ``mjData*``. To read a field
+:mod:`phantom.servo.compiled`) receives raw ``const mjModel*`` and ``mjData*``. To read a field
 it needs the field's byte offset inside the struct. :func:`struct_offsets` takes them from the
 C headers the installed MuJoCo wheel ships (``mujoco/include/mujoco/mjmodel.h`` and
 ``mjdata.h``): the struct definitions are parsed into :mod:`ctypes` structures, which lay the

@@ -1,30 +1,32 @@
 """The device: PHANToM Premium 1.5 parameters, kinematics, encoders and its MuJoCo model.
 
-- :mod:`phantom.params`: :class:`PhantomParams`, every published number with its source.
-- :mod:`phantom.kinematics`: forward kinematics and analytic Jacobian (numpy).
-- :mod:`phantom.encoder`: encoder resolution and quantisation of joint angles.
-- :mod:`phantom.device`: the MJCF model (``models/phantom_premium_1_5``) loaded through
+- :mod:`phantom.device.params`: :class:`PhantomParams`, every published number with its source.
+- :mod:`phantom.device.kinematics`: forward kinematics and analytic Jacobian (numpy).
+- :mod:`phantom.servo.encoder`: encoder resolution and quantisation of joint angles.
+- :mod:`phantom.device.mjcf`: the MJCF model (``models/phantom_premium_1_5``) loaded through
   ``mujoco.MjSpec`` with parameter overrides, and the pose helpers.
 - :mod:`phantom.coupling`: one scene of the device and a splinted limb, through a pad.
 - :mod:`phantom.coupled_layout`: the coupled scene's names, and a compiled scene read back
   by them (indices, the home keyframe, constraint residuals).
-- :mod:`phantom.laws`: the servo tick's laws (encoder quantisation, velocity estimate, delay
+- :mod:`phantom.servo.laws`: the servo tick's laws (encoder quantisation, velocity estimate, delay
   line, saturation), written once for the Python and the compiled servo.
-- :mod:`phantom.discrete_servo`: the servo's tick on numbers (encoder quantisation, velocity
+- :mod:`phantom.servo.discrete`: the servo's tick on numbers (encoder quantisation, velocity
   estimate, computation delay, saturation), no MuJoCo.
-- :mod:`phantom.servo`: the sampled-data servo loop (that tick, then a zero-order hold) over a
+- :mod:`phantom.servo.loop`: the sampled-data servo loop (that tick, then a zero-order hold) over a
   finer physics step of a MuJoCo model.
-- :mod:`phantom.compiled_servo`: the same servo as MuJoCo's compiled control callback.
-- :mod:`phantom.control_law`: the controller-under-test interface (:class:`ControlLaw`,
+- :mod:`phantom.servo.compiled`: the same servo as MuJoCo's compiled control callback.
+- :mod:`phantom.controllers.law`: the controller-under-test interface (:class:`ControlLaw`,
   :func:`load_controller`).
-- :mod:`phantom.controllers`: virtual spring-damper, unilateral virtual wall, and the
+- :mod:`phantom.controllers.builtin`: virtual spring-damper, unilateral virtual wall, and the
   Hannaford-Ryu passivity observer/controller around either, as control laws.
-- :mod:`phantom.identification`: the in-situ estimate of the held joint's inertia, damping
+- :mod:`phantom.remedies.identification`: the in-situ estimate of the held joint's inertia, damping
   and stiffness inside the servo, and the sampled boundary of the estimated plant.
-- :mod:`phantom.arx_online`: the same for a discrete ARX model, and a wall scheduled on its loop.
-- :mod:`phantom.arx_resample`: the ARX model at the servo period from one fitted at a
+- :mod:`phantom.remedies.arx_online`: the same for a discrete ARX model, and a wall scheduled on
+its loop.
+- :mod:`phantom.remedies.arx_resample`: the ARX model at the servo period from one fitted at a
   coarser period (zero-order hold, the principal matrix root).
-- :mod:`phantom.adaptive`: the adaptive-compliance strategies (estimator, scheduled wall, tank
+- :mod:`phantom.remedies.adaptive`: the adaptive-compliance strategies (estimator, scheduled wall,
+tank
   wall) as control laws.
 - :mod:`phantom.catalog`: what a config names without MuJoCo (the limbs a scene couples, the
   pad's defaults, the servo's step rule).
@@ -35,11 +37,12 @@ module (:mod:`phantom.catalog`) does not load MuJoCo.
 
 import importlib
 
-_HOMES = {"PhantomParams": "params", "PUBLISHED_DEVICE_FIGURES": "params",
-          "forward_kinematics": "kinematics", "jacobian": "kinematics",
-          "counts_per_rad": "encoder", "encoder_counts": "encoder", "quantise": "encoder",
-          "phantom_spec": "device", "phantom_model": "device", "joint_angles": "device",
-          "set_joint_angles": "device", "tip_position": "device"}
+_HOMES = {"PhantomParams": "device.params", "PUBLISHED_DEVICE_FIGURES": "device.params",
+          "forward_kinematics": "device.kinematics", "jacobian": "device.kinematics",
+          "counts_per_rad": "servo.encoder", "encoder_counts": "servo.encoder",
+          "quantise": "servo.encoder", "phantom_spec": "device.mjcf",
+          "phantom_model": "device.mjcf", "joint_angles": "device.mjcf",
+          "set_joint_angles": "device.mjcf", "tip_position": "device.mjcf"}
 
 __all__ = list(_HOMES)
 

@@ -3,7 +3,7 @@
 The limbs a coupled scene can hold, the pad's and the scene's defaults, and the servo's rule
 that a physics step divides the servo period live here, once, so that ``testbed run NAME
 --help`` and a config's checks need no simulation module (docs/design.md, "Start-up");
-:mod:`phantom.coupling` and :mod:`phantom.servo` import them from here.
+:mod:`phantom.coupling` and :mod:`phantom.servo.loop` import them from here.
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from humanarm.catalog import MUSCLES
-from phantom import device
 from phantom.catalog import STUDIED_JOINTS
+from phantom.device import mjcf as device
 
 __all__ = [
     "LIMB_PREFIX",

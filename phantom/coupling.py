@@ -42,7 +42,7 @@ Initial state
     With the default pose q = 0 every ``qpos0`` is already consistent: the device angles, the
     parallelogram pins (``q3 - q2``, ``q2 - q3``), the gimbal, the pad slides and the limb are
     all 0 and the closed chains are closed. For another pose the spec carries a ``home``
-    keyframe written with :func:`phantom.device.set_joint_angles`; :func:`reset_coupled` loads
+    keyframe written with :func:`phantom.device.mjcf.set_joint_angles`; :func:`reset_coupled` loads
     it. Either way the thimble and the contact coincide at t = 0 to rounding.
 
 Limbs come from ``humanarm.limbs.limb_spec`` (elbow, wrist, finger) through :func:`limb_spec`.
@@ -71,7 +71,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from humanarm.catalog import MUSCLES, mj_integrator
-from phantom import device
 from phantom.catalog import (
     DEFAULT_PAD_DAMPING_NS_M,
     DEFAULT_PAD_MASS_KG,
@@ -94,7 +93,8 @@ from phantom.coupled_layout import (
     pad_deflection,
     reset_coupled,
 )
-from phantom.servo import SERVO_NUSERDATA
+from phantom.device import mjcf as device
+from phantom.servo.loop import SERVO_NUSERDATA
 
 __all__ = [
     "LIMB_PREFIX",
@@ -246,7 +246,7 @@ def coupled_spec(limb: str, *, limb_preset=None,
         Device angles ``(q1, q2, q3)`` at which the limb's contact meets the thimble.
     device_damping_nms_per_rad, device_friction_nm
         Overrides of the device's motor-joint damping and Coulomb friction
-        (:func:`phantom.device.phantom_spec`); ``None`` keeps the model's.
+        (:func:`phantom.device.mjcf.phantom_spec`); ``None`` keeps the model's.
     weld_timeconst_s
         ``solref`` time constant of the pad weld; default ``max(1 ms, 2 timestep_s)``.
     scene

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from experiments.framework.config import Size, param, run_sizes
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import available_limbs, substeps_per_period
-from phantom.params import PhantomParams
+from phantom.device.params import PhantomParams
 
 if TYPE_CHECKING:
     import mujoco

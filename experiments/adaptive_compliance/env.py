@@ -27,7 +27,7 @@ From the environment, the suite's ``adaptive_compliance`` task
   (:func:`experiments.scenes.operating_point.excitations`) set every ``chunk_s`` at the
   chunk's start time, as ``run_strategy`` does;
 - observation, what the servo sees: ``joint_angles_rad`` (the encoders' readings,
-  :func:`phantom.laws.encoder` from the joints' zero at the device's resolution: exact on the
+  :func:`phantom.servo.laws.encoder` from the joints' zero at the device's resolution: exact on the
   ideal device, 4096 counts per motor turn through the capstans on the realistic one),
   ``time_s``, and of the scenario the ``cocontraction`` level over the coming step and the
   task wall's surface ``wall_surface_rad`` (``wall_preload_rad`` below the operating point;
@@ -42,7 +42,7 @@ From the environment, the suite's ``adaptive_compliance`` task
 :class:`experiments.scenes.suite_controller.ControllerPolicy` with the servo's delay and no
 reference subtracted (the laws are built at the scene's absolute angles); :func:`rollout`
 runs one episode into ``run_strategy``'s record, which ``score`` takes. The two routes are the
-same arithmetic (the servo's tick laws of :mod:`phantom.laws`, the law called from Python
+same arithmetic (the servo's tick laws of :mod:`phantom.servo.laws`, the law called from Python
 instead of compiled, the same physics steps), so ``q1`` agrees bit for bit
 (``tests/experiments/adaptive_compliance/test_adaptive_env.py``). The environment is the
 slower route (the law runs in Python and dm_control steps one tick per call).
@@ -73,10 +73,11 @@ from experiments.scenes.operating_point import STATE, excitations
 from experiments.scenes.suite_controller import ControllerPolicy
 from experiments.scenes.suite_physics import HapticPhysics
 from experiments.scenes.suite_tasks import motor_torques
-from phantom import coupling, laws
-from phantom.controllers import target_position
-from phantom.params import PhantomParams
-from phantom.servo import substeps_per_period
+from phantom import coupling
+from phantom.controllers.builtin import target_position
+from phantom.device.params import PhantomParams
+from phantom.servo import laws
+from phantom.servo.loop import substeps_per_period
 
 __all__ = ["AdaptiveComplianceTask", "config_of", "environment", "environment_of",
            "strategy_policy", "rollout", "compare", "ROUTES"]

@@ -13,7 +13,7 @@ import numpy as np
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
 from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.framework.headline import Row
-from phantom.controllers import target_position
+from phantom.controllers.builtin import target_position
 
 #: the detector's high-pass cut-off (Hz) and the start of the record it sets aside (s)
 _HIGHPASS_HZ = 5.0

@@ -16,7 +16,7 @@ The loop (docs/design.md section 5), linearised with the wall engaged:
   method="zoh")``: the force is held between ticks), :func:`discrete_plant`;
 * closed by the discrete wall with ``d`` samples of delay (:func:`wall_controller`),
   ``F_k = -z^-d C(z) x_k``, ``C(z) = K + B (1 - z^-1) / T`` (optionally the velocity
-  low-passed, ``(1 - a) / (1 - a z^-1)``, as in :class:`phantom.servo.VelocityEstimator`).
+  low-passed, ``(1 - a) / (1 - a z^-1)``, as in :class:`phantom.servo.loop.VelocityEstimator`).
 
 The closed loop's spectral radius ``rho(K)`` (:func:`spectral_radius`) is below 1 exactly when
 the sampled loop is asymptotically stable; :func:`critical_stiffness` finds the smallest ``K``
@@ -69,7 +69,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from experiments.analysis.catalog import COUPLINGS
-from phantom.discrete_servo import low_pass_coefficient
+from phantom.servo.discrete import low_pass_coefficient
 
 __all__ = [
     "COUPLINGS",
@@ -215,7 +215,8 @@ def closed_loop_matrix(loop: WallLoop, stiffness_n_m: float, plant=None) -> NDAr
     c_{k-d}]``:
     the plant, the previous measurement (backward difference), the previous filtered velocity
     and the ``d`` commands in the delay line, exactly the state of
-    :class:`phantom.servo.DiscreteServo` running :class:`phantom.controllers.VirtualWall`.
+    :class:`phantom.servo.loop.DiscreteServo` running
+    :class:`phantom.controllers.builtin.VirtualWall`.
     ``plant`` is ``(Ad, Bd, Cd)`` to reuse across stiffnesses.
     """
     ad, bd, cd = plant if plant is not None else _plant_matrices(loop)

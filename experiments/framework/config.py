@@ -90,7 +90,7 @@ def check_controller(config) -> None:
     ``controller.KEY`` values); ``controller.KEY`` with a built-in controller is refused. The
     controller is built by the config class's ``load_controller(spec, **kwargs)``: the layer
     that knows controllers (the framework knows none), e.g.
-    :func:`phantom.control_law.load_controller`.
+    :func:`phantom.controllers.law.load_controller`.
 
     Raises
     ------

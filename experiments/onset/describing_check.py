@@ -44,8 +44,8 @@ from experiments.references.phantom import LoopModel
 from experiments.scenes.phantom_loop import start_closed_loop
 from experiments.scenes.phantom_loop_theory import operating_point
 from humanarm.callbacks import HillMuscleCallbacks
-from phantom.compiled_servo import make_servo
-from phantom.params import PhantomParams
+from phantom.device.params import PhantomParams
+from phantom.servo.compiled import make_servo
 
 __all__ = ["ENCODER_STEP_RAD", "simulate", "main"]
 

@@ -5,7 +5,7 @@ The device (``device`` of :class:`experiments.onset.config.OnsetConfig`):
 ``realistic`` (default)
     the PHANToM with its published nonlinearities: Coulomb friction 0.01 N m and viscous
     damping 0.0005 N m s/rad at each joint (the model's own values, Cavusoglu et al. 2002 as
-    transcribed in :class:`phantom.params.PhantomParams`); the encoders' 4096 counts a motor
+    transcribed in :class:`phantom.device.params.PhantomParams`); the encoders' 4096 counts a motor
     revolution (Sensable's 1024-line quadrature encoders) through the capstans (13.3 at the
     yaw joint ``q1``, 11.2 at shoulder and elbow), a count of ``2 pi / (4096 x 13.3)`` =
     1.153e-4 rad at ``q1``, read as the incremental counter does (rounded down, the servo's

@@ -4,11 +4,12 @@
 coupled_spec`, ``limb`` wrist, finger or elbow; a compliant pad by default) and renders, on the
 1 kHz sampled servo (backward-difference velocity, ``d`` samples of delay, saturation at the
 motor's ``ctrlrange``, zero-order hold; compiled into MuJoCo's control callback by
-:class:`phantom.compiled_servo.CompiledServo`, bit-identical to :class:`phantom.servo.ServoLoop`,
+:class:`phantom.servo.compiled.CompiledServo`, bit-identical to
+:class:`phantom.servo.loop.ServoLoop`,
 which runs it for the RK4 integrator), a controller on the base joint ``q1``:
 
 ``controller=spring`` (default)
-    :class:`phantom.controllers.VirtualSpringDamper` anchored at the settled ``q1``:
+    :class:`phantom.controllers.builtin.VirtualSpringDamper` anchored at the settled ``q1``:
     ``tau = -K (q1 - q1_0) - B v`` (``K`` in N m/rad, ``B`` in N m s/rad at ``q1``; the motor
     command is ``tau / gear``). Joint space rather than ``J^T F`` at the thimble: with motors 2
     and 3 idle only ``q1`` is actuated and the studied limb joint moves along the thimble's yaw
@@ -16,26 +17,27 @@ which runs it for the RK4 integrator), a controller on the base joint ``q1``:
     with ``K = k r^2`` (``r`` the thimble's distance from the yaw axis), and the linear theory
     needs no Jacobian.
 ``controller=wall``
-    :class:`phantom.controllers.VirtualWall`, the same law while ``q1 > q1_0`` and zero outside
+    :class:`phantom.controllers.builtin.VirtualWall`, the same law while ``q1 > q1_0`` and zero
+    outside
     (a unilateral wall whose surface is at the operating point). The theory is the engaged
     side's (the spring's); each run starts inside the wall. With the surface at the operating
     point the loop is engaged half of each cycle only, and it is not the theory's: the wall
     can stay stable where the engaged linear loop is unstable (``onset_theory`` is then an
     engaged-side bound, not a prediction).
 ``controller=package.module:Name``
-    a controller of your own (:mod:`phantom.control_law`), built with the keyword arguments
+    a controller of your own (:mod:`phantom.controllers.law`), built with the keyword arguments
     ``--set controller.KEY=VALUE`` (or a ``[controller]`` table). It sees what the PHANToM's
     servo sees: ``x``, the base joint's angle ``q1`` in rad read by an encoder *zeroed at the
     operating point* (the settled ``q1_0``, where the device's incremental encoders would be
-    reset at calibration: :func:`phantom.laws.encoder`), and ``v``, the servo's estimated
+    reset at calibration: :func:`phantom.servo.laws.encoder`), and ``v``, the servo's estimated
     velocity in rad/s; it returns the base motor's command in its ctrl units, the motor
     torque in N m, which the capstan's yaw gear (13.3) multiplies at ``q1``: a law ``-k x``
     renders ``K = 13.3 k`` N m/rad at the joint (the built-in spring divides ``K`` by the
-    gear for that reason). A :class:`~phantom.control_law.ControlLaw` is compiled into the
+    gear for that reason). A :class:`~phantom.controllers.law.ControlLaw` is compiled into the
     servo's callback; any other object with ``reset()`` and ``__call__(t, x, v)`` runs in
-    Python (:class:`phantom.servo.ServoLoop`). ``stiffness_nm_rad`` and ``damping_nms_rad``
+    Python (:class:`phantom.servo.loop.ServoLoop`). ``stiffness_nm_rad`` and ``damping_nms_rad``
     are then not used: the theory closes the loop with the law's own slopes at ``x = 0, v =
-    0`` from its initial state (:func:`loop_gains`, :func:`phantom.control_law.
+    0`` from its initial state (:func:`loop_gains`, :func:`phantom.controllers.law.
     linearise_controller`: ``K_eff = -13.3 dF/dx``, ``B_eff = -13.3 dF/dv``); for a law with
     state (an integrator, a filter, a passivity observer) that is its instantaneous part only,
     and the summary says so. The summary records the controller, its arguments, its route

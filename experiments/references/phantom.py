@@ -7,7 +7,7 @@ the published equations instead, as ``python-control`` state space, and calls no
 function (``tests/test_phantom_theory.py`` runs it with MuJoCo's model, data and step functions
 disabled).
 
-Device (:mod:`phantom.cavusoglu`)
+Device (:mod:`phantom.device.cavusoglu`)
     At the operating pose ``q = (0, q2, q3)`` the yaw axis is inertially decoupled from q2 and
     q3 (``M12 = M13 = 0``, and gravity has no yaw component), and the thimble moves along the
     yaw tangent at ``r = l1 cos q2 + l2 sin q3`` per radian of q1. The base motor therefore
@@ -60,8 +60,8 @@ from experiments.framework.intervals import sweep_intervals
 from humanarm.dynamics import filter_pole
 from humanarm.hill import hill_slope_at_zero
 from humanarm.tendon import tendon_stiffness
-from phantom import cavusoglu
-from phantom.params import PhantomParams
+from phantom.device import cavusoglu
+from phantom.device.params import PhantomParams
 
 __all__ = [
     "PAD_MASS_KG",

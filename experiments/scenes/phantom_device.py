@@ -9,7 +9,7 @@ from experiments.analysis import device_describing as dfm
 from experiments.references.phantom import LoopModel
 from experiments.scenes.phantom_loop_config import PhantomRunConfig
 from phantom import coupling
-from phantom.encoder import counts_per_rad
+from phantom.servo.encoder import counts_per_rad
 
 __all__ = ["device_of", "device_text", "loop_model", "nonlinearities"]
 

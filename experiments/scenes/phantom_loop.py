@@ -20,9 +20,9 @@ from experiments.scenes.phantom_loop_config import PhantomRunConfig
 from experiments.scenes.phantom_loop_theory import OperatingPoint, loop_gains, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
-from phantom.compiled_servo import CompiledServo, make_servo
-from phantom.control_law import load_controller
-from phantom.controllers import VirtualSpringDamper, VirtualWall
+from phantom.controllers.builtin import VirtualSpringDamper, VirtualWall
+from phantom.controllers.law import load_controller
+from phantom.servo.compiled import CompiledServo, make_servo
 
 __all__ = ["make_controller", "start_closed_loop", "simulate_level", "TIMING_DURATION_S",
            "controller_summary"]
@@ -45,7 +45,7 @@ def start_closed_loop(config: PhantomRunConfig, model: mujoco.MjModel, point: Op
                       ) -> tuple[mujoco.MjData, dict, object]:
     """Data at ``point`` with ``q1`` displaced by ``initial_offset_rad``; the servo's joint,
     actuator, period, delay and encoder zero (keywords of
-    :func:`phantom.compiled_servo.make_servo` and of ``CompiledServo``); the controller."""
+    :func:`phantom.servo.compiled.make_servo` and of ``CompiledServo``); the controller."""
     layout = coupling.CoupledLayout.from_model(model)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, point.state, STATE)

@@ -17,7 +17,7 @@ from experiments.framework.config import (
 )
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import DEFAULT_PAD_MASS_KG, available_limbs, default_limb, substeps_per_period
-from phantom.params import PhantomParams
+from phantom.device.params import PhantomParams
 
 if TYPE_CHECKING:
     import mujoco
@@ -38,7 +38,7 @@ DEVICE_DEFAULTS = {
 }
 """What ``device`` sets, key by key, where the key itself is ``none``
 (:mod:`experiments.onset.run`): friction and encoder from
-:class:`phantom.params.PhantomParams` (Cavusoglu et al. 2002; Sensable's 1024-line encoders),
+:class:`phantom.device.params.PhantomParams` (Cavusoglu et al. 2002; Sensable's 1024-line encoders),
 the start's offset chosen per device (docs/theory.md)."""
 
 
@@ -95,9 +95,9 @@ class PhantomLoopConfig:
     @staticmethod
     def load_controller(spec: str, **kwargs):
         """The user's controller ``spec`` built with ``kwargs``
-        (:func:`phantom.control_law.load_controller`): what
+        (:func:`phantom.controllers.law.load_controller`): what
         :func:`experiments.framework.config.check_controller` builds before a run."""
-        from phantom.control_law import load_controller
+        from phantom.controllers.law import load_controller
 
         return load_controller(spec, **kwargs)
 

@@ -21,8 +21,8 @@ import numpy as np
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.phantom_loop_config import PhantomRunConfig
 from phantom import coupling
-from phantom.control_law import linearise_controller, load_controller
-from phantom.servo import substeps_per_period
+from phantom.controllers.law import linearise_controller, load_controller
+from phantom.servo.loop import substeps_per_period
 
 __all__ = ["OperatingPoint", "operating_point", "closed_loop", "open_loop", "loop_gains",
            "spectral_radius", "theory_at"]
@@ -67,7 +67,7 @@ def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gea
     State ``(x_k, y_{k-1}, c_{k-1}, ..., c_{k-d})``: ``x`` the scene's, ``y = x[output]`` (q1),
     ``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear`` the command computed at tick ``k`` and
     applied, held, over ``[k + d, k + d + 1)``. With ``controller_state`` ``(A, B, C)`` (a
-    law's own linear dynamics, :attr:`phantom.control_law.Linearisation.state_space`, in
+    law's own linear dynamics, :attr:`phantom.controllers.law.Linearisation.state_space`, in
     command units) the law's state ``s`` joins the loop's after ``y_{k-1}``: ``s_{k+1} = A s_k
     + B [y_k, v_k]`` and ``c_k`` gains ``C s_k`` (``v_k = (y_k - y_{k-1}) / T``).
     """
@@ -182,7 +182,7 @@ def loop_gains(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
 
     A built-in controller: ``stiffness_nm_rad`` and ``damping_nms_rad``. A user's: its law
     linearised at ``x = 0, v = 0`` from its initial state
-    (:func:`phantom.control_law.linearise_controller`; at a kink such as a wall's surface the
+    (:func:`phantom.controllers.law.linearise_controller`; at a kink such as a wall's surface the
     engaged side's slopes, ``kink``), ``K = -gear dF/dx`` and ``B = -gear dF/dv`` with the yaw
     gear (the law's force is the motor's command), its state's linear dynamics
     ``state_space`` (``states`` of them; None for a law without one, or whose state is not

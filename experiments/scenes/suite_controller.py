@@ -1,6 +1,7 @@
 """A servo controller as a policy of the haptic suite (:mod:`experiments.haptic_suite`).
 
-The experiments run a controller (:mod:`phantom.control_law`: a :class:`~phantom.control_law.
+The experiments run a controller (:mod:`phantom.controllers.law`: a
+:class:`~phantom.controllers.law.
 ControlLaw` or any object with ``reset()`` and ``__call__(t, x, v)``) inside the servo loop;
 :class:`ControllerPolicy` runs the same controller against the suite's environment, as a
 dm_control policy ``time_step -> action``, one control step a servo tick::
@@ -12,7 +13,7 @@ dm_control policy ``time_step -> action``, one control step a servo tick::
         step = env.step(policy(step))
 
 What the controller sees at the control step ``k``, from the observation alone, as the
-servo (:mod:`phantom.discrete_servo`) gives it:
+servo (:mod:`phantom.servo.discrete`) gives it:
 
 - the tick time ``t_k = t_0 + k T``, ``t_0`` the episode's first ``time_s`` (the servo's
   clock, not the accumulated physics time);
@@ -21,16 +22,17 @@ servo (:mod:`phantom.discrete_servo`) gives it:
   the settled ``q1_0``) in ``hold_wall`` and ``target_rad`` (the moving target) in ``track``;
   the same zero at the operating point the onset experiment gives a user's controller. With
   ``reference=None`` no reference is subtracted: ``x_k`` is the encoder's reading from its own
-  zero, what :class:`phantom.compiled_servo.CompiledServo` gives a law with
+  zero, what :class:`phantom.servo.compiled.CompiledServo` gives a law with
   ``encoder_offset=0`` (the ``adaptive_compliance`` task, whose strategies are built at the
   scene's absolute angles);
-- ``v_k = (x_k - x_{k-1}) / T``, the servo's backward difference (:func:`phantom.laws.
+- ``v_k = (x_k - x_{k-1}) / T``, the servo's backward difference (:func:`phantom.servo.laws.
   velocity_estimate`, optionally low-passed at ``velocity_cutoff_hz``), ``v_0 = 0``;
 
 and its force ``c_k`` is the base motor's torque command (N m at the motor shaft, ``gear``
 13.3 at ``q1``). The action is ``u_k = clip(c_{k-d}, lo, hi)``: ``d = delay_samples`` ticks of
-computation delay (:func:`phantom.laws.delay_push`, the line starting at 0; default none), then
-the motor's range (:func:`phantom.laws.saturate`), as the servo does (the environment refuses
+computation delay (:func:`phantom.servo.laws.delay_push`, the line starting at 0; default none),
+then
+the motor's range (:func:`phantom.servo.laws.saturate`), as the servo does (the environment refuses
 an action outside its spec), applied over the coming control step (the zero-order hold). The
 two other motors are commanded 0. On the episode's first step (``time_step.first()``) the
 controller and the delay line are reset.
@@ -42,8 +44,8 @@ import math
 
 import numpy as np
 
-from phantom import laws
-from phantom.control_law import load_controller
+from phantom.controllers.law import load_controller
+from phantom.servo import laws
 
 __all__ = ["ControllerPolicy"]
 
@@ -57,7 +59,7 @@ class ControllerPolicy:
     ----------
     controller : str or object
         ``"package.module:Name"`` (built with ``controller_kwargs`` by
-        :func:`phantom.control_law.load_controller`, from the working folder or the installed
+        :func:`phantom.controllers.law.load_controller`, from the working folder or the installed
         environment) or a controller object (``reset()`` and ``__call__(t, x, v)``).
     action_spec : dm_env.specs.BoundedArray
         The environment's action spec (three motor torques, N m).

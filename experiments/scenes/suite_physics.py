@@ -28,9 +28,10 @@ from dm_env import specs
 from experiments.scenes.operating_point import STATE, settle
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.limbs import cocontraction_ctrl
-from phantom import coupling, device
-from phantom.encoder import counts_per_rad, encoder_counts
-from phantom.params import PhantomParams
+from phantom import coupling
+from phantom.device import mjcf as device
+from phantom.device.params import PhantomParams
+from phantom.servo.encoder import counts_per_rad, encoder_counts
 
 __all__ = ["HapticPhysics"]
 
@@ -102,7 +103,7 @@ class HapticPhysics(dm_mujoco.Physics):
 
     @property
     def counts_per_rad(self) -> np.ndarray:
-        """Encoder resolution of the three joints (counts/rad, :mod:`phantom.encoder`)."""
+        """Encoder resolution of the three joints (counts/rad, :mod:`phantom.servo.encoder`)."""
         return self._counts_per_rad
 
     def base_angle_rad(self) -> float:
@@ -118,7 +119,8 @@ class HapticPhysics(dm_mujoco.Physics):
         return float(self.data.ptr.qpos[self.layout.limb_qpos])
 
     def encoder_counts(self) -> np.ndarray:
-        """The three encoder counters, ``floor(q counts_per_rad)`` (:mod:`phantom.encoder`)."""
+        """The three encoder counters, ``floor(q counts_per_rad)``
+        (:mod:`phantom.servo.encoder`)."""
         return encoder_counts(self.device_joint_angles_rad(), self._counts_per_rad)
 
     def encoder_angles_rad(self) -> np.ndarray:

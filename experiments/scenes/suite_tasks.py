@@ -11,7 +11,8 @@ The action is the three motor torques (N m at the motor shafts, the ``yaw``, ``s
 ``elbow`` actuators' ``ctrlrange``), held over one control step (zero-order hold); an action of
 another shape, not finite or outside the spec raises a one-line ``ValueError``. The observation
 is what the device's electronics give: ``encoder_counts`` (the three joint counters, ``floor(q
-counts_per_rad)``, :mod:`phantom.encoder`), ``joint_angles_rad`` (the same, converted: quantised),
+counts_per_rad)``, :mod:`phantom.servo.encoder`), ``joint_angles_rad`` (the same, converted:
+quantised),
 ``time_s``; and the task's reference (``wall_rad`` or ``target_rad``, in ``q1``).
 """
 

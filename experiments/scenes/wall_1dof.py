@@ -14,7 +14,7 @@ from experiments.analysis.limit_cycle import LimitCycleVerdict, detect_limit_cyc
 from experiments.framework.trace import Trace
 from experiments.scenes.wall_1dof_config import Wall1DofConfig
 from experiments.scenes.wall_1dof_law import make_controller, resting_wall
-from phantom.servo import ServoLoop, ServoRecord
+from phantom.servo.loop import ServoLoop, ServoRecord
 
 __all__ = ["WallRun", "is_unstable", "simulate_wall"]
 

@@ -35,7 +35,8 @@ __all__ = ["CONTROLLERS", "BUILTIN_WALL_KEYS", "SHORT_NAMES", "Wall1DofConfig",
            "replace_unchecked"]
 
 CONTROLLERS = ("wall",)
-"""The built-in controller: the unilateral wall of :class:`phantom.controllers.VirtualWall`."""
+"""The built-in controller: the unilateral wall of
+:class:`phantom.controllers.builtin.VirtualWall`."""
 
 BUILTIN_WALL_KEYS = ("wall_damping_ns_m", "passivity_control")
 """Parameters of the built-in wall only: refused (set away from their defaults) with a user's
@@ -199,9 +200,9 @@ class Wall1DofConfig:
     @staticmethod
     def load_controller(spec: str, **kwargs):
         """The user's controller ``spec`` built with ``kwargs``
-        (:func:`phantom.control_law.load_controller`): what
+        (:func:`phantom.controllers.law.load_controller`): what
         :func:`experiments.framework.config.check_controller` builds before a run."""
-        from phantom.control_law import load_controller
+        from phantom.controllers.law import load_controller
 
         return load_controller(spec, **kwargs)
 
@@ -212,7 +213,7 @@ class Wall1DofConfig:
         scale ``b / (T (d + 1/2))`` with the limb's or pad's damping, where the search
         starts looking. Refuses (``ValueError``, one line) a constructor that takes no such
         keyword; imports the user's module."""
-        from phantom.control_law import accepts_keyword
+        from phantom.controllers.law import accepts_keyword
 
         cfg = self.resolved()
         key = cfg.controller_stiffness_key

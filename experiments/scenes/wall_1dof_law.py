@@ -1,6 +1,6 @@
 """The controller the virtual wall renders, and where it rests.
 
-:func:`make_controller` builds the built-in wall (:class:`phantom.controllers.VirtualWall`,
+:func:`make_controller` builds the built-in wall (:class:`phantom.controllers.builtin.VirtualWall`,
 ``K`` the searched stiffness, ``B = wall_damping_ns_m``, optionally inside the passivity
 controller) or a user's ``package.module:Name`` with its ``controller.KEY`` arguments and the
 searched value under ``controller_stiffness_key``. It sees the device's encoder, ``x`` in m
@@ -18,7 +18,7 @@ rest from its initial state (``v = 0``)::
     F(x) - k_p (k_l x - push) / (k_p + k_l) = 0  pad (the limb at (push + k_p x)/(k_p + k_l))
 
 bracketed outward from ``x = 0`` and solved by Brent's method, then ``K = -dF/dx``, ``B =
--dF/dv`` there (:func:`phantom.control_law.linearise_controller` with its start point, a
+-dF/dv`` there (:func:`phantom.controllers.law.linearise_controller` with its start point, a
 position step of 1e-3 of the depth, so a probe stays on one side of a wall's surface). A law
 with state (an integrator, a filter, a passivity observer) is linearised in its
 instantaneous response from its initial state only (``stateful``).
@@ -34,8 +34,8 @@ from scipy.optimize import brentq
 
 from experiments.analysis.sampled_theory import static_equilibrium
 from experiments.scenes.wall_1dof_config import Wall1DofConfig
-from phantom.control_law import ControlLaw, linearise_controller, load_controller
-from phantom.controllers import PassivityController, VirtualWall
+from phantom.controllers.builtin import PassivityController, VirtualWall
+from phantom.controllers.law import ControlLaw, linearise_controller, load_controller
 
 __all__ = ["RestingWall", "make_controller", "force_at_rest", "resting_wall",
            "EQUILIBRIUM_LIMIT_M"]

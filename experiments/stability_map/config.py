@@ -340,7 +340,7 @@ class StabilityMapConfig(Wall1DofConfig):
         (every value of the stiffness axis), for :func:`experiments.framework.config.
         check_controller`; refuses a constructor that does not take the stiffness keyword.
         Imports the user's module (validation time only)."""
-        from phantom.control_law import accepts_keyword
+        from phantom.controllers.law import accepts_keyword
 
         cfg = self.resolved()
         key = cfg.stiffness_key()

@@ -25,7 +25,7 @@ __all__ = ["COMPENSATIONS", "GREYBOX_STRUCTURES", "SysidConfig"]
 COMPENSATIONS = ("none", "friction", "full")
 #: Grey-box model structures (:mod:`experiments.sysid.greybox`).
 GREYBOX_STRUCTURES = ("passive", "muscles")
-#: The base motor's stall torque (Maxon RE25, phantom.params): the largest sensible step std.
+#: The base motor's stall torque (Maxon RE25, phantom.device.params): the largest sensible step std.
 _STALL_NM = 0.129
 
 

@@ -85,7 +85,7 @@ from experiments.sysid.greybox_rollout import (
     rollout_with_callbacks,
 )
 from experiments.sysid.trials import ConditionResult, SysidConfig
-from phantom import device
+from phantom.device import mjcf as device
 
 __all__ = ["GreyboxFit", "GreyboxResult", "fit_greybox", "fit_condition"]
 

@@ -12,8 +12,8 @@ from experiments.analysis.modes import complex_poles, pole_pairs
 from experiments.analysis.pole_moves import describe_direction
 from experiments.framework.headline import status_with
 from experiments.sysid.trials import SysidConfig, SysidResult, Truth
-from phantom import device
-from phantom.encoder import counts_per_rad
+from phantom.device import mjcf as device
+from phantom.servo.encoder import counts_per_rad
 
 __all__ = ["summarise"]
 

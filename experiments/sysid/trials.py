@@ -30,7 +30,7 @@ Perturbation and measurement (per trial)
     yaw motor and held by the servo (zero-order hold at
     ``servo_period_s``); commands beyond the motor's stall torque are saturated there and the
     saturated value is the one used below. q1 is recorded at the servo rate through the base
-    encoder (:func:`phantom.encoder.quantise`, 4096 counts per motor revolution through the
+    encoder (:func:`phantom.servo.encoder.quantise`, 4096 counts per motor revolution through the
     13.3 capstan: 1.15e-4 rad), zeroed at the first step.
 
 Torque estimate (``device_compensation``), as in the seed from the internal command and a model
@@ -161,8 +161,9 @@ from experiments.scenes.runner import simulate
 from experiments.sysid.config import COMPENSATIONS, GREYBOX_STRUCTURES, SysidConfig
 from humanarm.limbs import limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
-from phantom import coupling, device
-from phantom.encoder import counts_per_rad, quantise
+from phantom import coupling
+from phantom.device import mjcf as device
+from phantom.servo.encoder import counts_per_rad, quantise
 
 __all__ = ["COMPENSATIONS", "GREYBOX_STRUCTURES", "SysidConfig", "Truth", "TrialResult",
            "ConditionResult", "OperatingPoint", "SysidResult", "condition_label",

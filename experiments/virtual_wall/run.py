@@ -1,8 +1,8 @@
 """When does a sampled virtual wall start to buzz? MuJoCo against the exact sampled-data theory.
 
-``testbed run virtual-wall`` renders a unilateral virtual wall (:class:`phantom.controllers.
+``testbed run virtual-wall`` renders a unilateral virtual wall (:class:`phantom.controllers.builtin.
 VirtualWall`, ``F = -(K x + B v)`` while ``x > 0``) on the 1-DOF slider of
-``models/device_1dof`` through the sampled servo (:class:`phantom.servo.ServoLoop`: encoder,
+``models/device_1dof`` through the sampled servo (:class:`phantom.servo.loop.ServoLoop`: encoder,
 backward-difference velocity, delay, saturation, zero-order hold), with the person pressing the
 device into the wall with a steady ``push_n`` through a limb (``coupling``: none, rigid, or a
 compliant pad). It reports:

@@ -11,7 +11,7 @@
                    of the drive link df, which the parallelogram copies onto the forearm
   Tip (site "thimble"): x = c1 (l1 c2 + l2 s3), y = s1 (l1 c2 + l2 s3), z = l1 s2 - l2 c3.
   The passive pins of the parallelogram (elbow_hinge = q3 - q2, rod_hinge = q2 - q3) are closed
-  by the equality constraint "parallelogram"; set a pose with phantom.device.set_joint_angles.
+  by the equality constraint "parallelogram"; set a pose with phantom.device.mjcf.set_joint_angles.
 -->
 <mujoco model="phantom_premium_1_5">
   <compiler angle="radian" autolimits="true"/>

@@ -30,7 +30,7 @@ def test_hold_wall_pd_with_the_built_in_wall_as_a_servo_controller():
     suite's ControllerPolicy, from the same start, renders the example's own PD wall: the same
     return and depth to the printed digits, above the no-wall row's."""
     out = _run("hold_wall_pd.py", "--time-limit-s", "0.3",
-               "--controller", "phantom.controllers:VirtualWall",
+               "--controller", "phantom.controllers.builtin:VirtualWall",
                "--controller-arg", f"stiffness={10.0 / 13.3!r}",
                "--controller-arg", f"damping={0.02 / 13.3!r}")
     rows = re.findall(r"^\s+(.+?)\s+return\s+([\d.]+) of 300\s+deepest\s+([\d.]+) mm", out, re.M)

@@ -229,7 +229,7 @@ def _scanned_offsets() -> dict[str, int]:
 
     Keys: the model arrays ``m_<name>``, the data arrays ``d_<name>``, and the scalars
     ``m_nuser_actuator`` and ``m_nuserdata`` (int32), ``m_timestep`` (float64,
-    ``opt.timestep``) and ``d_time`` (float64). :mod:`phantom.compiled_servo` reads through
+    ``opt.timestep``) and ``d_time`` (float64). :mod:`phantom.servo.compiled` reads through
     them too.
     """
     models = [mujoco.MjModel.from_xml_string(_PROBE.format(nuser=n, nuserdata=2 * n + 5))

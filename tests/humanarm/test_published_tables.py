@@ -171,7 +171,7 @@ def test_limb_stiffness_literature_is_the_published_table():
     assert "25.2" in e["source"] and "8.3" in e["source"] and "0.8 Hz" in e["source"]
 
 def test_phantom_params_are_cavusoglu():
-    from phantom.params import PhantomParams
+    from phantom.device.params import PhantomParams
     p, c = PhantomParams(), CAVUSOGLU_2002
     for name in ("l1_m", "l2_m", "l3_m", "l5_m", "l6_m", "mass_a_kg", "mass_c_kg", "mass_be_kg",
                  "mass_df_kg", "capstan_ratio"):

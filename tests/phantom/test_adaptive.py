@@ -1,5 +1,5 @@
-"""The adaptive-compliance strategies (:mod:`phantom.adaptive` and the two of
-:mod:`phantom.controllers`) on a linear limb whose boundary is known.
+"""The adaptive-compliance strategies (:mod:`phantom.remedies.adaptive` and the two of
+:mod:`phantom.controllers.builtin`) on a linear limb whose boundary is known.
 
 The limb of ``tests/phantom/test_identification.py`` (0.05 kg, 200 N/m, 0.6 N s/m, pushed
 into the wall by 0.5 N) behind a servo of 1 ms and one sample of delay: the sampled loop with
@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from experiments.analysis.limit_cycle import detect_limit_cycle
-from phantom import identification as ident
-from phantom.adaptive import ScheduledWall, TankWall
-from phantom.compiled_servo import CompiledServo
-from phantom.controllers import PassivityController, VirtualWall
+from phantom.controllers.builtin import PassivityController, VirtualWall
+from phantom.remedies import identification as ident
+from phantom.remedies.adaptive import ScheduledWall, TankWall
+from phantom.servo.compiled import CompiledServo
 from tests.phantom.test_compiled_servo import _assert_same, _pair
 from tests.phantom.test_identification import DAMPING, MASS, PUSH, STIFFNESS, _limb
 

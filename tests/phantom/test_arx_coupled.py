@@ -28,10 +28,10 @@ from experiments.scenes.operating_point import STATE, excitations
 from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
-from phantom.arx_online import ArxScheduledWall
-from phantom.compiled_servo import CompiledServo
-from phantom.controllers import VirtualWall
-from phantom.servo import substeps_per_period
+from phantom.controllers.builtin import VirtualWall
+from phantom.remedies.arx_online import ArxScheduledWall
+from phantom.servo.compiled import CompiledServo
+from phantom.servo.loop import substeps_per_period
 
 TASK, PRELOAD, LEVEL = 90.0, 0.05, 1.0
 CONFIG = dict(limb="wrist", controller="wall", stiffness_nm_rad=TASK, pad_stiffness_n_m=2000.0,

@@ -1,6 +1,7 @@
-"""The online ARX estimator and the wall scheduled on its loop (:mod:`phantom.arx_online`).
+"""The online ARX estimator and the wall scheduled on its loop (:mod:`phantom.remedies.arx_online`).
 
-References: the ARX loop's boundary against :func:`phantom.identification.critical_stiffness`
+References: the ARX loop's boundary against
+:func:`phantom.remedies.identification.critical_stiffness`
 of the same held plant (itself checked against scipy in ``test_identification.py``); the
 online boundary against the true plant's on the linear limb of ``test_identification.py``.
 """
@@ -11,9 +12,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from phantom import arx_online as ao
-from phantom import identification as ident
-from phantom.compiled_servo import CompiledServo
+from phantom.remedies import arx_online as ao
+from phantom.remedies import identification as ident
+from phantom.servo.compiled import CompiledServo
 from tests.phantom.test_adaptive import CRITICAL, CYCLE_RAD, DELAY, LIMITS, TASK, _amplitude
 from tests.phantom.test_compiled_servo import _assert_same, _pair
 from tests.phantom.test_identification import DAMPING, MASS, PUSH, STIFFNESS, _limb

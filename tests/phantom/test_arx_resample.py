@@ -1,4 +1,4 @@
-"""The fine ARX model from a coarse one (:mod:`phantom.arx_resample`).
+"""The fine ARX model from a coarse one (:mod:`phantom.remedies.arx_resample`).
 
 Reference: scipy's zero-order hold (``scipy.signal.cont2discrete``) of continuous plants at
 ``T = 1 ms`` and at ``D T``, written as ARX with ``a`` the characteristic polynomial
@@ -16,7 +16,7 @@ import pytest
 import scipy.linalg
 import scipy.signal as sig
 
-from phantom import arx_resample as ar
+from phantom.remedies import arx_resample as ar
 
 T = 1e-3
 

@@ -27,9 +27,9 @@ from experiments.scenes.operating_point import STATE, excitations
 from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
-from phantom.arx_online import ArxScheduledWall
-from phantom.compiled_servo import CompiledServo
-from phantom.servo import substeps_per_period
+from phantom.remedies.arx_online import ArxScheduledWall
+from phantom.servo.compiled import CompiledServo
+from phantom.servo.loop import substeps_per_period
 
 TASK, PRELOAD, STEP_S, END_S = 100.0, 0.05, 4.5, 8.0
 BURSTS = {"burst_every": 2000, "burst_ticks": 300, "listen_ticks": 100, "forgetting": 0.99}

@@ -1,4 +1,4 @@
-"""The closed-form PHANToM model (``phantom.cavusoglu``) against independent facts.
+"""The closed-form PHANToM model (``phantom.device.cavusoglu``) against independent facts.
 
 * Sensable's published figures at the nominal position (apparent tip mass under 75 g, 0.03 mm
   tip resolution, 1.4 N continuous force), from the closed form alone;
@@ -14,8 +14,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from phantom import cavusoglu, device
-from phantom.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
+from phantom.device import cavusoglu
+from phantom.device import mjcf as device
+from phantom.device.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
 from tests.phantom.test_device import _at, _random_configurations, _reduced_basis
 
 CENTRE = np.zeros(3)

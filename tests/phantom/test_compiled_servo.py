@@ -1,4 +1,5 @@
-"""The compiled servo (``mjcb_control``) against :class:`phantom.servo.ServoLoop`: bit-identical.
+"""The compiled servo (``mjcb_control``) against :class:`phantom.servo.loop.ServoLoop`:
+bit-identical.
 
 Both drive the same model from the same state with the same controller; every field of the
 per-tick record must be equal to the last bit, across controllers, delays, quantisation, the
@@ -21,9 +22,9 @@ from hypothesis import strategies as st
 from experiments.scenes.operating_point import excitations
 from humanarm import HillMuscleCallbacks
 from phantom import coupling
-from phantom.compiled_servo import CompiledServo, control_callback
-from phantom.controllers import PassivityController, VirtualSpringDamper, VirtualWall
-from phantom.servo import ServoLoop
+from phantom.controllers.builtin import PassivityController, VirtualSpringDamper, VirtualWall
+from phantom.servo.compiled import CompiledServo, control_callback
+from phantom.servo.loop import ServoLoop
 
 FIELDS = ("time_s", "qpos", "qvel", "position", "measured", "velocity", "command", "applied")
 

@@ -8,10 +8,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from phantom.compiled_servo import CompiledServo, make_servo
-from phantom.control_law import ControlLaw, load_controller
-from phantom.controllers import MovingTarget, PassivityController, VirtualSpringDamper, VirtualWall
-from phantom.servo import ServoLoop
+from phantom.controllers.builtin import (
+    MovingTarget,
+    PassivityController,
+    VirtualSpringDamper,
+    VirtualWall,
+)
+from phantom.controllers.law import ControlLaw, load_controller
+from phantom.servo.compiled import CompiledServo, make_servo
+from phantom.servo.loop import ServoLoop
 from tests.phantom.test_compiled_servo import _assert_same, _falling, _pair
 
 _USER = "tests.phantom.user_controllers"
@@ -92,7 +97,7 @@ def test_a_law_numba_cannot_compile_is_one_line():
 
 def test_loader_finds_a_module_in_the_working_folder(tmp_path, monkeypatch):
     (tmp_path / "my_wall.py").write_text(
-        "from phantom.control_law import ControlLaw\n"
+        "from phantom.controllers.law import ControlLaw\n"
         "def law(t, x, v, state, params):\n"
         "    return -params[0] * x if x > 0.0 else 0.0\n"
         "class Wall(ControlLaw):\n"
@@ -112,8 +117,8 @@ def test_passivity_controller_wraps_only_a_law():
 
 def test_another_laws_callback_installed_is_refused():
     """One control callback per process: a servo does not run over another law's."""
-    from phantom.compiled_servo import control_callback
-    from phantom.controllers import VirtualSpringDamper
+    from phantom.controllers.builtin import VirtualSpringDamper
+    from phantom.servo.compiled import control_callback
 
     model = _falling("Euler", 5e-4)
     servo = CompiledServo(model, VirtualWall(1.0), joint="x", actuator="m")
@@ -131,7 +136,7 @@ def test_another_laws_callback_installed_is_refused():
 def test_encoder_zero_is_subtracted_before_the_count():
     """``x_k = floor((q_k - q_z) / D) D``, by hand: zeroed at 0.25 with D = 0.01, the joint
     at 0.2649 reads 0.01 (one whole count above the zero), at 0.2449 it reads -0.01."""
-    from phantom.servo import DiscreteServo
+    from phantom.servo.loop import DiscreteServo
 
     servo = DiscreteServo(lambda t, x, v: -x, encoder_resolution=0.01, encoder_offset=0.25)
     servo.reset()
@@ -178,7 +183,7 @@ def test_linearised_pd_is_its_analytic_stiffness_and_damping():
     ``dF/dv = -b`` to rounding, with no state; a cubic term ``-c x^3`` adds the central
     difference's own error, exactly ``-c h^2`` at the probe ``h = 1e-6``."""
     from examples.own_controller import FilteredPD, PythonPD
-    from phantom.control_law import linearise_controller
+    from phantom.controllers.law import linearise_controller
 
     cubic = 5e4
     for controller, k in ((FilteredPD(1.3, 0.021), 1.3), (PythonPD(1.3, 0.021), 1.3),
@@ -200,8 +205,8 @@ def test_linearised_at_a_start_point_is_the_analytic_slope_there():
     central difference's ``-kc h^2``) and ``-kd``; the force is ``F(x0, v0)``. A unilateral
     wall probed 1 mm inside has its one-sided slopes ``-K``, ``-B``, not the mean across the
     surface it has at 0."""
-    from phantom.control_law import linearise_controller
-    from phantom.controllers import VirtualWall
+    from phantom.controllers.builtin import VirtualWall
+    from phantom.controllers.law import linearise_controller
 
     kp, kd, kc, x_ref, x0, v0 = 900.0, 2.5, 4e7, 1e-3, 4e-3, 0.02
     pid = load_controller(f"{_USER}:SaturatingPid", kp=kp, kd=kd, kc=kc, x_ref=x_ref)
@@ -226,7 +231,7 @@ def test_linearised_filter_is_its_first_tick():
     instantaneous damping is ``(1 - a) b``, ``a = exp(-2 pi f_c T)``, and the law is stateful;
     a Python controller with a filter is found stateful by its second call."""
     from examples.own_controller import FilteredPD
-    from phantom.control_law import linearise_controller
+    from phantom.controllers.law import linearise_controller
 
     a = np.exp(-2 * np.pi * 200.0 * 1e-3)
     lin = linearise_controller(FilteredPD(1.3, 0.021, cutoff_hz=200.0))

@@ -27,7 +27,7 @@ import pytest
 
 from experiments.scenes.runner import simulate
 from humanarm import ElbowPreset, HillMuscleCallbacks
-from phantom import coupling, device
+from phantom import coupling
 from phantom.coupling import (
     CoupledLayout,
     available_limbs,
@@ -35,6 +35,7 @@ from phantom.coupling import (
     coupling_residuals,
     reset_coupled,
 )
+from phantom.device import mjcf as device
 
 LIMBS = available_limbs()
 PADS = {"pad": 2000.0, "rigid": None}

@@ -7,7 +7,8 @@ device angles; ``_reduced_basis`` recovers the map from ``(q1, q2, q3, gimbal)``
 as the null space of the parallelogram constraint, itself taken from MuJoCo's site Jacobians.
 
 Independent references: the forward kinematics and Jacobian of Cavusoglu et al. (2002)
-(``phantom.kinematics``), their closed-form mass matrix and gravity vector (``phantom.cavusoglu``,
+(``phantom.device.kinematics``), their closed-form mass matrix and gravity vector
+(``phantom.device.cavusoglu``,
 written out from the paper), and Sensable's published figures. Run with ``-s`` to see the
 measured numbers.
 """
@@ -21,8 +22,10 @@ import numpy as np
 import pytest
 
 from humanarm.paths import model_path
-from phantom import cavusoglu, device, encoder, kinematics
-from phantom.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
+from phantom.device import cavusoglu, kinematics
+from phantom.device import mjcf as device
+from phantom.device.params import PUBLISHED_DEVICE_FIGURES, PhantomParams
+from phantom.servo import encoder
 
 PARAMS = PhantomParams()
 CENTRE_Q = np.zeros(3)

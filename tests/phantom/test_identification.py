@@ -1,4 +1,5 @@
-"""The in-situ estimator (:mod:`phantom.identification`) against a linear limb whose truth is
+"""The in-situ estimator (:mod:`phantom.remedies.identification`) against a linear limb whose truth
+is
 analytic, and the sampled-data boundary against an independent route.
 
 The limb: a MuJoCo slide of mass ``m`` on a joint spring ``k`` and damper ``b`` (its
@@ -18,11 +19,11 @@ import numpy as np
 import pytest
 from scipy.signal import cont2discrete
 
-from phantom import identification as ident
-from phantom.adaptive import OnlineEstimator
-from phantom.compiled_servo import CompiledServo
-from phantom.controllers import VirtualSpringDamper
-from phantom.servo import ServoLoop
+from phantom.controllers.builtin import VirtualSpringDamper
+from phantom.remedies import identification as ident
+from phantom.remedies.adaptive import OnlineEstimator
+from phantom.servo.compiled import CompiledServo
+from phantom.servo.loop import ServoLoop
 from tests.phantom.test_compiled_servo import _assert_same, _pair
 
 LIMB = """<mujoco><size nuserdata="2"/><option timestep="0.0002" integrator="RK4" gravity="0 0 0"/>

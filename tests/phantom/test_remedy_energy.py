@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from phantom.adaptive import TankWall
-from phantom.controllers import PassivityController, VirtualWall
+from phantom.controllers.builtin import PassivityController, VirtualWall
+from phantom.remedies.adaptive import TankWall
 
 
 def test_the_instantaneous_observer_counts_the_power_the_environment_absorbs():

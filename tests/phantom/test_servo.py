@@ -1,4 +1,5 @@
-"""The sampled servo (phantom.servo) and the virtual environments (phantom.controllers).
+"""The sampled servo (phantom.servo.loop) and the virtual environments
+(phantom.controllers.builtin).
 
 The pieces are checked against sequences worked out by hand; the MuJoCo binding against the
 exact zero-order-hold motion of a free mass (constant force over each period: the position is a
@@ -11,8 +12,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from phantom.controllers import PassivityController, VirtualSpringDamper, VirtualWall
-from phantom.servo import (
+from phantom.controllers.builtin import PassivityController, VirtualSpringDamper, VirtualWall
+from phantom.servo.loop import (
     DelayLine,
     DiscreteServo,
     ServoController,

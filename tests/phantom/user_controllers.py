@@ -1,12 +1,12 @@
 """A user's own controllers, as a user would write them in their own file (used by
-``tests/phantom/test_control_law.py`` through :func:`phantom.control_law.load_controller`)."""
+``tests/phantom/test_control_law.py`` through :func:`phantom.controllers.law.load_controller`)."""
 
 from __future__ import annotations
 
 import math
 from fractions import Fraction
 
-from phantom.control_law import ControlLaw
+from phantom.controllers.law import ControlLaw
 
 __all__ = ["SaturatingPid", "NotCompilable", "NotAController", "PythonSpring", "Anything",
            "PlainWall", "StiffeningWall"]

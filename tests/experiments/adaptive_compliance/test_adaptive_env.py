@@ -4,7 +4,7 @@
 The environment route runs each strategy's law from Python through the suite's
 ControllerPolicy on the study's own model, start and co-contraction ramp; the servo route runs
 the same law compiled inside MuJoCo's control callback. Both are the same arithmetic (the tick
-laws of phantom.laws, a Python law that numba compiles to the same IEEE operations, the same
+laws of phantom.servo.laws, a Python law that numba compiles to the same IEEE operations, the same
 mj_step calls on the same data), so the tolerance is zero: q1 must agree bit for bit. On the
 test scenario of test_adaptive_compliance (the finger, K = 110 N m/rad, 9 s) the fixed wall
 enters a cycle and the scheduled one stays out, so the verdict check sees both answers.
@@ -24,7 +24,7 @@ from experiments.adaptive_compliance import run as ac
 from experiments.framework.config import ConfigError
 from experiments.scenes.operating_point import excitations
 from phantom import coupling
-from phantom.params import PhantomParams
+from phantom.device.params import PhantomParams
 
 SHORT = dict(relaxed_s=2.5, ramp_s=1.0, hold_s=2.0, stiffness_nm_rad=110.0, theory_points=3,
              workers=1)

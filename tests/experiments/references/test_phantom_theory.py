@@ -21,8 +21,8 @@ from experiments.regress import BASELINES
 from humanarm.limbs import LIMBS, default_preset
 from humanarm.muscle_law import muscle_act_dot_state, muscle_force_state
 from humanarm.tendon import tendon_stretch
-from phantom import cavusoglu
 from phantom.coupling import DEFAULT_PAD_MASS_KG
+from phantom.device import cavusoglu
 
 
 def test_pad_mass_is_the_coupled_scenes():

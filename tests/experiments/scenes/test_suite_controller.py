@@ -9,7 +9,7 @@ from dm_env import specs
 
 from experiments import haptic_suite as hs
 from experiments.scenes.suite_controller import ControllerPolicy
-from phantom.controllers import VirtualWall
+from phantom.controllers.builtin import VirtualWall
 
 T = 1e-3
 SPEC = specs.BoundedArray((3,), float, minimum=[-2.0] * 3, maximum=[3.0] * 3)
@@ -81,9 +81,9 @@ def test_bad_controllers_and_arguments_are_one_line_errors():
     assert "\n" not in str(e.value)
     with pytest.raises(ValueError, match="missing a required argument: 'stiffness' "
                        r"\(given: stiffnes\)"):
-        ControllerPolicy("phantom.controllers:VirtualWall", SPEC, period_s=T, stiffnes=1.0)
+        ControllerPolicy("phantom.controllers.builtin:VirtualWall", SPEC, period_s=T, stiffnes=1.0)
     with pytest.raises(ValueError, match="unexpected keyword argument 'dampin'"):
-        ControllerPolicy("phantom.controllers:VirtualWall", SPEC, period_s=T, stiffness=1.0,
+        ControllerPolicy("phantom.controllers.builtin:VirtualWall", SPEC, period_s=T, stiffness=1.0,
                          dampin=1.0)
     with pytest.raises(ValueError, match="only for a 'package.module:Name' controller"):
         ControllerPolicy(Recorder(), SPEC, period_s=T, stiffness=1.0)
@@ -142,7 +142,7 @@ def test_built_in_wall_as_a_policy_renders_the_hand_written_pd_wall(route):
     if route == "ControlLaw":
         policy = ControllerPolicy.for_environment(env, VirtualWall(k / gear, b / gear))
     else:
-        policy = ControllerPolicy.for_environment(env, "phantom.controllers:VirtualWall",
+        policy = ControllerPolicy.for_environment(env, "phantom.controllers.builtin:VirtualWall",
                                                   stiffness=k / gear, damping=b / gear)
     rewards, q1 = _episode(env, policy)
     hand = _pd_wall(k, b, gear, env.action_spec())

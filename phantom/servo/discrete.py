@@ -15,13 +15,14 @@ unstable (Colgate and Schenkel 1997; docs/design.md section 5;
     u_k   = clip(c_{k-d}, lo, hi)                     d samples of delay, motor saturation
     ctrl  = u_k  held over [t_k, t_{k+1})             zero-order hold
 
-Each line's law is written once in :mod:`phantom.laws` (jitable), and called here from Python
-and by the compiled callback of :mod:`phantom.compiled_servo`. This module wraps them for
+Each line's law is written once in :mod:`phantom.servo.laws` (jitable), and called here from Python
+and by the compiled callback of :mod:`phantom.servo.compiled`. This module wraps them for
 arrays of joints: :func:`quantise_position`, :func:`backward_difference`,
 :func:`low_pass_coefficient`, :func:`saturate`, the stateful :class:`VelocityEstimator` and
 :class:`DelayLine`, and :class:`DiscreteServo`, which runs the sequence above on numbers and
 knows nothing of MuJoCo (so its output can be checked against hand-computed sequences).
-:class:`phantom.servo.ServoLoop` binds it to a MuJoCo model; :mod:`phantom.servo` re-exports
+:class:`phantom.servo.loop.ServoLoop` binds it to a MuJoCo model; :mod:`phantom.servo.loop`
+re-exports
 these names.
 
 The controller protocol
@@ -38,9 +39,9 @@ A controller is any object with::
         force     the actuator commands, array-like broadcastable to (n_actuators,), in the
                   actuators' ctrl units (N for a gear-1 motor on a slide joint)
 
-called exactly once per tick, in time order. A :class:`phantom.control_law.ControlLaw` is such
+called exactly once per tick, in time order. A :class:`phantom.controllers.law.ControlLaw` is such
 a controller whose law numba can also compile into the servo's callback; the built-in ones are
-in :mod:`phantom.controllers`. A minimal Python-only controller::
+in :mod:`phantom.controllers.builtin`. A minimal Python-only controller::
 
     class Spring:
         def __init__(self, k): self.k = k
@@ -64,7 +65,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from phantom import laws
+from phantom.servo import laws
 
 __all__ = [
     "ServoController",
@@ -80,7 +81,8 @@ __all__ = [
 
 @runtime_checkable
 class ServoController(Protocol):
-    """What :class:`DiscreteServo` (and so :class:`phantom.servo.ServoLoop`) calls once per tick
+    """What :class:`DiscreteServo` (and so :class:`phantom.servo.loop.ServoLoop`) calls once per
+    tick
     (module docstring)."""
 
     def reset(self) -> None: ...
@@ -96,7 +98,7 @@ def quantise_position(x: ArrayLike, resolution: float) -> NDArray[np.float64]:
     itself for ``D = 0`` (quantisation off).
 
     An incremental encoder counts edges, so the reading is rounded down to a whole count, as
-    in :func:`phantom.encoder.quantise` (there in counts per radian, here as the quantum ``D``
+    in :func:`phantom.servo.encoder.quantise` (there in counts per radian, here as the quantum ``D``
     itself, so that a position that is a whole number of counts reads back exactly).
 
     Examples
@@ -256,7 +258,8 @@ class DiscreteServo:
         Position quantum ``D`` (joint units, m or rad); 0: no quantisation.
     encoder_offset : array_like
         The joint position ``q_z`` at which the encoder reads 0 (joint units; per joint or one
-        for all, :func:`phantom.laws.encoder`): the controller sees ``q - q_z``. 0: the model's
+        for all, :func:`phantom.servo.laws.encoder`): the controller sees ``q - q_z``. 0: the
+        model's
         own zero.
     velocity_cutoff_hz : float, optional
         Cut-off of the first-order low-pass on the backward difference; ``None``: unfiltered.

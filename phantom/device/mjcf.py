@@ -147,7 +147,7 @@ def tip_position(
     """Finger-pad point (site ``thimble``) in the device frame (site ``origin``, at the shoulder).
 
     Uses ``data.site_xpos`` / ``site_xmat``, so it is current after ``mj_kinematics``. The result
-    is the quantity :func:`phantom.kinematics.forward_kinematics` predicts.
+    is the quantity :func:`phantom.device.kinematics.forward_kinematics` predicts.
     """
     tip = data.site(prefix + TIP_SITE)
     origin = data.site(prefix + ORIGIN_SITE)

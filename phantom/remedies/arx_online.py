@@ -1,6 +1,6 @@
 """Online ARX identification of the plant at the servo's joint, and a wall scheduled on it.
 
-:mod:`phantom.identification` estimates a second-order ``(J, B, K)``, which is the limb's
+:mod:`phantom.remedies.identification` estimates a second-order ``(J, B, K)``, which is the limb's
 impedance where the plant at the joint is second order. Behind a compliant pad it is not:
 the sampled loop's boundary is set by the device's inertia behind the pad, a fourth-order
 plant, and the boundary of a second-order model is several times too high (docs/design.md,
@@ -11,7 +11,7 @@ order ``n`` (``n <= 4``)::
 
 (``u_{k-1}`` the torque held over the period before tick ``k``: the command of ``d + 1``
 ticks ago, clipped, replayed from the law's own ring), on data differenced over one tick so
-that the person's push drops out (as in :mod:`phantom.identification`), fitted by recursive
+that the person's push drops out (as in :mod:`phantom.remedies.identification`), fitted by recursive
 least squares with exponential forgetting, the covariance kept symmetric and the forgetting
 suspended while its trace exceeds a bound. The model's own sampled loop with the
 backward-difference wall and the servo's delay gives the boundary (:func:`arx_critical_stiffness`,
@@ -19,7 +19,7 @@ Schur-Cohn), with no conversion to physical parameters: the ARX model's poles ne
 make ``K`` ill-conditioned, but not the loop's behaviour near its crossover, which is what
 the boundary needs.
 
-Excitation: the binary dither of :mod:`phantom.identification` while the relative standard
+Excitation: the binary dither of :mod:`phantom.remedies.identification` while the relative standard
 deviation of ``b_1`` (the high-frequency gain ``T^2 / 2 J``, which the boundary depends on
 most) is above a threshold, off below half of it.
 
@@ -30,7 +30,8 @@ With bursts the dither also runs for ``burst_ticks`` of every ``burst_every`` ti
 estimator updates (and forgets) only while it is dithering, in a burst or because it is
 uncertain, and for ``listen_ticks`` after a burst (the free response still carries the
 dynamics): between bursts the data are left out, not fitted as information-free rest (as the
-dead zone of :mod:`phantom.identification`). The memory ``1 / (1 - lambda_f)`` is then counted
+dead zone of :mod:`phantom.remedies.identification`). The memory ``1 / (1 - lambda_f)`` is then
+counted
 in updates, so a forgetting of 0.99 (100 updates) keeps data of the last burst only (of the
 last two in blocks of 8 ticks, below): each burst re-identifies the plant as it is then
 (intermittent excitation: Ljung 1999, ch. 13, informative experiments). The boundary is
@@ -48,7 +49,7 @@ ticks ``k = d (mod D)``, so that each holds one bit of the dither as it reaches 
 (``d + 1`` ticks after its command). The model is then of the plant sampled every ``D`` ticks
 with the input held over the block (the wall's own torque, which changes every tick, enters by
 its mean), and
-:func:`phantom.arx_resample.arx_refine` takes it back to one tick for the boundary (the
+:func:`phantom.remedies.arx_resample.arx_refine` takes it back to one tick for the boundary (the
 principal ``D``-th root of its zero-order-hold sampling); where that root does not exist the
 boundary is not updated. The warm-up is at least ``n + 2`` blocks, the memory
 ``1 / (1 - lambda_f)`` counted in blocks.
@@ -70,10 +71,10 @@ import math
 
 import numpy as np
 
-from phantom import identification as ident
-from phantom.arx_resample import arx_refine
-from phantom.control_law import ControlLaw
-from phantom.laws import jitable
+from phantom.controllers.law import ControlLaw
+from phantom.remedies import identification as ident
+from phantom.remedies.arx_resample import arx_refine
+from phantom.servo.laws import jitable
 
 __all__ = ["MAX_ORDER", "ArxScheduledWall", "arx_boundary", "arx_critical_stiffness",
            "arx_loop_stable", "arx_params", "arx_state", "arx_tick", "arx_scheduled_wall_law"]
@@ -111,7 +112,8 @@ def arx_params(*, order: int = 4, gear: float = 1.0, delay_samples: int = 0,
                warmup_ticks: int = 20, burst_every: int = 0, burst_ticks: int = 0,
                listen_ticks: int = 0, decimate: int = 1) -> np.ndarray:
     """The ARX estimator's parameters, checked (module docstring; the keywords as in
-    :func:`phantom.identification.estimator_params`, ``order`` the ARX order ``n``, the noise
+    :func:`phantom.remedies.identification.estimator_params`, ``order`` the ARX order ``n``, the
+    noise
     floor in encoder units squared, ``decimate`` the ticks of a block: 1, 2, 4, 8 or 16, a
     divisor of ``bit_ticks``)."""
     if isinstance(order, bool) or int(order) != order or not 1 <= order <= MAX_ORDER:
@@ -322,7 +324,7 @@ def arx_critical_stiffness(theta, n, damping_v, period_s, delay, upper):
 def arx_boundary(est, q, damping_v, period_s, upper):
     """:func:`arx_critical_stiffness` of the estimator state ``est``'s model at the servo's
     period: a model of blocks of ``decimate`` ticks refined to one tick first
-    (:func:`phantom.arx_resample.arx_refine`); NaN where it cannot be."""
+    (:func:`phantom.remedies.arx_resample.arx_refine`); NaN where it cannot be."""
     n = int(q[Q_ORDER])
     theta = est[A_THETA:A_THETA + _NT]
     blocks = int(q[Q_DECIMATE])
@@ -358,7 +360,8 @@ def arx_scheduled_wall_law(t, x, v, state, params):
 class ArxScheduledWall(ControlLaw):
     """A virtual wall whose stiffness follows the boundary of the online ARX model's loop.
 
-    As :class:`phantom.adaptive.ScheduledWall` (the goal ``min(K_target, K_upper, (1 - margin)
+    As :class:`phantom.remedies.adaptive.ScheduledWall` (the goal ``min(K_target, K_upper, (1 -
+    margin)
     K_c)`` evaluated every ``every`` ticks while the estimate is confident, followed through a
     first-order lag of ``smoothing_s``, every command clipped to ``force_limits``), with
     ``K_c`` from :func:`arx_critical_stiffness` of the ARX model of order ``order``

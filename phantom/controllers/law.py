@@ -1,7 +1,8 @@
 """The controller under test: one interface, a compiled route and a Python route.
 
 A controller is anything with ``reset()`` and ``__call__(t, position, velocity) -> force``
-(:class:`phantom.servo.ServoController`); :class:`phantom.servo.ServoLoop` runs it once per
+(:class:`phantom.servo.loop.ServoController`); :class:`phantom.servo.loop.ServoLoop` runs it once
+per
 servo tick in Python. A :class:`ControlLaw` is such a controller whose force is a *law*, a
 plain function numba can compile::
 
@@ -12,12 +13,12 @@ joint (floats, joint units), ``state`` the law's own float64 vector (it may upda
 place; it starts as ``initial_state`` at every reset), ``params`` its float64 parameter
 vector. The same function then runs both ways: called from Python for each joint at each tick
 of a ``ServoLoop`` (a ``ControlLaw`` is an ordinary controller), or compiled by
-:class:`phantom.compiled_servo.CompiledServo` into the servo's ``mjcb_control`` callback, with
+:class:`phantom.servo.compiled.CompiledServo` into the servo's ``mjcb_control`` callback, with
 no Python per tick. The two give bit-identical trajectories (``tests/phantom/test_control_law.py``).
 
 A user's controller, in its own file::
 
-    from phantom.control_law import ControlLaw
+    from phantom.controllers.law import ControlLaw
 
     def spring_law(t, x, v, state, params):
         return -params[0] * x - params[1] * v
@@ -28,7 +29,7 @@ A user's controller, in its own file::
 
 and :func:`load_controller` finds it by name, ``load_controller("mymodule:MySpring",
 stiffness=900.0)``, from the working folder or the installed environment. The built-in laws
-(:mod:`phantom.controllers`) are written the same way.
+(:mod:`phantom.controllers.builtin`) are written the same way.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from phantom.laws import jitable
+from phantom.servo.laws import jitable
 
 __all__ = ["ControlLaw", "load_controller", "accepts_keyword", "compilable", "law_stamp",
            "Linearisation", "linearise_controller", "KINK_TOLERANCE"]
@@ -117,10 +118,10 @@ def compilable(law):
 
 def law_stamp(controller: ControlLaw) -> int:
     """A hash of the files the law's source lives in (its module and ``sources``) and of the
-    servo's own laws (:mod:`phantom.laws`, compiled into the same callback); the compiled
+    servo's own laws (:mod:`phantom.servo.laws`, compiled into the same callback); the compiled
     callback closes over it, so numba's on-disk cache follows edits of either (numba's cache
     watches only the file a function is defined in)."""
-    from phantom import laws
+    from phantom.servo import laws
 
     digest = hashlib.sha256()
     files = [inspect.getsourcefile(controller.law) or "", *controller.sources, laws.__file__]
@@ -136,7 +137,7 @@ def load_controller(spec: str, **kwargs):
     ``Name`` is a class or factory; the module is imported from the working folder first,
     then from the installed environment. The result must be a :class:`ControlLaw` (compiled
     into the servo where the servo can) or any object with ``reset()`` and ``__call__(t, x,
-    v)`` (run through :class:`phantom.servo.ServoLoop`).
+    v)`` (run through :class:`phantom.servo.loop.ServoLoop`).
 
     Raises
     ------

@@ -1,27 +1,27 @@
 """Adaptive compliance: controllers that keep a rendered wall out of the limit cycle.
 
-Each is a :class:`phantom.control_law.ControlLaw`, compiled into the servo like any other and
+Each is a :class:`phantom.controllers.law.ControlLaw`, compiled into the servo like any other and
 bit-identical in Python (``tests/phantom/test_adaptive.py``). With the two of
-:mod:`phantom.controllers` they are the strategies ``testbed run adaptive-compliance``
+:mod:`phantom.controllers.builtin` they are the strategies ``testbed run adaptive-compliance``
 compares (:mod:`experiments.adaptive_compliance.run`):
 
 fixed gains
-    :class:`phantom.controllers.VirtualWall` at the stiffness the task asks for.
+    :class:`phantom.controllers.builtin.VirtualWall` at the stiffness the task asks for.
 passivity observer / controller
-    :class:`phantom.controllers.PassivityController` around it (Hannaford and Ryu 2002).
+    :class:`phantom.controllers.builtin.PassivityController` around it (Hannaford and Ryu 2002).
 :class:`TankWall`
     in the manner of Ferraguti et al. (2019): an online index of oscillation in the
     interaction force, and a change of the virtual stiffness and damping made through an
     energy tank so that the change itself injects no energy (Ferraguti, Secchi and Fantuzzi
     2013).
 :class:`ScheduledWall`
-    model-based scheduling: the online estimate of the limb (:mod:`phantom.identification`)
+    model-based scheduling: the online estimate of the limb (:mod:`phantom.remedies.identification`)
     and the sampled-data stability boundary of the estimated loop give the largest stiffness
     that keeps a stated margin from the boundary, never above the task's stiffness, the
     device's largest and with every command inside the motor's limits.
 :class:`OnlineEstimator`
     the estimator (with its excitation) around any law, changing nothing else.
-:class:`phantom.arx_online.ArxScheduledWall`
+:class:`phantom.remedies.arx_online.ArxScheduledWall`
     the same scheduling on an online ARX model's own loop, for a plant that is not second
     order at the joint (the device behind a compliant pad; docs/design.md, section 6.1).
 
@@ -46,9 +46,9 @@ import math
 
 import numpy as np
 
-from phantom import identification as ident
-from phantom.control_law import ControlLaw, compilable
-from phantom.identification import (
+from phantom.controllers.law import ControlLaw, compilable
+from phantom.remedies import identification as ident
+from phantom.remedies.identification import (
     N_PARAMS,
     N_STATE,
     critical_stiffness,
@@ -86,7 +86,8 @@ class _Estimating(ControlLaw):
     estimator_params: np.ndarray
 
     def estimate(self, joint: int = 0) -> dict:
-        """The estimate now (:func:`phantom.identification.estimate`), from the Python route's
+        """The estimate now (:func:`phantom.remedies.identification.estimate`), from the Python
+        route's
         state; the compiled route gives its state through ``CompiledServo.law_state``."""
         if self.state is None:
             return ident.estimate(self.initial_state[:N_STATE], self.estimator_params)
@@ -94,7 +95,7 @@ class _Estimating(ControlLaw):
 
 
 class OnlineEstimator(_Estimating):
-    """The in-situ estimator of :mod:`phantom.identification` around ``environment``.
+    """The in-situ estimator of :mod:`phantom.remedies.identification` around ``environment``.
 
     The command is the environment's plus the estimator's dither (while its uncertainty is
     above the threshold), clipped to ``force_limits``.
@@ -102,14 +103,14 @@ class OnlineEstimator(_Estimating):
     Parameters
     ----------
     environment : ControlLaw
-        The law whose command is rendered (e.g. :class:`phantom.controllers.VirtualWall`).
+        The law whose command is rendered (e.g. :class:`phantom.controllers.builtin.VirtualWall`).
     period_s : float
         The servo period.
     initial, covariance : sequence of 4 floats
         ``theta_0 = (J, B, K)`` and the diagonal of ``P_0``
-        (:func:`phantom.identification.estimator_state`).
+        (:func:`phantom.remedies.identification.estimator_state`).
     **estimator
-        The keywords of :func:`phantom.identification.estimator_params` (gear, anchor,
+        The keywords of :func:`phantom.remedies.identification.estimator_params` (gear, anchor,
         delay_samples, force_limits, forgetting, filter_hz, dither, threshold, ...).
     """
 
@@ -118,7 +119,7 @@ class OnlineEstimator(_Estimating):
                  **estimator):
         if not isinstance(environment, ControlLaw):
             raise ValueError(f"environment {type(environment).__name__}: the estimator wraps "
-                             f"a ControlLaw (phantom.control_law)")
+                             f"a ControlLaw (phantom.controllers.law)")
         self.environment = environment
         self.estimator_params = ident.estimator_params(period_s=period_s, **estimator)
         super().__init__(estimating_law(environment.law),
@@ -158,7 +159,7 @@ class ScheduledWall(_Estimating):
     Every ``every`` ticks, while the estimate is confident (its dither is off), the estimated
     plant ``(J, B, K)`` gives the critical stiffness ``K_c`` of the sampled loop with the
     wall's damping ``B_v``, the servo's period and delay
-    (:func:`phantom.identification.critical_stiffness`, searched up to ``stiffness_upper /
+    (:func:`phantom.remedies.identification.critical_stiffness`, searched up to ``stiffness_upper /
     (1 - margin)``) and the goal ``K_goal = min(K_target, K_upper, (1 - margin) K_c)``. The
     rendered stiffness follows the goal through a first-order lag of ``smoothing_s`` (a step
     of ``K`` while penetrated

@@ -4,13 +4,13 @@ One tick ``k`` of the sampled-data servo (docs/design.md, "the servo loop")::
 
     x_k = floor((q_k - q_z) / D) D               encoder zeroed at q_z, resolution D (0: off)
     v_k = a v_{k-1} + (1 - a) (x_k - x_{k-1}) / T   backward difference, first-order low-pass
-    c_k = law(t_k, x_k, v_k, state, params)       the controller (phantom.control_law)
+    c_k = law(t_k, x_k, v_k, state, params)       the controller (phantom.controllers.law)
     u_k = clip(c_{k-d}, lo, hi)                  d samples of delay, motor saturation
 
 Each line is a function here, registered with :func:`numba.extending.register_jitable`: from
-Python they are plain functions (:class:`phantom.servo.DiscreteServo` calls them tick by tick),
+Python they are plain functions (:class:`phantom.servo.loop.DiscreteServo` calls them tick by tick),
 and numba compiles the same source into the servo's ``mjcb_control`` callback
-(:mod:`phantom.compiled_servo`). That is what makes the two routes bit-identical.
+(:mod:`phantom.servo.compiled`). That is what makes the two routes bit-identical.
 
 :func:`quantise`, :func:`low_pass` and :func:`saturate` work elementwise on numpy arrays in
 Python and on floats in numba; :func:`delay_push` works on one channel's ring.

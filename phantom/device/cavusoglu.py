@@ -2,7 +2,7 @@
 
 The 3-DOF parallelogram arm (``q3`` measured from the base) has the joint-space mass matrix and
 gravity vector of Cavusoglu et al. (2002), written out here from the paper's equations with the
-link parameters of :class:`phantom.params.PhantomParams`::
+link parameters of :class:`phantom.device.params.PhantomParams`::
 
     M11 = [4 Iayy + 4 Iazz + 8 Ibase + 4 Ibeyy + 4 Ibezz + 4 Icyy + 4 Iczz + 4 Idfyy + 4 Idfzz
            + 4 l1^2 ma + l2^2 ma + l1^2 mc + 4 l3^2 mc] / 8
@@ -25,7 +25,7 @@ each switchable:
   ratios 13.3 / 11.2 / 11.2);
 * the passive gimbal at the finger pad as a point mass ``m_g`` there (its three parts are
   balanced about the point where the axes meet), ``m_g J^T J`` with ``J`` the tip Jacobian of
-  :func:`phantom.kinematics.jacobian`, and its weight ``m_g g dz/dq``. The gimbal's own
+  :func:`phantom.device.kinematics.jacobian`, and its weight ``m_g g dz/dq``. The gimbal's own
   rotational inertia (an assumption of the MuJoCo model, 1.5e-7 to 8e-7 kg m^2, no published
   value) is not modelled.
 
@@ -48,8 +48,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from phantom.kinematics import jacobian
-from phantom.params import PhantomParams
+from phantom.device.kinematics import jacobian
+from phantom.device.params import PhantomParams
 
 __all__ = [
     "GRAVITY_M_S2",

@@ -1,9 +1,9 @@
 """Built-in controllers: virtual environments and the passivity controller that guards them.
 
-Each is a :class:`phantom.control_law.ControlLaw`: a law ``force = law(t, x, v, state,
+Each is a :class:`phantom.controllers.law.ControlLaw`: a law ``force = law(t, x, v, state,
 params)`` of one joint's encoder position ``x`` and velocity estimate ``v``, written once and
-run either tick by tick from Python (:class:`phantom.servo.ServoLoop`) or compiled into the
-servo's callback (:class:`phantom.compiled_servo.CompiledServo`). Forces are on the device,
+run either tick by tick from Python (:class:`phantom.servo.loop.ServoLoop`) or compiled into the
+servo's callback (:class:`phantom.servo.compiled.CompiledServo`). Forces are on the device,
 positive along the joint axis.
 
 :class:`VirtualSpringDamper`
@@ -21,7 +21,7 @@ positive along the joint axis.
     energy is negative) an adaptive damper dissipates it.
 :class:`PassiveWall`
     the wall inside the passivity controller, built from plain keyword arguments, so an
-    experiment takes it by name (``--set controller=phantom.controllers:PassiveWall
+    experiment takes it by name (``--set controller=phantom.controllers.builtin:PassiveWall
     --set controller.stiffness=3.6``).
 :class:`MovingTarget`
     any law rendered in a frame moving with a sinusoidal target ``r(t)``: the wrapped law sees
@@ -49,7 +49,7 @@ import math
 
 import numpy as np
 
-from phantom.control_law import ControlLaw, compilable
+from phantom.controllers.law import ControlLaw, compilable
 
 __all__ = ["VirtualSpringDamper", "VirtualWall", "PassivityController", "PassiveWall",
            "MovingTarget", "OBSERVERS", "spring_damper_law", "wall_law", "passivity_law",
@@ -238,7 +238,7 @@ class PassivityController(ControlLaw):
             raise ValueError(f"max_damping={max_damping!r}: must be >= 0")
         if not isinstance(environment, ControlLaw):
             raise ValueError(f"environment {type(environment).__name__}: the passivity "
-                             f"controller wraps a ControlLaw (phantom.control_law)")
+                             f"controller wraps a ControlLaw (phantom.controllers.law)")
         self.environment = environment
         self.max_damping = float(max_damping)
         self.observer = observer
@@ -263,7 +263,7 @@ class PassivityController(ControlLaw):
 class PassiveWall(PassivityController):
     """:class:`VirtualWall` guarded by the Hannaford-Ryu :class:`PassivityController`, from
     keyword arguments only (numbers and a name), so that ``load_controller`` and the
-    experiments' ``controller=phantom.controllers:PassiveWall`` build it.
+    experiments' ``controller=phantom.controllers.builtin:PassiveWall`` build it.
 
     ``PassiveWall(k, b, x_w, max_damping=a, observer=o)`` is
     ``PassivityController(VirtualWall(k, b, x_w), max_damping=a, observer=o)``.
@@ -353,7 +353,7 @@ class MovingTarget(ControlLaw):
     def __init__(self, inner: ControlLaw, *, amplitude: float, frequency_hz: float):
         if not isinstance(inner, ControlLaw):
             raise ValueError(f"inner {type(inner).__name__}: MovingTarget moves a ControlLaw "
-                             f"(phantom.control_law)")
+                             f"(phantom.controllers.law)")
         if not (math.isfinite(amplitude) and math.isfinite(frequency_hz) and frequency_hz >= 0):
             raise ValueError(f"amplitude={amplitude!r}, frequency_hz={frequency_hz!r}: must be "
                              f"finite, the frequency >= 0")

@@ -1,18 +1,18 @@
 """The servo loop as a compiled MuJoCo control callback: closed-loop runs without Python.
 
-:class:`phantom.servo.ServoLoop` ticks in Python once per servo period and then lets MuJoCo
+:class:`phantom.servo.loop.ServoLoop` ticks in Python once per servo period and then lets MuJoCo
 take the period's physics steps. :class:`CompiledServo` runs the same tick (the laws of
-:mod:`phantom.laws`: encoder zero and quantisation, backward-difference velocity with optional
+:mod:`phantom.servo.laws`: encoder zero and quantisation, backward-difference velocity with optional
 low-pass, a delay of whole samples, saturation, zero-order hold; and the controller's own
-:class:`phantom.control_law.ControlLaw`) inside a numba ``cfunc`` installed as
+:class:`phantom.controllers.law.ControlLaw`) inside a numba ``cfunc`` installed as
 ``mjcb_control``, so that one ``mj_step(model, data, nstep)`` call runs thousands of ticks,
 releases the GIL, and can run in parallel threads. The laws are the same functions the Python
 route calls, compiled; Python drains a per-tick log every ``log_ticks`` ticks into the
-:class:`phantom.servo.ServoRecord` that ``ServoLoop.run`` gives, bit for bit
+:class:`phantom.servo.loop.ServoRecord` that ``ServoLoop.run`` gives, bit for bit
 (``tests/phantom/test_compiled_servo.py``, ``tests/phantom/test_control_law.py``).
 
 Scope: one joint and one actuator (the 1-DOF wall and the PHANToM's base joint, which is what
-the experiments close the loop on), and any :class:`~phantom.control_law.ControlLaw` (the
+the experiments close the loop on), and any :class:`~phantom.controllers.law.ControlLaw` (the
 built-in spring, wall and passivity controller, or a user's). Any other controller runs in
 ``ServoLoop`` (:func:`make_servo` chooses). Each law gets its own callback, compiled on first
 use and cached on disk; MuJoCo has one control callback per process, so the threads of one
@@ -43,10 +43,10 @@ import re
 import mujoco
 import numpy as np
 
-from phantom import laws
-from phantom.control_law import ControlLaw, compilable, law_stamp
-from phantom.discrete_servo import low_pass_coefficient, quantise_position
-from phantom.servo import SERVO_NUSERDATA, ServoRecord, object_ids, substeps_per_period
+from phantom.controllers.law import ControlLaw, compilable, law_stamp
+from phantom.servo import laws
+from phantom.servo.discrete import low_pass_coefficient, quantise_position
+from phantom.servo.loop import SERVO_NUSERDATA, ServoRecord, object_ids, substeps_per_period
 
 __all__ = ["SERVO_NUSERDATA", "CompiledServo", "control_callback", "make_servo"]
 
@@ -174,28 +174,28 @@ def _build(law, stamp: int):
 
 
 class CompiledServo:
-    """:class:`phantom.servo.ServoLoop`'s tick as ``mjcb_control``, for one joint and actuator.
+    """:class:`phantom.servo.loop.ServoLoop`'s tick as ``mjcb_control``, for one joint and actuator.
 
     Parameters
     ----------
     model : mujoco.MjModel
         Needs ``nuserdata >= 2``; ``model.opt.timestep`` must divide ``period_s``.
-    controller : phantom.control_law.ControlLaw
+    controller : phantom.controllers.law.ControlLaw
         Its law is compiled into the callback; its parameters and initial state are copied at
         :meth:`reset`.
     joint, actuator : str or int
         The slide or hinge joint the encoder reads; the actuator the command goes to.
     period_s, delay_samples, encoder_resolution, velocity_cutoff_hz, force_limits
-        As in :class:`phantom.servo.ServoLoop`.
+        As in :class:`phantom.servo.loop.ServoLoop`.
     encoder_offset : float
-        The joint position at which the encoder reads 0 (:func:`phantom.laws.encoder`).
+        The joint position at which the encoder reads 0 (:func:`phantom.servo.laws.encoder`).
     log_ticks : int
         Ticks between two drains of the log by :meth:`run` (the buffer holds that many rows).
 
     Examples
     --------
     >>> import mujoco
-    >>> from phantom.controllers import VirtualSpringDamper
+    >>> from phantom.controllers.builtin import VirtualSpringDamper
     >>> xml = ('<mujoco><size nuserdata="2"/><option timestep="0.0002"/><worldbody><body>'
     ...        '<joint name="x" type="slide" axis="1 0 0"/><geom size="0.01" mass="0.1"/>'
     ...        '</body></worldbody><actuator><motor name="m" joint="x" ctrlrange="-5 5"/>'
@@ -216,7 +216,7 @@ class CompiledServo:
                  encoder_offset: float = 0.0):
         if not isinstance(controller, ControlLaw):
             raise ValueError(f"controller {type(controller).__name__}: the compiled servo runs "
-                             f"a ControlLaw (phantom.control_law); use ServoLoop for others")
+                             f"a ControlLaw (phantom.controllers.law); use ServoLoop for others")
         if model.nuserdata < SERVO_NUSERDATA:
             raise ValueError(f"model has nuserdata={model.nuserdata}: the compiled servo needs "
                              f">= {SERVO_NUSERDATA} (<size nuserdata=\"{SERVO_NUSERDATA}\"/>)")
@@ -380,15 +380,15 @@ def _warnings(data) -> str:
 
 def make_servo(model: mujoco.MjModel, controller, *, joint, actuator, **servo):
     """A :class:`CompiledServo` where it applies (module docstring), else a
-    :class:`phantom.servo.ServoLoop`; both ``run`` to the same :class:`ServoRecord`.
+    :class:`phantom.servo.loop.ServoLoop`; both ``run`` to the same :class:`ServoRecord`.
 
-    ``controller`` is a :class:`~phantom.control_law.ControlLaw` (compiled, when numba is
+    ``controller`` is a :class:`~phantom.controllers.law.ControlLaw` (compiled, when numba is
     there and the model reserves ``nuserdata``) or any object with ``reset()`` and
     ``__call__(t, x, v)`` (Python). ``servo`` takes the keywords both share (``period_s``,
     ``delay_samples``, ``encoder_resolution``, ``encoder_offset``, ``velocity_cutoff_hz``,
     ``force_limits``).
     """
-    from phantom.servo import ServoLoop
+    from phantom.servo.loop import ServoLoop
 
     if (numba is not None and isinstance(controller, ControlLaw)
             and model.nuserdata >= SERVO_NUSERDATA):

@@ -76,7 +76,7 @@ import math
 
 import numpy as np
 
-from phantom.laws import jitable
+from phantom.servo.laws import jitable
 
 __all__ = ["MAX_DELAY", "N_STATE", "N_PARAMS", "PARAMETERS", "estimator_params",
            "estimator_state", "estimator_tick", "estimator_dither", "estimator_push",
@@ -314,8 +314,9 @@ def schedule_params(stiffness: float, damping: float, position: float, *, period
     """A scheduled wall's parameter row and its start stiffness, checked in one line each.
 
     The row is ``(K_target, B_v, x_wall, margin, K_upper, every, T, smoothing coefficient,
-    K_search)`` as :class:`phantom.adaptive.ScheduledWall` and
-    :class:`phantom.arx_online.ArxScheduledWall` read it; ``K_upper`` is ``stiffness_upper``
+    K_search)`` as :class:`phantom.remedies.adaptive.ScheduledWall` and
+    :class:`phantom.remedies.arx_online.ArxScheduledWall` read it; ``K_upper`` is
+    ``stiffness_upper``
     capped at 1000 times the target, ``K_search = K_upper / (1 - margin)`` the top of the
     boundary's search.
     """

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from phantom.params import PhantomParams
+from phantom.device.params import PhantomParams
 
 __all__ = ["forward_kinematics", "jacobian"]
 

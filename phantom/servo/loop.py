@@ -5,8 +5,8 @@ computes a force, and the amplifier holds that force until the next tick (zero-o
 possibly after a computation delay of whole samples (docs/design.md section 5).
 
 The tick on numbers (encoder, velocity estimate, controller, delay, saturation: the sequence
-of equations, the controller protocol) is :class:`~phantom.discrete_servo.DiscreteServo` in
-:mod:`phantom.discrete_servo`, whose names this module re-exports.
+of equations, the controller protocol) is :class:`~phantom.servo.discrete.DiscreteServo` in
+:mod:`phantom.servo.discrete`, whose names this module re-exports.
 :class:`ServoLoop` binds a :class:`DiscreteServo` to any MuJoCo model: positions from named
 joints, forces to named actuators (``data.ctrl``), split like dm_control's ``composer`` into a
 control timestep (the servo period) and a physics timestep (``model.opt.timestep``, which must
@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from phantom.catalog import substeps_per_period
-from phantom.discrete_servo import (
+from phantom.servo.discrete import (
     DelayLine,
     DiscreteServo,
     ServoController,
@@ -52,7 +52,7 @@ __all__ = [
     "SERVO_NUSERDATA",
 ]
 
-#: ``nuserdata`` a model needs to run :class:`phantom.compiled_servo.CompiledServo` (the
+#: ``nuserdata`` a model needs to run :class:`phantom.servo.compiled.CompiledServo` (the
 #: testbed's coupled scenes reserve it).
 SERVO_NUSERDATA = 2
 

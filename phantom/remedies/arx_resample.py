@@ -1,6 +1,6 @@
 """The ARX model at the servo period from the one at a coarser period (zero-order hold).
 
-:mod:`phantom.arx_online`'s model at the period ``T``::
+:mod:`phantom.remedies.arx_online`'s model at the period ``T``::
 
     x_k + a_1 x_{k-1} + ... + a_n x_{k-n} = b_1 u_{k-1} + ... + b_n u_{k-n},   n <= 4,
 
@@ -64,7 +64,7 @@ import math
 
 import numpy as np
 
-from phantom.laws import jitable
+from phantom.servo.laws import jitable
 
 __all__ = ["CONVERGED", "MAX_HALVINGS", "MAX_ITERATIONS", "RESIDUAL_TOL", "arx_refine",
            "principal_sqrt"]

@@ -1,0 +1,11 @@
+"""The controller under test: the contract, the built-in laws, loading a user's.
+
+- :mod:`phantom.controllers.law`: the controller interface (:class:`ControlLaw`),
+:func:`load_controller`, the
+  linearisation the theory closes the loop with.
+- :mod:`phantom.controllers.builtin`: virtual spring-damper, unilateral virtual wall, and the
+Hannaford-Ryu passivity
+  observer/controller around either.
+
+Import a name from the module that defines it.
+"""
