@@ -24,7 +24,8 @@ import numpy as np
 from experiments import haptic_suite
 from experiments.adaptive_compliance.config import DEVICES, STRATEGIES
 from experiments.adaptive_compliance.env import rollout, strategy_policy
-from experiments.adaptive_compliance.run import boundary_levels, run_strategy, score
+from experiments.adaptive_compliance.run import boundary_levels, run_strategy
+from experiments.adaptive_compliance.scoring import score
 
 
 def main(argv=None) -> None:

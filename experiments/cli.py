@@ -186,7 +186,8 @@ def _cmd_run(args) -> int:
         print(_param_help(args.name))
         return 0
     from experiments.framework import executors, headline, progress
-    from experiments.framework.config import ConfigError, build_config
+    from experiments.framework.config import build_config
+    from experiments.framework.config_fields import ConfigError
     from experiments.framework.session import is_resumable, run_experiment
     from experiments.framework.sweep import checkpoint_folder
 

@@ -71,26 +71,13 @@ from dm_control.rl import control
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
 from experiments.scenes.suite_physics import HapticPhysics
 from experiments.scenes.suite_tasks import CocontractionSchedule, CoupledTask, HoldWall, TrackTarget
-from phantom import coupling
+from phantom import catalog
 
-__all__ = [
-    "DOMAINS",
-    "TASKS",
-    "ALL_TASKS",
-    "DEFAULT_CONTROL_TIMESTEP_S",
-    "CocontractionSchedule",
-    "HapticPhysics",
-    "HoldWall",
-    "TrackTarget",
-    "hold_wall",
-    "track",
-    "adaptive_compliance",
-    "TASK_LIMBS",
-    "load",
-]
+__all__ = ["DOMAINS", "TASKS", "ALL_TASKS", "DEFAULT_CONTROL_TIMESTEP_S", "hold_wall", "track",
+           "adaptive_compliance", "TASK_LIMBS", "load"]
 
 #: Domain name -> limb of :func:`phantom.coupling.coupled_spec`.
-DOMAINS = {f"phantom_{limb}": limb for limb in coupling.available_limbs()}
+DOMAINS = {f"phantom_{limb}": limb for limb in catalog.available_limbs()}
 DEFAULT_CONTROL_TIMESTEP_S = 1e-3
 """The servo period of the PHANToM's 1 kHz loop: one action per servo tick."""
 

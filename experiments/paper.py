@@ -52,7 +52,8 @@ from dataclasses import fields
 from pathlib import Path
 
 from experiments.document import write_docs, write_results
-from experiments.framework.config import ConfigError, build_config
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
 from experiments.framework.headline import format_table, status_with
 from experiments.framework.runfolder import RunFolder, write_json
 from experiments.framework.session import run_experiment

@@ -14,12 +14,11 @@ from pathlib import Path
 
 import mujoco
 
-from humanarm.catalog import INTEGRATORS, MUSCLES, mj_integrator
+from humanarm.catalog import MUSCLES, mj_integrator
 from humanarm.muscle import HillMuscle, fit_keyframes, write_muscle
 from humanarm.paths import model_path
 
-__all__ = ["ElbowPreset", "INTEGRATORS", "elbow_spec", "elbow_model", "check_elbow_file",
-           "MUSCLES"]
+__all__ = ["ElbowPreset", "elbow_spec", "elbow_model", "check_elbow_file"]
 
 # Centre of mass of the forearm and hand from the elbow (Gossett 1994, Table 1 column 1).
 _COM_M = 0.177

@@ -37,16 +37,8 @@ import numpy as np
 
 from humanarm.catalog import ECCENTRIC_READINGS
 
-__all__ = [
-    "ECCENTRIC_READINGS",
-    "hill_slope_at_zero",
-    "hill_force_velocity",
-    "hill_force_factor",
-    "hill_factor",
-    "eccentric_cubic_coefficient",
-    "force_length",
-    "force_length_factor",
-]
+__all__ = ["hill_slope_at_zero", "hill_force_velocity", "hill_force_factor", "hill_factor",
+           "eccentric_cubic_coefficient", "force_length", "force_length_factor"]
 
 
 

@@ -34,21 +34,8 @@ from humanarm.elbow import ElbowPreset, elbow_spec
 from humanarm.muscle import HillMuscle, fit_keyframes, is_testbed_muscle, write_muscle
 from humanarm.paths import model_path
 
-__all__ = [
-    "LIMBS",
-    "LimbInfo",
-    "LimbPreset",
-    "POSTURES",
-    "MECHANISM_FLAGS",
-    "wrist_preset",
-    "finger_preset",
-    "default_preset",
-    "limb_spec",
-    "limb_model",
-    "with_mechanisms",
-    "cocontraction_ctrl",
-    "limb_ids",
-]
+__all__ = ["LimbPreset", "wrist_preset", "finger_preset", "default_preset", "limb_spec",
+           "limb_model", "with_mechanisms", "cocontraction_ctrl", "limb_ids"]
 
 def _info(name: str) -> LimbInfo:
     if name not in LIMBS:

@@ -50,8 +50,8 @@ from dataclasses import asdict, dataclass
 import mujoco
 import numpy as np
 
+from humanarm.catalog import ECCENTRIC_READINGS, TENDON_LAWS
 from humanarm.dynamics import ACT_UPDATES, filter_pole
-from humanarm.hill import ECCENTRIC_READINGS
 from humanarm.muscle_law import (
     MUSCLE_ACTDIM,
     MUSCLE_NUSER,
@@ -59,7 +59,6 @@ from humanarm.muscle_law import (
     act_layout,
     is_testbed_muscle_row,
 )
-from humanarm.tendon import TENDON_LAWS
 
 __all__ = [
     "MECHANISMS",

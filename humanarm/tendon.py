@@ -24,15 +24,8 @@ import numpy as np
 
 from humanarm.catalog import TENDON_LAWS
 
-__all__ = [
-    "TENDON_LAWS",
-    "tendon_force",
-    "tendon_stretch",
-    "tendon_stiffness",
-    "tendon_force_scalar",
-    "tendon_stretch_scalar",
-    "quartic_k_matching",
-]
+__all__ = ["tendon_force", "tendon_stretch", "tendon_stiffness", "tendon_force_scalar",
+           "tendon_stretch_scalar", "quartic_k_matching"]
 
 
 

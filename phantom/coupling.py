@@ -70,7 +70,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from humanarm.catalog import MUSCLES, mj_integrator
+from humanarm.catalog import mj_integrator
 from phantom.catalog import (
     DEFAULT_PAD_DAMPING_NS_M,
     DEFAULT_PAD_MASS_KG,
@@ -79,6 +79,9 @@ from phantom.catalog import (
     STUDIED_JOINTS,
     available_limbs,
 )
+
+# Not public here (not in __all__): experiments/adaptive_compliance/run.py still reads
+# coupling.CoupledLayout; import it from phantom.coupled_layout instead.
 from phantom.coupled_layout import (
     CONTACT_SITE,
     HOME_KEY,
@@ -88,37 +91,12 @@ from phantom.coupled_layout import (
     PAD_JOINTS,
     PAD_SITE,
     PAD_WELD,
-    CoupledLayout,
-    coupling_residuals,
-    pad_deflection,
-    reset_coupled,
+    CoupledLayout,  # noqa: F401
 )
 from phantom.device import mjcf as device
 from phantom.servo.loop import SERVO_NUSERDATA
 
-__all__ = [
-    "LIMB_PREFIX",
-    "MUSCLES",
-    "STUDIED_JOINTS",
-    "CONTACT_SITE",
-    "PAD_BODY",
-    "PAD_SITE",
-    "PAD_JOINTS",
-    "PAD_WELD",
-    "DEFAULT_PAD_STIFFNESS_N_M",
-    "DEFAULT_PAD_DAMPING_NS_M",
-    "DEFAULT_PAD_MASS_KG",
-    "DEFAULT_TIMESTEP_S",
-    "available_limbs",
-    "limb_spec",
-    "limb_placement",
-    "coupled_spec",
-    "coupled_model",
-    "CoupledLayout",
-    "reset_coupled",
-    "pad_deflection",
-    "coupling_residuals",
-]
+__all__ = ["limb_spec", "limb_placement", "coupled_spec", "coupled_model"]
 
 
 _PAD_RADIUS_M = 0.008

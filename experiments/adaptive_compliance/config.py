@@ -8,7 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import available_limbs, substeps_per_period
 from phantom.device.params import PhantomParams

@@ -67,17 +67,16 @@ from experiments.adaptive_compliance.run import (
     strategy_scene,
 )
 from experiments.adaptive_compliance.scoring import cocontraction_level, findings, ranking, score
-from experiments.framework.config import ConfigError, validate_value
-from experiments.framework.config_fields import config_fields
+from experiments.framework.config_fields import ConfigError, config_fields, validate_value
 from experiments.scenes.operating_point import STATE, excitations
 from experiments.scenes.suite_controller import ControllerPolicy
 from experiments.scenes.suite_physics import HapticPhysics
 from experiments.scenes.suite_tasks import motor_torques
-from phantom import coupling
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
 from phantom.controllers.builtin import target_position
 from phantom.device.params import PhantomParams
 from phantom.servo import laws
-from phantom.servo.loop import substeps_per_period
 
 __all__ = ["AdaptiveComplianceTask", "config_of", "environment", "environment_of",
            "strategy_policy", "rollout", "compare", "ROUTES"]
@@ -159,7 +158,7 @@ class AdaptiveComplianceTask(base.Task):
         if self._ticks % self.chunk_ticks == 0:
             self._level = self.level(physics)
             for actuator, u in excitations(physics.model.ptr, self._level,
-                                           coupling.LIMB_PREFIX).items():
+                                           coupled_layout.LIMB_PREFIX).items():
                 data.ctrl[actuator] = u
         data.ctrl[physics.motor_actuators] = torque
         # the task error at this tick, as score computes it from the servo's record

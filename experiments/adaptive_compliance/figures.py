@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.adaptive_compliance.scoring import boundary_at
+from experiments.framework import recording
 from experiments.framework.plots import save_figure
 from experiments.framework.trace import Trace
 
@@ -120,7 +121,7 @@ def log_recording(trace: Trace, path: Path, *, spawn: bool = False) -> None:
               for key in ("q1", "torque", "stiffness", "estimate", "uncertainty")}
     groups["stiffness"].append("boundary")
     groups["level"] = ["level"]
-    rec = rerun_log.open_recording(path, recording_name="adaptive-compliance", spawn=spawn)
+    rec = recording.open_recording(path, recording_name="adaptive-compliance", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(groups, scene_root=None))
     rerun_log.log_trace(rec, trace, groups=groups)
     rec.flush()

@@ -120,12 +120,12 @@ from experiments.framework.sweep import run_jobs
 from experiments.scenes.operating_point import STATE, excitations
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
+from phantom.catalog import substeps_per_period
 from phantom.controllers.builtin import MovingTarget, PassiveWall, VirtualWall
 from phantom.device.params import PhantomParams
 from phantom.remedies.adaptive import TankWall
 from phantom.remedies.arx_online import ArxScheduledWall
 from phantom.servo.compiled import CompiledServo
-from phantom.servo.loop import substeps_per_period
 
 __all__ = ["SOURCES", "device_of", "cocontraction_level", "boundary_levels", "make_strategy",
            "StrategyScene", "strategy_scene", "run_strategy", "cycle_windows", "score",

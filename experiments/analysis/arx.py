@@ -50,7 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from experiments.analysis.estimators import ESTIMATORS, fit_iv, fit_oe, regressor, regressor_lag
+from experiments.analysis.catalog import ESTIMATORS
+from experiments.analysis.estimators import fit_iv, fit_oe, regressor, regressor_lag
 from experiments.framework.checks import finite_vector, integer_at_least, positive
 from experiments.framework.jsonvalues import finite_list, finite_or_none
 

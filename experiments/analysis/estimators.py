@@ -43,9 +43,7 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
-from experiments.analysis.catalog import ESTIMATORS
-
-__all__ = ["ESTIMATORS", "fit_iv", "fit_oe", "regressor", "regressor_lag"]
+__all__ = ["fit_iv", "fit_oe", "regressor", "regressor_lag"]
 
 
 _IV_ITERATIONS = 4             # bootstrap IV refinements after the least-squares start

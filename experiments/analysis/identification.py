@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from experiments.analysis.arx import REAL_TOLERANCE, ArxFit, arx_orders, fit_model
-from experiments.analysis.estimators import ESTIMATORS, regressor_lag
+from experiments.analysis.catalog import ESTIMATORS
+from experiments.analysis.estimators import regressor_lag
 from experiments.analysis.second_order import SecondOrderParameters, second_order_parameters
 from experiments.framework.checks import finite_vector, is_real, positive, uniform_step
 from experiments.framework.jsonvalues import complex_pairs, finite_or_none

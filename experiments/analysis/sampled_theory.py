@@ -71,28 +71,11 @@ from numpy.typing import ArrayLike, NDArray
 from experiments.analysis.catalog import COUPLINGS
 from phantom.servo.discrete import low_pass_coefficient
 
-__all__ = [
-    "COUPLINGS",
-    "WallLoop",
-    "CriticalStiffness",
-    "RHO_TOLERANCE",
-    "continuous_plant",
-    "discrete_plant",
-    "wall_controller",
-    "closed_loop_matrix",
-    "closed_loop",
-    "spectral_radius",
-    "critical_stiffness",
-    "first_instability",
-    "reference_stiffness",
-    "static_equilibrium",
-    "effective_damping",
-    "passivity_bound",
-    "gil_hulin_bound",
-    "abbott_okamura_bound",
-    "mass_damper_critical_stiffness",
-    "mass_critical_stiffness",
-]
+__all__ = ["WallLoop", "CriticalStiffness", "RHO_TOLERANCE", "continuous_plant", "discrete_plant",
+           "wall_controller", "closed_loop_matrix", "closed_loop", "spectral_radius",
+           "critical_stiffness", "first_instability", "reference_stiffness", "static_equilibrium",
+           "effective_damping", "passivity_bound", "gil_hulin_bound", "abbott_okamura_bound",
+           "mass_damper_critical_stiffness", "mass_critical_stiffness"]
 
 
 #: rho above 1 by more than this counts as unstable (eigenvalues are good to ~1e-14 here).

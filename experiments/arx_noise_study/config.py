@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from experiments.analysis.catalog import ESTIMATORS
-from experiments.framework.config import param
+from experiments.framework.config_fields import param
 
 if TYPE_CHECKING:
     import numpy as np

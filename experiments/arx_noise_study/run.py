@@ -30,15 +30,15 @@ from pathlib import Path
 import control
 import numpy as np
 
-from experiments.analysis.estimators import ESTIMATORS
+from experiments.analysis.catalog import ESTIMATORS
 from experiments.analysis.identification import first_step_time, identify
 from experiments.analysis.modes import pole_relative_error
 from experiments.analysis.perturbation import random_torque_steps
 from experiments.arx_noise_study.config import ArxNoiseStudyConfig
 from experiments.framework.headline import Row
 
-__all__ = ["ArxNoiseStudyConfig", "REFERENCE_CONDITION", "TARGET_POLE_ERROR", "headline",
-           "run_arx_noise_study", "study", "summarise"]
+__all__ = ["REFERENCE_CONDITION", "TARGET_POLE_ERROR", "headline", "run_arx_noise_study", "study",
+           "summarise"]
 
 #: Issue 15's target: a median pole error of 5 % or better ...
 TARGET_POLE_ERROR = 0.05

@@ -34,9 +34,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
+from experiments.framework import recording
 from experiments.framework.headline import Row, status_with
 from experiments.scenes.elbow_protocol import ElbowRun, analyse_phases, simulate_elbow
-from humanarm.elbow import MUSCLES
+from humanarm.catalog import MUSCLES
 
 __all__ = ["run_elbow_cocontraction", "headline"]
 
@@ -102,7 +103,7 @@ def log_elbow_recording(run: ElbowRun, path: Path, *, spawn: bool = False) -> No
     from experiments.framework import rerun_log
 
     model = run.config.model()
-    rec = rerun_log.open_recording(path, recording_name="elbow-cocontraction", spawn=spawn)
+    rec = recording.open_recording(path, recording_name="elbow-cocontraction", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(ELBOW_GROUPS))
     rerun_log.log_trace(rec, run.trace, groups=ELBOW_GROUPS)
     rerun_log.log_mujoco_scene(

@@ -41,27 +41,21 @@ from typing import Any
 
 import tomli_w
 
-from experiments.framework.budgets import BUDGETS, Size, check_sizes, run_sizes
+from experiments.framework.budgets import check_sizes
 from experiments.framework.config_fields import (
     CONTROLLER_CLASS_KEY,
     ConfigError,
     allowed_values,
     config_fields,
-    controller_param,
-    controller_params_field,
     controller_tables,
-    field_kind,
     is_controller_spec,
-    param,
     parse_value,
     used_keys,
     validate_value,
 )
 
-__all__ = ["ConfigError", "Size", "BUDGETS", "param", "build_config", "check_sizes", "run_sizes",
-           "config_to_dict", "config_to_toml", "field_kind", "describe_config", "parse_value",
-           "used_keys", "validate_value", "controller_param", "controller_params_field",
-           "is_controller_spec", "check_controller", "CONTROLLER_CLASS_KEY"]
+__all__ = ["build_config", "config_to_dict", "config_to_toml", "describe_config",
+           "check_controller"]
 
 
 def _toml_value(text: str):

@@ -47,21 +47,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from experiments.framework.recording import open_recording, read_recording, replay, viewer_problem
 from experiments.framework.trace import Trace
 
-__all__ = [
-    "TIMELINE",
-    "viewer_problem",
-    "open_recording",
-    "log_trace",
-    "log_mujoco_scene",
-    "decimate",
-    "activation_color",
-    "blueprint",
-    "read_recording",
-    "replay",
-]
+__all__ = ["TIMELINE", "log_trace", "log_mujoco_scene", "decimate", "activation_color", "blueprint"]
 
 #: The timeline every logger here writes to (simulated time, a duration in seconds).
 TIMELINE = "sim_time"

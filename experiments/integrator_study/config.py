@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
 __all__ = ["IntegratorStudyConfig", "METHODS"]

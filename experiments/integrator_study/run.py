@@ -36,6 +36,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from experiments.framework import recording
 from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row, status_with
 from experiments.framework.runfolder import write_json
@@ -46,8 +47,7 @@ from experiments.references.elbow import elbow_reference
 from experiments.scenes.elbow_protocol import analyse_phases, elbow_trace, simulate_elbow
 from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
-__all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows",
-           "headline"]
+__all__ = ["run_integrator_study", "study_key", "study_rows", "headline"]
 
 def _phase_verdicts(phases: list[dict]) -> list[str]:
     return [p["verdict"] for p in phases]
@@ -243,7 +243,7 @@ def run_integrator_study(config: IntegratorStudyConfig, folder: Path, *,
     write_json(folder / "rows.json", rows)
     plots.integrator_study_figure(rows, folder / "integrator_study.png")
     (folder / "answer.txt").write_text("\n".join(lines) + "\n")
-    rec = rerun_log.open_recording(folder / "recording.rrd", recording_name="integrator-study",
+    rec = recording.open_recording(folder / "recording.rrd", recording_name="integrator-study",
                                    spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(
         {f"{t}": None for t in config.tendons}, scene_root=None, trace_root="study"))

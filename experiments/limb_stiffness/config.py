@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from humanarm.catalog import INTEGRATORS, LIMBS, MECHANISM_FLAGS, POSTURES
 
 if TYPE_CHECKING:

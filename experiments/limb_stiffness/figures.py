@@ -16,7 +16,7 @@ def limb_stiffness_figure(config, rows: list[dict], literature: dict, path: Path
     """K and B against co-contraction, one line per mechanism set: identified (markers) and
     linearised (dashed); the literature's ranges shaded. The finger is shown at the fingertip
     (joint values / L^2, L the MCP-to-tip distance)."""
-    from humanarm.limbs import LIMBS
+    from humanarm.catalog import LIMBS
 
     finger = config.limb == "finger"
     scale = 1.0 / LIMBS["finger"].contact_m ** 2 if finger else 1.0

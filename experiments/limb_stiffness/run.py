@@ -40,21 +40,17 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from experiments.framework import recording
 from experiments.framework.headline import Row, status_with
 from experiments.framework.trace import Trace
-from experiments.limb_stiffness.config import BAND_DEFAULTS, LimbStiffnessConfig, parse_mechanisms
+from experiments.limb_stiffness.config import LimbStiffnessConfig, parse_mechanisms
 from experiments.references.limb import fit_impedance, frequency_response, limb_equations
 from experiments.scenes.runner import simulate
-from humanarm.limbs import (
-    LIMBS,
-    cocontraction_ctrl,
-    limb_ids,
-    limb_model,
-)
+from humanarm.catalog import LIMBS
+from humanarm.limbs import cocontraction_ctrl, limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
 
-__all__ = ["LimbStiffnessConfig", "BAND_DEFAULTS", "LITERATURE", "parse_mechanisms",
-           "identify_limb", "run_limb_stiffness", "stiffness_table", "headline"]
+__all__ = ["LITERATURE", "identify_limb", "run_limb_stiffness", "stiffness_table", "headline"]
 
 #: Published ranges the presets aim at (docs/design.md 3.2; *recollection* where marked there).
 LITERATURE = {
@@ -286,7 +282,7 @@ def log_limb_recording(config: LimbStiffnessConfig, runs: list[IdentificationRun
 
     from experiments.framework import rerun_log
 
-    rec = rerun_log.open_recording(path, recording_name=f"limb-stiffness {config.limb}",
+    rec = recording.open_recording(path, recording_name=f"limb-stiffness {config.limb}",
                                    spawn=spawn)
     groups = {"torque": ["applied_torque"], "angle": ["angle"],
               "activation": [f"{m}_activation" for m in LIMBS[config.limb].muscles]}

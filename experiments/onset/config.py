@@ -7,7 +7,8 @@ import math
 import typing
 from dataclasses import dataclass
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from experiments.scenes.phantom_loop_config import PhantomLoopConfig, RunSettings, run_param
 
 __all__ = ["OnsetConfig"]

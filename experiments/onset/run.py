@@ -107,6 +107,7 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.framework import recording
 from experiments.framework.config import config_to_dict
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.plots import loop_figures
@@ -115,7 +116,7 @@ from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.onset.config import OnsetConfig
 from experiments.onset.device import device_report
-from experiments.onset.report import headline, onset_figure, safe_up_to, verdict_text
+from experiments.onset.report import onset_figure, safe_up_to, verdict_text
 from experiments.scenes.phantom_loop import controller_summary, simulate_level
 from experiments.scenes.phantom_loop_theory import (
     loop_gains,
@@ -125,7 +126,7 @@ from experiments.scenes.phantom_loop_theory import (
     theory_at,
 )
 
-__all__ = ["run_onset", "headline"]
+__all__ = ["run_onset"]
 
 
 def _point_job(job) -> tuple[dict, Trace]:
@@ -292,7 +293,7 @@ def _log_recording(config: OnsetConfig, model, trace: Trace, above: dict, path: 
                    spawn: bool = False) -> None:
     from experiments.framework import rerun_log
 
-    rec = rerun_log.open_recording(path, recording_name="onset", spawn=spawn)
+    rec = recording.open_recording(path, recording_name="onset", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(GROUPS))
     rerun_log.log_trace(rec, trace, groups=GROUPS)
     r = above["record"]

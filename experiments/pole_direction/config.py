@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from experiments.framework.config import param
+from experiments.framework.config_fields import param
 
 __all__ = ["PoleDirectionConfig", "DIRECTION_LIMBS"]
 

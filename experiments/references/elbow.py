@@ -23,7 +23,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from experiments.analysis.protocols import ElbowProtocol
-from humanarm.elbow import MUSCLES, ElbowPreset, elbow_model
+from humanarm.catalog import MUSCLES
+from humanarm.elbow import ElbowPreset, elbow_model
 from humanarm.muscle import muscle_act_layout
 from humanarm.muscle_law import (
     MUSCLE_ACTDIM,

@@ -30,7 +30,8 @@ import numpy as np
 from scipy.optimize import fsolve
 
 from experiments.references.elbow import solve_piecewise
-from humanarm.limbs import LIMBS, limb_ids
+from humanarm.catalog import LIMBS
+from humanarm.limbs import limb_ids
 from humanarm.muscle import is_testbed_muscle, muscle_act_layout
 from humanarm.muscle_law import act_layout, muscle_act_dot_state, muscle_force_state
 from humanarm.tendon import tendon_stretch_scalar

@@ -129,7 +129,8 @@ def limb_linear(limb: str, level: float, preset=None, *,
     ValueError
         Unknown limb, ``level`` outside [0, 1], or a preset with SRS or reflexes on.
     """
-    from humanarm.limbs import LIMBS, default_preset
+    from humanarm.catalog import LIMBS
+    from humanarm.limbs import default_preset
 
     if limb not in LIMBS:
         raise ValueError(f"limb={limb!r}: allowed {', '.join(LIMBS)}")

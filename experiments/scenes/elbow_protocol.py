@@ -14,7 +14,8 @@ from experiments.framework.trace import Trace
 from experiments.references.elbow_linear import linear_stability
 from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 from experiments.scenes.runner import simulate, step_times
-from humanarm.elbow import MUSCLES, ElbowPreset, elbow_model
+from humanarm.catalog import MUSCLES
+from humanarm.elbow import ElbowPreset, elbow_model
 from humanarm.hill import hill_force_factor
 from humanarm.muscle import muscle_act_layout
 from humanarm.muscle_law import muscle_force_state

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from humanarm.catalog import ECCENTRIC_READINGS, INTEGRATORS, TENDON_LAWS
 from humanarm.dynamics import ACT_UPDATES
 

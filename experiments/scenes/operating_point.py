@@ -14,11 +14,11 @@ import mujoco
 import numpy as np
 
 from experiments.scenes.runner import simulate
+from humanarm import catalog
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.limbs import cocontraction_ctrl
 from humanarm.muscle import muscle_act_layout
 from humanarm.tendon import tendon_stretch_scalar
-from phantom import coupling
 
 __all__ = ["STATE", "excitations", "isometric_act", "settle", "linearise"]
 
@@ -52,9 +52,9 @@ def isometric_act(model: mujoco.MjModel, data: mujoco.MjData, excitation: dict) 
 
 
 def excitations(model: mujoco.MjModel, level: float, prefix: str = "") -> dict[int, float]:
-    """The torque-balanced excitations of the muscles ``prefix + coupling.MUSCLES`` at
+    """The torque-balanced excitations of the muscles ``prefix + catalog.MUSCLES`` at
     co-contraction ``level`` (:func:`humanarm.limbs.cocontraction_ctrl`), by actuator id."""
-    names = tuple(prefix + m for m in coupling.MUSCLES)
+    names = tuple(prefix + m for m in catalog.MUSCLES)
     ids = [model.actuator(n).id for n in names]
     return dict(zip(ids, cocontraction_ctrl(model, level, names).tolist(), strict=True))
 

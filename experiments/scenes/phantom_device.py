@@ -8,7 +8,7 @@ import mujoco
 from experiments.analysis import device_describing as dfm
 from experiments.references.phantom import LoopModel
 from experiments.scenes.phantom_loop_config import PhantomRunConfig
-from phantom import coupling
+from phantom import coupled_layout
 from phantom.servo.encoder import counts_per_rad
 
 __all__ = ["device_of", "device_text", "loop_model", "nonlinearities"]
@@ -28,7 +28,7 @@ def device_of(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
     continuous rating, 0.0286 N m, is thermal, a limit over minutes, not per tick), and
     ``joint_torque_limit_nm`` the same times the gear.
     """
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     gear = float(layout.yaw_gear)
     counts = config.counts_per_rev
     limit = (float(model.actuator_ctrlrange[layout.yaw_actuator, 1])

@@ -19,7 +19,7 @@ from experiments.scenes.phantom_device import device_of
 from experiments.scenes.phantom_loop_config import PhantomRunConfig
 from experiments.scenes.phantom_loop_theory import OperatingPoint, loop_gains, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
-from phantom import coupling
+from phantom import coupled_layout
 from phantom.controllers.builtin import VirtualSpringDamper, VirtualWall
 from phantom.controllers.law import load_controller
 from phantom.servo.compiled import CompiledServo, make_servo
@@ -34,7 +34,7 @@ def make_controller(config: PhantomRunConfig, model, q1_0: float):
     regression baselines), or a user's on an encoder zeroed at ``q1_0`` (module docstring)."""
     if config.user_controller:
         return load_controller(config.controller, **config.controller_arguments()), q1_0
-    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    gear = coupled_layout.CoupledLayout.from_model(model).yaw_gear
     k, b = config.stiffness_nm_rad / gear, config.damping_nms_rad / gear
     if config.controller == "wall":
         return VirtualWall(k, b, position=q1_0), 0.0
@@ -46,7 +46,7 @@ def start_closed_loop(config: PhantomRunConfig, model: mujoco.MjModel, point: Op
     """Data at ``point`` with ``q1`` displaced by ``initial_offset_rad``; the servo's joint,
     actuator, period, delay and encoder zero (keywords of
     :func:`phantom.servo.compiled.make_servo` and of ``CompiledServo``); the controller."""
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, point.state, STATE)
     data.ctrl[:] = point.ctrl

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import (
+from experiments.framework.config_fields import (
     controller_param,
     controller_params_field,
     is_controller_spec,

@@ -20,9 +20,9 @@ import numpy as np
 
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.phantom_loop_config import PhantomRunConfig
-from phantom import coupling
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
 from phantom.controllers.law import linearise_controller, load_controller
-from phantom.servo.loop import substeps_per_period
 
 __all__ = ["OperatingPoint", "operating_point", "closed_loop", "open_loop", "loop_gains",
            "spectral_radius", "theory_at"]
@@ -46,12 +46,13 @@ def operating_point(config: PhantomRunConfig, model: mujoco.MjModel, level: floa
                     ) -> OperatingPoint:
     """Settle ``model`` at ``level`` (no servo) and linearise one physics step there; ``b_q1``
     is the input column of the base motor's command (ctrl units)."""
-    layout = coupling.CoupledLayout.from_model(model)
-    excitation = excitations(model, level, coupling.LIMB_PREFIX)
+    layout = coupled_layout.CoupledLayout.from_model(model)
+    excitation = excitations(model, level, coupled_layout.LIMB_PREFIX)
     ctrl = np.zeros(model.nu)
     for i, u in excitation.items():
         ctrl[i] = u
-    state, info = settle(model, ctrl, excitation, config.settle_s, reset=coupling.reset_coupled)
+    state, info = settle(model, ctrl, excitation, config.settle_s,
+                         reset=coupled_layout.reset_coupled)
     a, b = linearise(model, state, ctrl)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, state, STATE)
@@ -154,7 +155,7 @@ def open_loop(config: PhantomRunConfig, model: mujoco.MjModel, point: OperatingP
     """
     import control
 
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     n = substeps_per_period(config.period_s, model.opt.timestep)
     a, b = point.a, point.b_q1
     phi = np.linalg.matrix_power(a, n)
@@ -193,7 +194,7 @@ def loop_gains(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
     if not config.user_controller:
         return {"stiffness_nm_rad": config.stiffness_nm_rad,
                 "damping_nms_rad": config.damping_nms_rad, "linearised": False}
-    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    gear = coupled_layout.CoupledLayout.from_model(model).yaw_gear
     lin = linearise_controller(load_controller(config.controller,
                                                **config.controller_arguments()))
     return {"stiffness_nm_rad": -gear * lin.dforce_dx, "damping_nms_rad": -gear * lin.dforce_dv,
@@ -205,7 +206,7 @@ def spectral_radius(config: PhantomRunConfig, model: mujoco.MjModel, point: Oper
                     ) -> tuple[float, float]:
     """Spectral radius of the closed sampled loop at ``point`` and the frequency (Hz) of its
     largest eigenvalue (the loop closed with :func:`loop_gains`)."""
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     gains = loop_gains(config, model)
     m = closed_loop(point.a, point.b_q1, layout.yaw_dof,
                     substeps=substeps_per_period(config.period_s, model.opt.timestep),

@@ -26,16 +26,17 @@ from dm_control.rl import control
 from dm_env import specs
 
 from experiments.scenes.operating_point import STATE, settle
+from humanarm import catalog
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.limbs import cocontraction_ctrl
-from phantom import coupling
+from phantom import coupled_layout, coupling
 from phantom.device import mjcf as device
 from phantom.device.params import PhantomParams
 from phantom.servo.encoder import counts_per_rad, encoder_counts
 
 __all__ = ["HapticPhysics"]
 
-_MUSCLES = tuple(coupling.LIMB_PREFIX + m for m in coupling.MUSCLES)
+_MUSCLES = tuple(coupled_layout.LIMB_PREFIX + m for m in catalog.MUSCLES)
 
 
 class HapticPhysics(dm_mujoco.Physics):
@@ -66,7 +67,7 @@ class HapticPhysics(dm_mujoco.Physics):
 
     def _setup(self) -> None:
         model = self.model.ptr
-        self.layout = coupling.CoupledLayout.from_model(model)
+        self.layout = coupled_layout.CoupledLayout.from_model(model)
         self._yaw_joint = model.joint(device.MOTOR_JOINTS[0]).id
         self._motors = np.array([model.actuator(n).id for n in device.MOTOR_JOINTS])
         rng = model.actuator_ctrlrange[self._motors]
@@ -202,7 +203,7 @@ class HapticPhysics(dm_mujoco.Physics):
             excitation = dict(zip(self._muscles.tolist(), ctrl[self._muscles].tolist(),
                                   strict=True))
             state, info = settle(model, ctrl, excitation, settle_s,
-                                 reset=coupling.reset_coupled)
+                                 reset=coupled_layout.reset_coupled)
             if info["status"] != "ok":
                 raise control.PhysicsError(f"settling at co-contraction {level}: "
                                            f"{info['status']} ({info.get('cause')})")

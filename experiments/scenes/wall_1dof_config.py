@@ -17,7 +17,7 @@ from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
 from experiments.analysis.catalog import COUPLINGS
-from experiments.framework.config import (
+from experiments.framework.config_fields import (
     controller_param,
     controller_params_field,
     is_controller_spec,

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import param
+from experiments.framework.config_fields import param
 
 if TYPE_CHECKING:
     from humanarm.elbow import ElbowPreset

@@ -75,9 +75,8 @@ from experiments.seed_map.steps import euler_map, rk4_map, spectral_radius
 from experiments.seed_map.trajectory import simulate_sample, trajectory_theory
 from humanarm.elbow import ElbowPreset
 
-__all__ = ["SeedMapConfig", "STATEMENTS", "euler_map", "rk4_map", "spectral_radius",
-           "effective_stiffness", "point_theory", "seed_map", "choose_default",
-           "mujoco_transition", "run_seed_map", "headline"]
+__all__ = ["effective_stiffness", "point_theory", "seed_map", "choose_default", "mujoco_transition",
+           "run_seed_map", "headline"]
 _LEVELS = (0.0, 0.5, 1.0)
 
 

@@ -52,7 +52,7 @@ from scipy import signal
 from experiments.analysis.cycles import envelope_rate, find_cycles
 from experiments.seed_map.config import SeedMapConfig
 from experiments.seed_map.steps import euler_map, rk4_map, spectral_radius
-from humanarm.elbow import MUSCLES
+from humanarm.catalog import MUSCLES
 from humanarm.muscle_law import muscle_force
 
 __all__ = ["sample_config", "frozen_jacobian", "trajectory_theory", "largest_growth",

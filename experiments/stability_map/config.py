@@ -6,13 +6,12 @@ from __future__ import annotations
 import typing
 from dataclasses import dataclass, fields
 
-from experiments.framework.config import (
-    Size,
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import (
     controller_params_field,
     field_kind,
     is_controller_spec,
     param,
-    run_sizes,
     validate_value,
 )
 from experiments.scenes.phantom_loop_config import PhantomRunConfig

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments.framework.config import is_controller_spec
+from experiments.framework import recording
+from experiments.framework.config_fields import is_controller_spec
 from experiments.stability_map.config import (
     MAP_FIELDS,
     ONSET_FIELDS,
@@ -309,9 +310,8 @@ def log_map_recording(summary: dict, png: Path, path: Path, *, spawn: bool = Fal
     amplitude (mm; on the PHANToM mrad), frequency (Hz), spectral radius; and the figure."""
     import rerun as rr
 
-    from experiments.framework import rerun_log
 
-    rec = rerun_log.open_recording(path, recording_name="stability-map", spawn=spawn)
+    rec = recording.open_recording(path, recording_name="stability-map", spawn=spawn)
     xs = np.asarray(summary["x_values"])
     index = [rr.TimeColumn("x_index", sequence=np.arange(xs.size))]
     rec.send_columns("map/x_value", indexes=index, columns=rr.Scalars.columns(scalars=xs))

@@ -79,7 +79,8 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-from experiments.framework.config import config_to_dict, field_kind
+from experiments.framework.config import config_to_dict
+from experiments.framework.config_fields import field_kind
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.sweep import Checkpoints, config_key, run_jobs
 from experiments.scenes.phantom_device import device_of
@@ -90,11 +91,8 @@ from experiments.scenes.wall_1dof_config import Wall1DofConfig
 from experiments.stability_map import phantom_map
 from experiments.stability_map.config import (
     MAP_FIELDS,
-    MAP_PARAMS,
     PHANTOM_FIELDS,
     PHANTOM_K,
-    PHANTOM_MAP_PARAMS,
-    SCENES,
     WALL,
     StabilityMapConfig,
     axis_values,
@@ -102,8 +100,7 @@ from experiments.stability_map.config import (
 )
 from experiments.stability_map.figure import STATUS_CODES, cell_edges, log_map_recording, map_figure
 
-__all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
-           "map_points", "theory_curve", "run_stability_map"]
+__all__ = ["map_points", "theory_curve", "run_stability_map"]
 
 PHANTOM_CURVE_N = 41
 """Evaluation points of the PHANToM theory's critical-stiffness curve along the other axis."""

@@ -7,7 +7,8 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 from experiments.analysis.catalog import ESTIMATORS
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import (
     DEFAULT_PAD_DAMPING_NS_M,

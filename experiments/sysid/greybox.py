@@ -68,6 +68,7 @@ import numpy as np
 from experiments.analysis.modes import complex_poles, dominant_modes, pole_relative_error
 from experiments.analysis.mujoco_sysid import require_sysid
 from experiments.scenes.operating_point import STATE, linearise
+from experiments.sysid.config import SysidConfig
 from experiments.sysid.greybox_model import (
     LOW_FREQUENCY_RAD_S,
     PARAMETERS,
@@ -84,7 +85,7 @@ from experiments.sysid.greybox_rollout import (
     quiet_absl,
     rollout_with_callbacks,
 )
-from experiments.sysid.trials import ConditionResult, SysidConfig
+from experiments.sysid.trials import ConditionResult
 from phantom.device import mjcf as device
 
 __all__ = ["GreyboxFit", "GreyboxResult", "fit_greybox", "fit_condition"]

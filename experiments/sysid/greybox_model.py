@@ -45,8 +45,10 @@ import numpy as np
 
 from experiments.sysid.config import GREYBOX_STRUCTURES, SysidConfig
 from experiments.sysid.trials import limb_alone_linearised
-from humanarm.limbs import LIMBS, default_preset
-from phantom import coupling
+from humanarm import catalog as arm_catalog
+from humanarm.catalog import LIMBS
+from humanarm.limbs import default_preset
+from phantom import catalog, coupled_layout, coupling
 
 __all__ = ["PARAMETERS", "UNITS", "STRUCTURES", "LOW_FREQUENCY_RAD_S", "preset_values",
            "hinge_names", "check_structure", "fit_spec", "parameter_modifiers",
@@ -71,9 +73,9 @@ def preset_values(limb: str) -> dict[str, float]:
 def hinge_names(limb: str) -> tuple[str, str, tuple[str, ...]]:
     """The studied hinge's joint, its moving body and the muscles' actuators, as named in the
     coupled scene."""
-    joint = coupling.LIMB_PREFIX + coupling.STUDIED_JOINTS[limb]
-    body = coupling.LIMB_PREFIX + LIMBS[limb].segment_body
-    muscles = tuple(coupling.LIMB_PREFIX + m for m in coupling.MUSCLES)
+    joint = coupled_layout.LIMB_PREFIX + catalog.STUDIED_JOINTS[limb]
+    body = coupled_layout.LIMB_PREFIX + LIMBS[limb].segment_body
+    muscles = tuple(coupled_layout.LIMB_PREFIX + m for m in arm_catalog.MUSCLES)
     return joint, body, muscles
 
 

@@ -8,19 +8,16 @@ from pathlib import Path
 
 import mujoco
 
+from experiments.framework import recording
 from experiments.framework.headline import Row
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
+from experiments.sysid.config import SysidConfig
 from experiments.sysid.greybox import fit_condition
 from experiments.sysid.summary import summarise
-from experiments.sysid.trials import (
-    SysidConfig,
-    SysidResult,
-    device_q1_model,
-    operating_point,
-    run_condition,
-)
-from phantom import coupling
+from experiments.sysid.trials import SysidResult, device_q1_model, operating_point, run_condition
+from humanarm import catalog
+from phantom import coupled_layout
 
 __all__ = ["simulate_sysid", "sysid_trace", "log_sysid_recording", "run_sysid", "headline"]
 
@@ -99,15 +96,15 @@ def log_sysid_recording(result: SysidResult, trace: Trace, path: Path, *,
                                 ("pad deflection", ("pad_deflection",))):
             groups[f"{label} {group}"] = [f"c{i}_t{j}_{channel}" for j in range(len(cond.trials))
                                           for channel in channels]
-        groups[f"{label} activation"] = [f"c{i}_{m}_activation" for m in coupling.MUSCLES]
+        groups[f"{label} activation"] = [f"c{i}_{m}_activation" for m in catalog.MUSCLES]
     model = result.model
     lines = []
-    for muscle in coupling.MUSCLES:
-        a, b = (coupling.LIMB_PREFIX + f"{muscle}_{end}" for end in ("origin", "insertion"))
+    for muscle in catalog.MUSCLES:
+        a, b = (coupled_layout.LIMB_PREFIX + f"{muscle}_{end}" for end in ("origin", "insertion"))
         if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, s) >= 0 for s in (a, b)):
             lines.append((muscle, a, b))
     shown = [g for g in groups if g.startswith(labels[0] + " ")]
-    rec = rerun_log.open_recording(path, recording_name="sysid", spawn=spawn)
+    rec = recording.open_recording(path, recording_name="sysid", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(shown, scene_root="scene/c0"))
     rerun_log.log_trace(rec, trace, groups=groups)
     n = trace.time_s.size

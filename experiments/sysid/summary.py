@@ -11,7 +11,8 @@ import numpy as np
 from experiments.analysis.modes import complex_poles, pole_pairs
 from experiments.analysis.pole_moves import describe_direction
 from experiments.framework.headline import status_with
-from experiments.sysid.trials import SysidConfig, SysidResult, Truth
+from experiments.sysid.config import SysidConfig
+from experiments.sysid.trials import SysidResult, Truth
 from phantom.device import mjcf as device
 from phantom.servo.encoder import counts_per_rad
 

@@ -158,16 +158,17 @@ from experiments.analysis.perturbation import random_torque_steps
 from experiments.analysis.second_order import second_order_parameters
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
 from experiments.scenes.runner import simulate
-from experiments.sysid.config import COMPENSATIONS, GREYBOX_STRUCTURES, SysidConfig
+from experiments.sysid.config import SysidConfig
+from humanarm import catalog
 from humanarm.limbs import limb_ids, limb_model
 from humanarm.muscle import muscle_act_layout
-from phantom import coupling
+from phantom import coupled_layout
 from phantom.device import mjcf as device
 from phantom.servo.encoder import counts_per_rad, quantise
 
-__all__ = ["COMPENSATIONS", "GREYBOX_STRUCTURES", "SysidConfig", "Truth", "TrialResult",
-           "ConditionResult", "OperatingPoint", "SysidResult", "condition_label",
-           "device_q1_model", "limb_alone_linearised", "operating_point", "run_condition"]
+__all__ = ["Truth", "TrialResult", "ConditionResult", "OperatingPoint", "SysidResult",
+           "condition_label", "device_q1_model", "limb_alone_linearised", "operating_point",
+           "run_condition"]
 
 _VELOCITY_WINDOW_S = 0.01
 
@@ -382,8 +383,8 @@ def _kinematics(model, layout, qpos):
     for k, q in enumerate(qpos):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
-        deflection[k] = coupling.pad_deflection(model, data, layout) @ tangent
-        for key, value in coupling.coupling_residuals(model, data, layout).items():
+        deflection[k] = coupled_layout.pad_deflection(model, data, layout) @ tangent
+        for key, value in coupled_layout.coupling_residuals(model, data, layout).items():
             worst[key] = max(worst.get(key, 0.0), value)
     return deflection, worst
 
@@ -391,13 +392,14 @@ def _kinematics(model, layout, qpos):
 def operating_point(config: SysidConfig, model: mujoco.MjModel, level: float
                     ) -> OperatingPoint:
     """Settle the coupled ``model`` at co-contraction ``level`` and linearise it there."""
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     h = model.opt.timestep
-    excitation = excitations(model, level, coupling.LIMB_PREFIX)
+    excitation = excitations(model, level, coupled_layout.LIMB_PREFIX)
     ctrl0 = np.zeros(model.nu)
     for i, u in excitation.items():
         ctrl0[i] = u
-    state, op = settle(model, ctrl0, excitation, config.settle_s, reset=coupling.reset_coupled)
+    state, op = settle(model, ctrl0, excitation, config.settle_s,
+                       reset=coupled_layout.reset_coupled)
     horizon = max(config.window_s)
     a, b = linearise(model, state, ctrl0)
     c = np.zeros(a.shape[0])
@@ -421,7 +423,7 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
     """
     magnitude = config.magnitudes[0] if magnitude is None else float(magnitude)
     point = point if point is not None else operating_point(config, model, level)
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     h = model.opt.timestep
     every = int(round(config.servo_period_s / h))
     excitation, ctrl0, state, op, truth = (point.excitation, point.ctrl, point.state,
@@ -430,7 +432,8 @@ def run_condition(config: SysidConfig, model: mujoco.MjModel, level: float, *,
     cpr = counts_per_rad(layout.yaw_gear)
     limit = float(model.actuator_ctrlrange[layout.yaw_actuator, 1])
     friction = float(model.dof_frictionloss[layout.yaw_dof])
-    muscles = {name: model.actuator(coupling.LIMB_PREFIX + name).id for name in coupling.MUSCLES}
+    muscles = {name: model.actuator(coupled_layout.LIMB_PREFIX + name).id
+               for name in catalog.MUSCLES}
     act_index = {name: muscle_act_layout(model, i)["activation"] for name, i in muscles.items()}
     n = int(round(config.duration_s / h))
     t_mid = (np.arange(n) + 0.5) * h

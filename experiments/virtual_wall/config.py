@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from experiments.framework.config import Size, run_sizes
+from experiments.framework.budgets import Size, run_sizes
 from experiments.scenes.wall_1dof_config import Wall1DofConfig
 
 __all__ = ["VirtualWallConfig"]

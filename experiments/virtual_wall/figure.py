@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import spectral_radius
+from experiments.framework import recording
 from experiments.framework.plots import save_figure
 from experiments.scenes.wall_1dof import WallRun
 from experiments.virtual_wall.config import VirtualWallConfig
@@ -148,7 +149,7 @@ def log_wall_recording(config: VirtualWallConfig, model, below: WallRun, above: 
     """The below and above runs as time series, and the slider of the above run in 3D."""
     from experiments.framework import rerun_log
 
-    rec = rerun_log.open_recording(path, recording_name="virtual-wall", spawn=spawn)
+    rec = recording.open_recording(path, recording_name="virtual-wall", spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(WALL_GROUPS))
     rerun_log.log_trace(rec, pair_trace(below, above), groups=WALL_GROUPS)
     rerun_log.log_mujoco_scene(rec, model, above.record.time_s, above.record.qpos,

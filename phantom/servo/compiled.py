@@ -43,12 +43,13 @@ import re
 import mujoco
 import numpy as np
 
+from phantom.catalog import substeps_per_period
 from phantom.controllers.law import ControlLaw, compilable, law_stamp
 from phantom.servo import laws
 from phantom.servo.discrete import low_pass_coefficient, quantise_position
-from phantom.servo.loop import SERVO_NUSERDATA, ServoRecord, object_ids, substeps_per_period
+from phantom.servo.loop import SERVO_NUSERDATA, ServoRecord, object_ids
 
-__all__ = ["SERVO_NUSERDATA", "CompiledServo", "control_callback", "make_servo"]
+__all__ = ["CompiledServo", "control_callback", "make_servo"]
 
 _MARKER = 7301.25  # data.userdata[1] while a CompiledServo owns the data
 _TAG = 7301.5      # buffer[0]

@@ -26,31 +26,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from phantom.catalog import substeps_per_period
 from phantom.servo.discrete import (
-    DelayLine,
     DiscreteServo,
-    ServoController,
-    VelocityEstimator,
-    backward_difference,
-    low_pass_coefficient,
-    quantise_position,
-    saturate,
 )
 
-__all__ = [
-    "ServoController",
-    "quantise_position",
-    "backward_difference",
-    "low_pass_coefficient",
-    "saturate",
-    "VelocityEstimator",
-    "DelayLine",
-    "DiscreteServo",
-    "ServoRecord",
-    "ServoLoop",
-    "substeps_per_period",
-    "object_ids",
-    "SERVO_NUSERDATA",
-]
+__all__ = ["ServoRecord", "ServoLoop", "object_ids", "SERVO_NUSERDATA"]
 
 #: ``nuserdata`` a model needs to run :class:`phantom.servo.compiled.CompiledServo` (the
 #: testbed's coupled scenes reserve it).

@@ -10,7 +10,7 @@ import pytest
 import rerun as rr
 
 from experiments.cli import main
-from experiments.framework.rerun_log import read_recording
+from experiments.framework.recording import read_recording
 from experiments.framework.trace import Trace
 
 SHORT = ["--set", "cocontraction=0,1", "--set", "phase_duration_s=2.5", "--set",

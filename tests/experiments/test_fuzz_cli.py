@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from experiments.cli import main
-from experiments.framework import config as config_module
+from experiments.framework import budgets as config_module  # name kept: derandomize's seed
 from experiments.framework.config_fields import config_fields
 from experiments.framework.outpath import MARKER
 from experiments.registry import EXPERIMENTS

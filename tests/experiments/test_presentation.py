@@ -12,7 +12,8 @@ import pytest
 
 from experiments.cli import main
 from experiments.framework import executors, progress
-from experiments.framework.config import ConfigError, build_config, describe_config, used_keys
+from experiments.framework.config import build_config, describe_config
+from experiments.framework.config_fields import ConfigError, used_keys
 from experiments.framework.headline import format_table, status_with
 from experiments.framework.trace import Trace
 from experiments.registry import EXPERIMENTS
@@ -217,7 +218,8 @@ def test_every_experiment_has_its_own_headline():
 def test_noise_study_headline_is_the_pole_error_per_estimator_at_its_condition():
     """The rows hold each estimator's median at 1e-4 rad and 1 s, in percent; with neither in
     the run, the condition nearest in log (1e-3 rad of 1e-6 and 1e-3; 0.5 s of 0.1 and 0.5)."""
-    from experiments.arx_noise_study.run import ArxNoiseStudyConfig, headline, summarise
+    from experiments.arx_noise_study.config import ArxNoiseStudyConfig
+    from experiments.arx_noise_study.run import headline, summarise
 
     config = ArxNoiseStudyConfig()
     errors = {(e, w, n): [0.01 * i, 0.01 * i + 0.02, 0.01 * i + 0.04]
@@ -239,13 +241,8 @@ def test_noise_study_headline_is_the_pole_error_per_estimator_at_its_condition()
 def test_seed_map_headline_says_whether_a_set_satisfies_every_statement(strengths, found):
     """At F_max 200 N, k 1e6, 20 rad/s every statement holds (test_seed_map); 5000 N alone
     gives none."""
-    from experiments.seed_map.run import (
-        STATEMENTS,
-        SeedMapConfig,
-        choose_default,
-        headline,
-        seed_map,
-    )
+    from experiments.seed_map.config import STATEMENTS, SeedMapConfig
+    from experiments.seed_map.run import choose_default, headline, seed_map
 
     config = SeedMapConfig(strengths_n=strengths, quartic_k=(1e6,), filter_cutoffs_rad_s=(20.0,))
     grid = seed_map(config)

@@ -18,11 +18,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from experiments.limb_stiffness.run import LimbStiffnessConfig, identify_limb, parse_mechanisms
+from experiments.limb_stiffness.config import LimbStiffnessConfig, parse_mechanisms
+from experiments.limb_stiffness.run import identify_limb
 from experiments.references.limb import limb_equations, limb_reference
 from humanarm import ElbowPreset, HillMuscleCallbacks, elbow_model
+from humanarm.catalog import LIMBS
 from humanarm.limbs import (
-    LIMBS,
     cocontraction_ctrl,
     default_preset,
     finger_preset,
@@ -570,7 +571,7 @@ def test_relaxed_limb_is_its_passive_joint():
 
 def test_limb_stiffness_run_folder(tmp_path, capsys):
     from experiments.cli import main
-    from experiments.framework.rerun_log import read_recording
+    from experiments.framework.recording import read_recording
 
     out = tmp_path / "run"
     assert main(["run", "limb-stiffness", "--set", "limb=finger", "--set",

@@ -13,9 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from humanarm.catalog import LIMBS
 from humanarm.dynamics import filter_pole
 from humanarm.elbow import ElbowPreset, elbow_model
-from humanarm.limbs import LIMBS, finger_preset, wrist_preset
+from humanarm.limbs import finger_preset, wrist_preset
 from humanarm.muscle import HillMuscle
 from humanarm.paths import model_path
 

@@ -27,11 +27,11 @@ from experiments.onset.config import OnsetConfig
 from experiments.scenes.operating_point import STATE, excitations
 from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
-from phantom import coupling
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
 from phantom.controllers.builtin import VirtualWall
 from phantom.remedies.arx_online import ArxScheduledWall
 from phantom.servo.compiled import CompiledServo
-from phantom.servo.loop import substeps_per_period
 
 TASK, PRELOAD, LEVEL = 90.0, 0.05, 1.0
 CONFIG = dict(limb="wrist", controller="wall", stiffness_nm_rad=TASK, pad_stiffness_n_m=2000.0,
@@ -44,7 +44,7 @@ def scene():
     config = OnsetConfig(**CONFIG)
     model = config.model()
     point = operating_point(config, model, LEVEL)
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     n = substeps_per_period(config.period_s, model.opt.timestep)
 
     def radius(k):
@@ -74,7 +74,7 @@ def _run(scene, law_of, realistic=False):
     mujoco.mj_setState(model, data, point.state, STATE)
     data.ctrl[:] = point.ctrl
     mujoco.mj_forward(model, data)
-    for actuator, u in excitations(model, LEVEL, coupling.LIMB_PREFIX).items():
+    for actuator, u in excitations(model, LEVEL, coupled_layout.LIMB_PREFIX).items():
         data.ctrl[actuator] = u
     joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
                               int(model.dof_jntid[layout.yaw_dof]))

@@ -26,10 +26,10 @@ from experiments.onset.config import OnsetConfig
 from experiments.scenes.operating_point import STATE, excitations
 from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
-from phantom import coupling
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
 from phantom.remedies.arx_online import ArxScheduledWall
 from phantom.servo.compiled import CompiledServo
-from phantom.servo.loop import substeps_per_period
 
 TASK, PRELOAD, STEP_S, END_S = 100.0, 0.05, 4.5, 8.0
 BURSTS = {"burst_every": 2000, "burst_ticks": 300, "listen_ticks": 100, "forgetting": 0.99}
@@ -58,7 +58,7 @@ def scene():
                          pad_stiffness_n_m=2000.0, device_friction_nm=0.0, timestep_s=1e-3,
                          integrator="rk4", delay_samples=1, period_s=1e-3)
     model = config.model()
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     relaxed, k_relaxed = _boundary(config, model, layout, 0.0)
     _, k_top = _boundary(config, model, layout, 1.0)
     return model, layout, relaxed, k_relaxed, k_top
@@ -85,7 +85,7 @@ def _run(scene, **estimator):
     with HillMuscleCallbacks():
         for i in range(int(round(END_S / 0.1))):
             level = 1.0 if data.time >= STEP_S - 1e-9 else 0.0
-            for actuator, u in excitations(model, level, coupling.LIMB_PREFIX).items():
+            for actuator, u in excitations(model, level, coupled_layout.LIMB_PREFIX).items():
                 data.ctrl[actuator] = u
             assert servo.run(data, 0.1, reset=(i == 0), max_abs_position=math.pi).status == "ok"
             s = law.schedule(servo.law_state)

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from experiments.scenes.operating_point import excitations
 from humanarm import HillMuscleCallbacks
-from phantom import coupling
+from phantom import coupled_layout, coupling
 from phantom.controllers.builtin import PassivityController, VirtualSpringDamper, VirtualWall
 from phantom.servo.compiled import CompiledServo, control_callback
 from phantom.servo.loop import ServoLoop
@@ -94,13 +94,13 @@ def test_slider_bit_identical_to_servo_loop(controller, servo, integrator):
 def test_phantom_holding_a_wrist_bit_identical(integrator, timestep):
     model = coupling.coupled_model("wrist", pad_stiffness_n_m=200.0, integrator=integrator,
                                    timestep_s=timestep)
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
                               int(model.dof_jntid[layout.yaw_dof]))
 
     def start(data):
-        coupling.reset_coupled(model, data)
-        for i, u in excitations(model, 0.7, coupling.LIMB_PREFIX).items():
+        coupled_layout.reset_coupled(model, data)
+        for i, u in excitations(model, 0.7, coupled_layout.LIMB_PREFIX).items():
             data.ctrl[i] = u
         data.qpos[layout.yaw_qpos] += 0.01
 
@@ -309,14 +309,14 @@ def test_passivity_controller_on_the_phantom_bit_identical():
     co-contracting wrist: the record of ServoLoop to the last bit."""
     model = coupling.coupled_model("wrist", pad_stiffness_n_m=200.0, integrator="rk4",
                                    timestep_s=5e-4)
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
                               int(model.dof_jntid[layout.yaw_dof]))
     q0 = float(model.qpos0[layout.yaw_qpos])
 
     def start(data):
-        coupling.reset_coupled(model, data)
-        for i, u in excitations(model, 0.7, coupling.LIMB_PREFIX).items():
+        coupled_layout.reset_coupled(model, data)
+        for i, u in excitations(model, 0.7, coupled_layout.LIMB_PREFIX).items():
             data.ctrl[i] = u
         data.qpos[layout.yaw_qpos] += 0.01
 

@@ -136,7 +136,7 @@ def test_another_laws_callback_installed_is_refused():
 def test_encoder_zero_is_subtracted_before_the_count():
     """``x_k = floor((q_k - q_z) / D) D``, by hand: zeroed at 0.25 with D = 0.01, the joint
     at 0.2649 reads 0.01 (one whole count above the zero), at 0.2449 it reads -0.01."""
-    from phantom.servo.loop import DiscreteServo
+    from phantom.servo.discrete import DiscreteServo
 
     servo = DiscreteServo(lambda t, x, v: -x, encoder_resolution=0.01, encoder_offset=0.25)
     servo.reset()

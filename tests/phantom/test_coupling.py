@@ -27,14 +27,10 @@ import pytest
 
 from experiments.scenes.runner import simulate
 from humanarm import ElbowPreset, HillMuscleCallbacks
-from phantom import coupling
-from phantom.coupling import (
-    CoupledLayout,
-    available_limbs,
-    coupled_model,
-    coupling_residuals,
-    reset_coupled,
-)
+from phantom import coupled_layout, coupling
+from phantom.catalog import available_limbs
+from phantom.coupled_layout import CoupledLayout, coupling_residuals, reset_coupled
+from phantom.coupling import coupled_model
 from phantom.device import mjcf as device
 
 LIMBS = available_limbs()
@@ -98,7 +94,7 @@ def test_q1_moves_the_thimble_along_the_limb_arc(scene):
 
 
 def coupling_radius(limb: str) -> float:
-    from humanarm.limbs import LIMBS as INFO
+    from humanarm.catalog import LIMBS as INFO
     return INFO[limb].contact_m
 
 
@@ -153,7 +149,7 @@ def _static_push(pad_stiffness, push_motor_nm):
         mujoco.mj_kinematics(model, probe)
         assert np.max(np.abs(rec.qvel[k])) < 1e-4, "not at rest"
         r = probe.site_xpos[layout.thimble_site] - probe.xanchor[yaw]
-        d = coupling.pad_deflection(model, probe, layout)
+        d = coupled_layout.pad_deflection(model, probe, layout)
         out.append((layout.yaw_gear * u, r, d))
     return model, out
 
@@ -242,7 +238,7 @@ def test_contact_stage_off_changes_no_bit():
                   model.opt.disableflags & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)):
         model.opt.disableflags = flags
         data = mujoco.MjData(model)
-        coupling.reset_coupled(model, data)
+        coupled_layout.reset_coupled(model, data)
         rng = np.random.default_rng(4)
         rows = []
         with HillMuscleCallbacks():

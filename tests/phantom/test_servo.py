@@ -12,19 +12,19 @@ import mujoco
 import numpy as np
 import pytest
 
+from phantom.catalog import substeps_per_period
 from phantom.controllers.builtin import PassivityController, VirtualSpringDamper, VirtualWall
-from phantom.servo.loop import (
+from phantom.servo.discrete import (
     DelayLine,
     DiscreteServo,
     ServoController,
-    ServoLoop,
     VelocityEstimator,
     backward_difference,
     low_pass_coefficient,
     quantise_position,
     saturate,
-    substeps_per_period,
 )
+from phantom.servo.loop import ServoLoop
 
 T = 1e-3
 

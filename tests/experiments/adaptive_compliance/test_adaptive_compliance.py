@@ -23,9 +23,11 @@ import numpy as np
 import pytest
 
 from experiments.adaptive_compliance import run as ac
+from experiments.adaptive_compliance import scoring
 from experiments.adaptive_compliance.config import STRATEGIES, AdaptiveComplianceConfig
 from experiments.cli import main
 from experiments.framework.config import build_config
+from phantom import coupled_layout
 
 PER_TICK = dict(arx_decimate=1, dither_nm=0.05)
 SHORT = dict(limb="finger", device="ideal", relaxed_s=2.5, ramp_s=1.0, hold_s=2.0,
@@ -87,7 +89,7 @@ def test_the_fixed_walls_cycle_comes_after_the_boundary_drops_below_the_task(ide
     config, summary, _ = ideal
     theory = summary["theory"]
     t = np.linspace(0.0, config.duration_s, 10001)
-    k_lin = np.interp(ac.cocontraction_level(config, t), [p["level"] for p in theory],
+    k_lin = np.interp(scoring.cocontraction_level(config, t), [p["level"] for p in theory],
                       [p["linear_boundary_nm_rad"] for p in theory])
     crossing = t[np.argmax(k_lin < config.stiffness_nm_rad)]
     assert config.relaxed_s < crossing < config.relaxed_s + config.ramp_s
@@ -117,7 +119,7 @@ def test_summary_fields_are_present_and_consistent(ideal):
     for name in ("adaptive_compliance.png", "trace.npz", "recording.rrd"):
         assert (folder / name).stat().st_size > 0
     json.dumps(summary)
-    rows = ac.headline(summary)
+    rows = scoring.headline(summary)
     assert any("scheduled" in str(q) and "estimate confident" in str(v) for q, v, _ in rows)
 
 
@@ -133,7 +135,7 @@ def test_realistic_device_says_the_per_tick_estimate_was_never_confident(tmp_pat
     # it dithered throughout: none of its windows is judged, and the table says so
     assert scheduled["windows_judged"] == 0 and scheduled["time_exciting_s"] > 8.0
     assert summary["ranking"][-1] == "scheduled"
-    text = " ".join(str(v) for _, v, _ in ac.headline(summary))
+    text = " ".join(str(v) for _, v, _ in scoring.headline(summary))
     assert "never confident" in text and "not judged" in text
 
 
@@ -198,15 +200,15 @@ def test_following_recovers_a_known_gain_lag_and_error():
     a, w = config.target_amplitude_rad, 2 * np.pi * config.target_frequency_hz
     lag = np.radians(20.0)
     noise = np.random.default_rng(0).normal(0.0, 1e-3, t.size)
-    q1 = -0.03 + 0.004 * ac.cocontraction_level(config, t) + 0.6 * a * np.sin(w * t - lag) \
+    q1 = -0.03 + 0.004 * scoring.cocontraction_level(config, t) + 0.6 * a * np.sin(w * t - lag) \
         + noise
-    out = ac.following(config, t, q1)
+    out = scoring.following(config, t, q1)
     assert out["target_following_gain"] == pytest.approx(0.6, abs=2e-3)
     assert out["target_lag_deg"] == pytest.approx(20.0, abs=0.3)
     unfollowed = a * np.sin(w * t) - 0.6 * a * np.sin(w * t - lag)
     assert out["target_error_rms_rad"] == pytest.approx(
         np.sqrt(np.mean(unfollowed ** 2) + 1e-6), rel=0.01)
-    assert ac.following(config, t[:7], q1[:7])["target_following_gain"] is None
+    assert scoring.following(config, t[:7], q1[:7])["target_following_gain"] is None
 
 
 def test_the_moving_targets_following_is_the_linearised_static_gain(tmp_path):
@@ -216,14 +218,13 @@ def test_the_moving_targets_following_is_the_linearised_static_gain(tmp_path):
     muscles have no force-length relation), 0.747. Measured 0.8 % below it (the 0.2 Hz
     motion is not quite static); the bound is 2 %."""
     from experiments.scenes.phantom_loop_theory import operating_point
-    from phantom import coupling
 
     config = AdaptiveComplianceConfig(limb="finger", device="ideal", task="target",
                                       strategies=("fixed",), stiffness_nm_rad=30.0,
                                       start_stiffness_nm_rad=5.0, theory_points=2, workers=1)
     onset = config.onset_config()
     model = onset.model()
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     point = operating_point(onset, model, 0.0)
     response = np.linalg.lstsq(np.eye(point.a.shape[0]) - point.a, point.b_q1, rcond=None)[0]
     k_s = layout.yaw_gear / response[layout.yaw_dof]
@@ -241,7 +242,7 @@ def test_windows_inside_the_high_pass_start_up_are_not_windows(tmp_path, capsys)
     config = AdaptiveComplianceConfig(relaxed_s=0.2, ramp_s=0.1, hold_s=0.3, window_s=0.2)
     t = np.arange(0.0, config.duration_s, config.period_s)
     q1 = 1e-3 * np.sin(2 * np.pi * 20.0 * t)
-    starts = [w[0] for w in ac.cycle_windows(config, t, q1)]
+    starts = [w[0] for w in scoring.cycle_windows(config, t, q1)]
     assert starts[:2] == pytest.approx([0.5, 0.6])  # 0.2, 0.3 and 0.4 are not windows
     out = tmp_path / "run"
     assert main(["run", "adaptive-compliance", "--set", "relaxed_s=0.2", "--set", "ramp_s=0.1",

@@ -21,9 +21,10 @@ import pytest
 from experiments import haptic_suite as hs
 from experiments.adaptive_compliance import env as ae
 from experiments.adaptive_compliance import run as ac
-from experiments.framework.config import ConfigError
+from experiments.adaptive_compliance import scoring
+from experiments.framework.config_fields import ConfigError
 from experiments.scenes.operating_point import excitations
-from phantom import coupling
+from phantom import coupled_layout
 from phantom.device.params import PhantomParams
 
 SHORT = dict(relaxed_s=2.5, ramp_s=1.0, hold_s=2.0, stiffness_nm_rad=110.0, theory_points=3,
@@ -63,7 +64,7 @@ def test_score_of_the_rollout_gives_the_same_verdicts(finger):
     """The whole row is the same, and the verdicts differ between the strategies: the fixed
     wall buzzes, the scheduled one does not."""
     config, theory, runs = finger
-    rows = {name: [ac.score(config, run, theory) for run in pair]
+    rows = {name: [scoring.score(config, run, theory) for run in pair]
             for name, pair in runs.items()}
     for servo, env in rows.values():
         assert _row(servo) == _row(env)
@@ -76,7 +77,7 @@ def test_the_rewards_are_minus_the_task_error(finger):
     record: the applied torque against -K (x - x_wall) inside the wall."""
     config, theory, runs = finger
     for _, env in runs.values():
-        row = ac.score(config, env, theory)
+        row = scoring.score(config, env, theory)
         assert np.sqrt(np.mean(env["rewards"] ** 2)) == pytest.approx(
             row["task_error_rms_nm"], rel=1e-12)
         depth = env["measured_rad"] + config.wall_preload_rad
@@ -125,7 +126,7 @@ def test_the_person_follows_the_study_ramp_held_per_chunk():
     np.testing.assert_allclose(levels, by_hand, atol=1e-9)
     assert max(levels) == 1.0 and levels[0] == levels[-1] == 0.0
     for k in (0, 600, 800, 1100, 1700):
-        unit = excitations(physics.model.ptr, levels[k], coupling.LIMB_PREFIX)
+        unit = excitations(physics.model.ptr, levels[k], coupled_layout.LIMB_PREFIX)
         assert ctrl[k].tolist() == [unit[int(i)] for i in muscles]
 
 
@@ -163,7 +164,7 @@ def test_moving_target_task_is_bit_for_bit_and_its_reward_follows_the_surface():
     theory = ac.boundary_levels(config)
     servo, rolled = ac.run_strategy(config, "fixed"), ae.rollout(env, "fixed")
     assert np.array_equal(servo["q1_rad"], rolled["q1_rad"])
-    assert _row(ac.score(config, servo, theory)) == _row(ac.score(config, rolled, theory))
+    assert _row(scoring.score(config, servo, theory)) == _row(scoring.score(config, rolled, theory))
     a, f = config.target_amplitude_rad, config.target_frequency_hz
     moved = a * np.sin(2 * np.pi * f * rolled["time_s"])
     depth = rolled["measured_rad"] + config.wall_preload_rad - moved

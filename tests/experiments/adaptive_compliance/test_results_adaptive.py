@@ -9,7 +9,7 @@ import copy
 import pytest
 
 from experiments.adaptive_compliance.results import adaptive_account
-from experiments.adaptive_compliance.run import headline
+from experiments.adaptive_compliance.scoring import headline
 
 
 def _row(name, cycle, seconds, mean, **more):

@@ -11,9 +11,10 @@ import pytest
 from scipy import signal
 
 from experiments.analysis.arx import fit_model
-from experiments.analysis.estimators import ESTIMATORS
+from experiments.analysis.catalog import ESTIMATORS
 from experiments.analysis.identification import identify
-from experiments.arx_noise_study.run import ArxNoiseStudyConfig, study
+from experiments.arx_noise_study.config import ArxNoiseStudyConfig
+from experiments.arx_noise_study.run import study
 
 
 def _median_errors(noise_rad, window_s, seeds=5):
@@ -66,7 +67,7 @@ def test_unknown_estimator_is_a_clear_error():
 
 def test_sysid_takes_the_estimator_by_name():
     from experiments.framework.config import build_config
-    from experiments.sysid.trials import SysidConfig
+    from experiments.sysid.config import SysidConfig
 
     assert build_config(SysidConfig, sets=["estimator=iv"]).estimator == "iv"
     with pytest.raises(ValueError, match="estimator"):

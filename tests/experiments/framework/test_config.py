@@ -11,8 +11,9 @@ from hypothesis import strategies as st
 
 from experiments.cli import main
 from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
-from experiments.framework.config import ConfigError, build_config
-from experiments.integrator_study.run import IntegratorStudyConfig
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
+from experiments.integrator_study.config import IntegratorStudyConfig
 from experiments.scenes.elbow_protocol import analyse_phases, simulate_elbow
 from humanarm.paths import model_path
 

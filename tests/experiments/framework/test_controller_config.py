@@ -7,9 +7,10 @@ from __future__ import annotations
 import pytest
 
 from experiments.cli import _param_help, main
-from experiments.framework.config import ConfigError, build_config, config_to_toml
+from experiments.framework.config import build_config, config_to_toml
+from experiments.framework.config_fields import ConfigError
 from experiments.onset.config import OnsetConfig
-from experiments.stability_map.run import StabilityMapConfig
+from experiments.stability_map.config import StabilityMapConfig
 
 USER = "tests.phantom.user_controllers"
 

@@ -11,8 +11,10 @@ from experiments.cli import main
 from experiments.framework import executors
 from experiments.framework.config import build_config
 from experiments.framework.sweep import Checkpoints, run_jobs
-from experiments.integrator_study.run import IntegratorStudyConfig, study_rows
-from experiments.stability_map.run import StabilityMapConfig, _map_point, map_points
+from experiments.integrator_study.config import IntegratorStudyConfig
+from experiments.integrator_study.run import study_rows
+from experiments.stability_map.config import StabilityMapConfig
+from experiments.stability_map.run import _map_point, map_points
 from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.virtual_wall.run import limb_sweep
 

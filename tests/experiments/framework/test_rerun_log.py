@@ -74,7 +74,7 @@ def recorded(tmp_path, elbow):
     time_s = np.arange(1001) * 0.001
     qpos = 0.8 * np.sin(2 * np.pi * time_s)
     activation = time_s / time_s[-1]
-    rec = rl.open_recording(path, recording_name="test run")
+    rec = recording.open_recording(path, recording_name="test run")
     rl.log_trace(rec, trace, groups=GROUPS)
     rl.log_mujoco_scene(rec, elbow, time_s, qpos, lines=LINES,
                         line_values={"flexor": activation})
@@ -84,12 +84,12 @@ def recorded(tmp_path, elbow):
 
 
 def test_trace_rows_and_paths(recorded):
-    counts = rl.read_recording(recorded["path"])
+    counts = recording.read_recording(recorded["path"])
     n = len(recorded["trace"])
     assert counts["traces/angle/elbow_angle"] == n
     assert counts["traces/torque/applied_torque"] == n
     assert counts["traces/other/flexor_activation"] == n
-    static = rl.read_recording(recorded["path"], static=True)
+    static = recording.read_recording(recorded["path"], static=True)
     assert static["traces/angle/elbow_angle"] == 1  # the SeriesLines styling
 
 
@@ -106,13 +106,13 @@ def test_trace_values_and_series_names(recorded):
 
 
 def test_scene_transforms_at_the_decimated_rate(recorded):
-    counts = rl.read_recording(recorded["path"])
+    counts = recording.read_recording(recorded["path"])
     # 1 s at 30 Hz: frames at 0, 1/30, ..., 30/30 s
     assert len(rl.decimate(recorded["time_s"], 30.0)) == 31
     for body in ("world/upper_arm", "world/forearm", "world/lines/flexor",
                  "world/lines/extensor"):
         assert counts[body] == 31, body
-    static = rl.read_recording(recorded["path"], static=True)
+    static = recording.read_recording(recorded["path"], static=True)
     for geom in ("world/upper_arm/humerus", "world/forearm/forearm", "world/forearm/hand"):
         assert static[geom] == 1, geom
         assert counts[geom] == 0, geom
@@ -169,11 +169,11 @@ def test_blueprint_needs_something_to_show():
 
 def test_default_blueprint_via_open_recording(tmp_path):
     path = tmp_path / "bp.rrd"
-    rec = rl.open_recording(path, default_blueprint=rl.blueprint(GROUPS))
+    rec = recording.open_recording(path, default_blueprint=rl.blueprint(GROUPS))
     rl.log_trace(rec, synthetic_trace(10), groups=GROUPS)
     rec.disconnect()
     assert len(RrdReader(path).blueprints()) == 1
-    assert rl.read_recording(path)["traces/angle/elbow_angle"] == 10
+    assert recording.read_recording(path)["traces/angle/elbow_angle"] == 10
 
 
 @pytest.mark.parametrize(("groups", "match"), [
@@ -181,14 +181,14 @@ def test_default_blueprint_via_open_recording(tmp_path):
     ({"a": ["elbow_angle"], "b": ["elbow_angle"]}, "in groups"),
 ])
 def test_bad_groups_raise(tmp_path, groups, match):
-    rec = rl.open_recording(tmp_path / "bad.rrd")
+    rec = recording.open_recording(tmp_path / "bad.rrd")
     with pytest.raises(ValueError, match=match):
         rl.log_trace(rec, synthetic_trace(5), groups=groups)
     rec.disconnect()
 
 
 def test_scene_rejects_mismatched_inputs(tmp_path, elbow):
-    rec = rl.open_recording(tmp_path / "bad.rrd")
+    rec = recording.open_recording(tmp_path / "bad.rrd")
     t = np.arange(10) * 0.01
     with pytest.raises(ValueError, match="qpos has shape"):
         rl.log_mujoco_scene(rec, elbow, t, np.zeros(9))
@@ -222,7 +222,7 @@ def test_activation_color_endpoints():
 def test_replay_without_display_says_how_to_view(tmp_path, recorded, monkeypatch, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert rl.replay(recorded["path"]) == 1
+    assert recording.replay(recorded["path"]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert "no display" in err
@@ -233,7 +233,7 @@ def test_replay_without_display_says_how_to_view(tmp_path, recorded, monkeypatch
 def test_replay_without_viewer_binary(recorded, monkeypatch, capsys):
     monkeypatch.setenv("DISPLAY", ":0")
     monkeypatch.setattr(recording, "viewer_executable", lambda: None)
-    assert rl.replay(recorded["path"]) == 1
+    assert recording.replay(recorded["path"]) == 1
     err = capsys.readouterr().err
     assert "no `rerun` viewer executable" in err
     assert "--web-viewer" in err
@@ -241,12 +241,12 @@ def test_replay_without_viewer_binary(recorded, monkeypatch, capsys):
 
 def test_replay_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError):
-        rl.replay(tmp_path / "missing.rrd")
+        recording.replay(tmp_path / "missing.rrd")
 
 
 def test_read_recording_missing_file(tmp_path):
     with pytest.raises(FileNotFoundError):
-        rl.read_recording(tmp_path / "missing.rrd")
+        recording.read_recording(tmp_path / "missing.rrd")
 
 
 @linux_only
@@ -254,7 +254,7 @@ def test_spawn_without_display_raises(tmp_path, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="no display"):
-        rl.open_recording(tmp_path / "live.rrd", spawn=True)
+        recording.open_recording(tmp_path / "live.rrd", spawn=True)
 
 
 def test_viewer_executable_is_found():

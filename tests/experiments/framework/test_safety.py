@@ -21,7 +21,9 @@ import pytest
 from experiments.cli import main
 from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.framework import errors
-from experiments.framework.config import BUDGETS, ConfigError, Size, build_config, check_sizes
+from experiments.framework.budgets import BUDGETS, Size, check_sizes
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
 from experiments.framework.mjlog import warnings_to
 from experiments.framework.outpath import MARKER, OutputBusy, OutputError, OutputLock, check_out
 from experiments.framework.runfolder import RunFolder

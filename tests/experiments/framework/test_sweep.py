@@ -19,7 +19,8 @@ from experiments.cli import main
 from experiments.framework.jsonvalues import jsonable
 from experiments.framework.sweep import Checkpoints, checkpoint_folder, run_jobs
 from experiments.framework.trace import Trace
-from experiments.integrator_study.run import IntegratorStudyConfig, study_rows
+from experiments.integrator_study.config import IntegratorStudyConfig
+from experiments.integrator_study.run import study_rows
 
 ROOT = Path(__file__).resolve().parents[3]
 ELBOW = ["--set", "cocontraction=0,1", "--set", "phase_duration_s=2.5", "--set",

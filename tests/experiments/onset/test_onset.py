@@ -15,7 +15,7 @@ import pytest
 
 from experiments.cli import main
 from experiments.framework.config import build_config
-from experiments.framework.rerun_log import read_recording
+from experiments.framework.recording import read_recording
 from experiments.framework.trace import Trace
 from experiments.onset.config import OnsetConfig
 from experiments.onset.report import headline
@@ -28,9 +28,10 @@ from experiments.scenes.phantom_loop_theory import (
     spectral_radius,
     theory_at,
 )
-from phantom.coupling import CoupledLayout
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
+from phantom.coupled_layout import CoupledLayout
 from phantom.device.params import PhantomParams
-from phantom.servo.loop import substeps_per_period
 
 FAST = dict(points=6, duration_s=2.5, verdict_settle_s=0.8, device="ideal")
 
@@ -266,7 +267,7 @@ def test_describing_functions_cycle_against_the_simulated_one_at_the_tolerance_e
 
 
 def test_realistic_headline_shows_the_device_and_every_prediction(realistic_run):
-    from experiments.onset.run import headline
+    from experiments.onset.report import headline
 
     rows = {q: v for q, v, _ in headline(realistic_run[1])}
     assert rows["device"].startswith("realistic: friction 0.01 N m, 4096 counts/rev")
@@ -314,10 +315,9 @@ def test_user_law_equal_to_the_builtin_spring_reproduces_its_points():
     same to rounding and so is the simulated verdict, on the compiled route."""
     from experiments.onset.run import _point_job
     from experiments.scenes.phantom_loop_theory import loop_gains
-    from phantom import coupling
 
     builtin = OnsetConfig(**_QUICK)
-    gear = coupling.CoupledLayout.from_model(builtin.model()).yaw_gear
+    gear = coupled_layout.CoupledLayout.from_model(builtin.model()).yaw_gear
     user = dataclasses.replace(builtin, controller="examples.own_controller:FilteredPD",
                                controller_params=(("stiffness", builtin.stiffness_nm_rad
                                                    / gear),))
@@ -368,11 +368,10 @@ def test_a_users_controller_runs_on_the_realistic_device_by_default(realistic_ru
     limit, and it is the device's friction that stops a 2 mrad start at co-contraction 1
     (where the same law is unstable from 0.05 rad, as the built-in spring is)."""
     from experiments.scenes.phantom_loop_theory import loop_gains
-    from phantom import coupling
 
     builtin, summary, _ = realistic_run
     model = builtin.model()
-    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    gear = coupled_layout.CoupledLayout.from_model(model).yaw_gear
     user = dataclasses.replace(builtin, controller="examples.own_controller:FilteredPD",
                                controller_params=(("stiffness", builtin.stiffness_nm_rad
                                                    / gear),))
@@ -402,7 +401,7 @@ def test_the_results_discussion_names_the_device_and_every_prediction(realistic_
     before the device key keeps the linear device's sentence and rows."""
     from experiments.document import SECTIONS
     from experiments.framework.headline import format_value
-    from experiments.onset.run import headline
+    from experiments.onset.report import headline
 
     summary = realistic_run[1]
     verdict, text = SECTIONS["onset"][2](summary, {})

@@ -23,7 +23,7 @@ from experiments.pole_direction.run import (
     run_pole_direction,
     sweep_limb,
 )
-from experiments.sysid.trials import SysidConfig
+from experiments.sysid.config import SysidConfig
 from humanarm.limbs import wrist_preset
 
 

@@ -18,10 +18,11 @@ from experiments.analysis.sampled_theory import WallLoop
 from experiments.analysis.sampled_theory import spectral_radius as wall_spectral_radius
 from experiments.references import phantom as pt
 from experiments.regress import BASELINES
-from humanarm.limbs import LIMBS, default_preset
+from humanarm.catalog import LIMBS
+from humanarm.limbs import default_preset
 from humanarm.muscle_law import muscle_act_dot_state, muscle_force_state
 from humanarm.tendon import tendon_stretch
-from phantom.coupling import DEFAULT_PAD_MASS_KG
+from phantom.catalog import DEFAULT_PAD_MASS_KG
 from phantom.device import cavusoglu
 
 

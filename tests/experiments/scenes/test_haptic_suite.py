@@ -11,6 +11,7 @@ from dm_control.rl import control
 from dm_env import StepType, test_utils
 
 from experiments import haptic_suite as hs
+from experiments.scenes import suite_physics, suite_tasks
 from humanarm.callbacks import HillMuscleCallbacks, callbacks_installed
 from humanarm.limbs import cocontraction_ctrl
 
@@ -81,7 +82,7 @@ def test_unknown_names_and_bad_time_limits_raise():
         hs.load("phantom_wrist", "track", task_kwargs={"timestep_s": 5e-4},
                 environment_kwargs={"control_timestep": 7.5e-4})
     with pytest.raises(ValueError, match="levels=.*in \\[0, 1\\]"):
-        hs.CocontractionSchedule((0.0, 1.0), (0.0, 1.5))
+        suite_tasks.CocontractionSchedule((0.0, 1.0), (0.0, 1.5))
     with pytest.raises(ValueError, match="push_torque_nm=-1"):
         hs.load("phantom_wrist", "hold_wall", task_kwargs={"push_torque_nm": -1})
 
@@ -135,7 +136,7 @@ def test_muscle_forces_balance_at_a_held_cocontraction():
     """Torque-balanced excitations: r_f F_f = r_e F_e (moment arms 16 and 12 mm) at rest."""
     env = hs.load("phantom_wrist", "hold_wall", task_kwargs={
         "time_limit_s": 0.005, "push_torque_nm": 0.0,
-        "cocontraction": hs.CocontractionSchedule((0.0,), (0.5,))})
+        "cocontraction": suite_tasks.CocontractionSchedule((0.0,), (0.5,))})
     env.reset()
     env.step(np.zeros(3))
     p = env.physics
@@ -283,7 +284,7 @@ def test_zero_policy_runs_to_the_time_limit(target):
 def test_cocontraction_schedule_drives_the_muscles():
     env = hs.load("phantom_wrist", "hold_wall",
                   task_kwargs={"time_limit_s": 0.1, "cocontraction":
-                               hs.CocontractionSchedule((0.0, 0.1), (0.2, 0.9))})
+                               suite_tasks.CocontractionSchedule((0.0, 0.1), (0.2, 0.9))})
     env.reset()
     p = env.physics
     first = p.muscle_activations()
@@ -340,7 +341,7 @@ def test_dm_control_mjcf_cannot_parse_the_scene():
 
     with pytest.raises(ValueError, match="cannot contain a '/'"):
         mjcf.from_xml_string(coupled_spec("wrist").to_xml())
-    physics = hs.HapticPhysics.from_xml_string(coupled_spec("wrist").to_xml())
+    physics = suite_physics.HapticPhysics.from_xml_string(coupled_spec("wrist").to_xml())
     assert physics.model.nq == 12                   # MuJoCo's own parser through dm_control
 
 

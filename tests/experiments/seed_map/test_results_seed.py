@@ -232,13 +232,9 @@ def test_each_disagreement_is_explained_with_its_numbers():
 def test_the_section_from_the_real_map_on_a_small_grid():
     """Real theory (no simulation): the seed's configuration grows at +0.966 1/s, a cut-off
     of 10 rad/s removes it, and the paper's configuration holds Fig 3's cycle only."""
+    from experiments.seed_map.config import SeedMapConfig
     from experiments.seed_map.regions import paper_configuration, regions
-    from experiments.seed_map.run import (
-        SeedMapConfig,
-        choose_default,
-        sample_report,
-        seed_map,
-    )
+    from experiments.seed_map.run import choose_default, sample_report, seed_map
 
     config = SeedMapConfig(strengths_n=(200.0, 5000.0), quartic_k=(32.0, 128.0),
                            filter_cutoffs_rad_s=(5.0, 10.0), timesteps_s=(0.005, 0.01),

@@ -17,17 +17,15 @@ from scipy import signal
 from experiments.analysis.protocols import triangle_wave
 from experiments.cli import main
 from experiments.references.elbow_linear import elbow_jacobian
+from experiments.seed_map.config import SeedMapConfig
 from experiments.seed_map.run import (
-    SeedMapConfig,
     _statements,
     effective_stiffness,
     euler_limit,
-    euler_map,
     mujoco_transition,
     point_theory,
-    rk4_map,
-    spectral_radius,
 )
+from experiments.seed_map.steps import euler_map, rk4_map, spectral_radius
 from humanarm.elbow import ElbowPreset
 
 SEED = ElbowPreset()

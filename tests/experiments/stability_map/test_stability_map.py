@@ -15,16 +15,13 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.framework.config import ConfigError, build_config
-from experiments.framework.rerun_log import read_recording
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
+from experiments.framework.recording import read_recording
 from experiments.scenes.phantom_loop_theory import spectral_radius
 from experiments.stability_map import phantom_map
-from experiments.stability_map.run import (
-    StabilityMapConfig,
-    axis_values,
-    map_points,
-    theory_curve,
-)
+from experiments.stability_map.config import StabilityMapConfig, axis_values
+from experiments.stability_map.run import map_points, theory_curve
 
 # limb stiffness x wall stiffness behind the default pad; K_crit(limb) is about 4400, 4500,
 # 1920 and 1970 N/m at these limbs, so every point is >= 30 % away from the boundary.

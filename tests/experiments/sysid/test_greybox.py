@@ -37,10 +37,10 @@ import pytest
 
 from experiments.analysis.mujoco_sysid import SysidUnavailable, require_sysid
 from experiments.cli import main
+from experiments.sysid.config import SysidConfig
 from experiments.sysid.greybox import fit_greybox
 from experiments.sysid.greybox_model import PARAMETERS, fit_spec, preset_values
 from experiments.sysid.run import simulate_sysid
-from experiments.sysid.trials import SysidConfig
 
 WRIST_BOUND = 0.02
 FINGER_KB_BOUND = 0.01

@@ -50,11 +50,11 @@ import scipy.linalg
 from experiments.analysis.identification import identify
 from experiments.analysis.modes import dominant_modes
 from experiments.cli import main
-from experiments.framework.rerun_log import read_recording
+from experiments.framework.recording import read_recording
 from experiments.framework.trace import Trace
+from experiments.sysid.config import SysidConfig
 from experiments.sysid.run import simulate_sysid
 from experiments.sysid.summary import summarise
-from experiments.sysid.trials import SysidConfig
 
 WINDOW_S = 1.0
 ORDER_BOUND = 1e-3

@@ -15,7 +15,7 @@ import pytest
 
 from experiments.analysis.sampled_theory import critical_stiffness
 from experiments.cli import main
-from experiments.framework.rerun_log import read_recording
+from experiments.framework.recording import read_recording
 from experiments.framework.trace import Trace
 from experiments.scenes.device_1dof import device_1dof_spec
 from experiments.scenes.wall_1dof import simulate_wall
