@@ -2,7 +2,8 @@
 
 A preset is a typed set of numbers (``humanarm.limbs.LimbPreset``); the coupled scene takes it
 (``phantom.coupling.coupled_model(limb, limb_preset=...)``) and the onset experiment's steps
-take a model (``experiments.onset.run.theory_at``, ``simulate_level``). Here the default
+take a model (``experiments.scenes.phantom_loop_theory.theory_at``, ``simulate_level``). Here the
+default
 wrist is compared with a larger person's: hand inertia 0.0045 kg m^2 instead of 0.0034, both muscle
 groups 1.5 times stronger (tendons scaled with them, so they stretch as much at full force).
 At each co-contraction level the script prints the linearised sampled loop's spectral radius

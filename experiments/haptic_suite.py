@@ -47,7 +47,7 @@ Parts
 :mod:`experiments.scenes.suite_physics` holds the physics (:class:`HapticPhysics`, the
 muscles' callbacks around each step, the named accessors);
 :mod:`experiments.scenes.suite_tasks` the tasks (the schedule, the action, the observation,
-the rewards). This module composes them into environments and re-exports their public names.
+the rewards). This module composes them into environments (import their names from them).
 
 What of dm_control works with MuJoCo 4 here is written in ``docs/dm_control.md``: the scene is
 composed with ``MjSpec`` (``dm_control.mjcf`` cannot parse it) and wrapped with

@@ -5,8 +5,7 @@ site, the weld, the limb's prefix and contact, the ``home`` keyframe, a text rec
 limb); this module holds those names, so that the builder and every reader share them, and
 reads a compiled coupled model: :class:`CoupledLayout` (indices of its parts),
 :func:`reset_coupled` (the ``home`` keyframe), :func:`pad_deflection` and
-:func:`coupling_residuals` (how far its constraints are open). :mod:`phantom.coupling`
-re-exports these names.
+:func:`coupling_residuals` (how far its constraints are open), which :mod:`phantom.coupling` uses.
 """
 
 from __future__ import annotations

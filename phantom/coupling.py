@@ -42,18 +42,20 @@ Initial state
     With the default pose q = 0 every ``qpos0`` is already consistent: the device angles, the
     parallelogram pins (``q3 - q2``, ``q2 - q3``), the gimbal, the pad slides and the limb are
     all 0 and the closed chains are closed. For another pose the spec carries a ``home``
-    keyframe written with :func:`phantom.device.mjcf.set_joint_angles`; :func:`reset_coupled` loads
-    it. Either way the thimble and the contact coincide at t = 0 to rounding.
+    keyframe written with :func:`phantom.device.mjcf.set_joint_angles`;
+    :func:`phantom.coupled_layout.reset_coupled` loads it. Either way the thimble and the contact
+    coincide at t = 0 to rounding.
 
 Limbs come from ``humanarm.limbs.limb_spec`` (elbow, wrist, finger) through :func:`limb_spec`.
 ``coupled_spec(...).to_xml()`` writes the scene as one MJCF file (for the viewer).
 The names of the scene's parts and reading a compiled scene back by them
 (:class:`CoupledLayout`, :func:`reset_coupled`, :func:`pad_deflection`,
-:func:`coupling_residuals`) are :mod:`phantom.coupled_layout`'s, re-exported here.
+:func:`coupling_residuals`) are :mod:`phantom.coupled_layout`'s: import them from there.
 
 Examples
 --------
 >>> import mujoco
+>>> from phantom.coupled_layout import coupling_residuals, reset_coupled
 >>> model = coupled_model("elbow", pad_stiffness_n_m=2000.0, pad_damping_ns_m=5.0)
 >>> data = mujoco.MjData(model)
 >>> reset_coupled(model, data)

@@ -59,7 +59,7 @@ def _quasi_radius(plant, loop: LoopModel, gain: float, extra_damping: float
     through the modes of ``A``, ``V exp(Lambda T) V^-1`` and ``V ((exp(Lambda T) - 1) /
     Lambda) V^-1 b``, which assumes ``A`` diagonalisable, as a damped plant's is; the loop's
     state ``(x, y_{k-1}, c_{k-1}
-    ... c_{k-d})`` as in :func:`experiments.onset.run.closed_loop`)."""
+    ... c_{k-d})`` as in :func:`experiments.scenes.phantom_loop_theory.closed_loop`)."""
     a, b, c, iv = plant
     a = a.copy()
     a[:, iv] -= extra_damping * b

@@ -29,7 +29,8 @@ error before anything runs; ``controller.KEY`` with a built-in controller is ref
 
 The parts: :mod:`experiments.framework.config_fields` (the fields' rules, one value's parsing
 and checking) and :mod:`experiments.framework.budgets` (what a run may cost); this module merges
-the sources, checks the whole config and writes it back, and re-exports their public names.
+the sources, checks the whole config and writes it back (import their names from
+them).
 """
 
 from __future__ import annotations

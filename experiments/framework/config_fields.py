@@ -7,7 +7,7 @@ length), :func:`controller_param` (a controller by built-in name or ``package.mo
 reads the text of ``--set key=value`` into the field's type, :func:`validate_value` checks a
 value against the field's rules and raises :class:`ConfigError` with one line naming the key,
 the value and what is allowed. Merging the sources into one config is
-:mod:`experiments.framework.config`'s, which re-exports these names.
+:mod:`experiments.framework.config`'s.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@
 a saved file in the native viewer when this machine has a display and a viewer binary
 (:func:`viewer_problem` says why not); :func:`read_recording` counts what a file holds, per
 entity. What is logged into a recording (traces, a MuJoCo scene, a layout) is
-:mod:`experiments.framework.rerun_log`'s, which re-exports these names.
+:mod:`experiments.framework.rerun_log`'s.
 
 Written for rerun-sdk 0.41: a file read back with ``rerun.chunk.RrdReader``.
 """

@@ -18,14 +18,14 @@ Written for rerun-sdk 0.41: ``rr.Scalars`` and ``rr.SeriesLines`` (``rr.Scalar``
 ``send_columns``, quaternions in xyzw order (MuJoCo stores wxyz).
 
 The recording itself (:func:`open_recording`, :func:`replay`, :func:`read_recording`,
-:func:`viewer_problem`) is :mod:`experiments.framework.recording`'s, re-exported here so that a
-study needs this one module.
+:func:`viewer_problem`) is :mod:`experiments.framework.recording`'s: import it from there.
 
 Examples
 --------
 >>> import tempfile
 >>> from pathlib import Path
 >>> import numpy as np
+>>> from experiments.framework.recording import open_recording, read_recording
 >>> from experiments.framework.trace import Trace
 >>> t = np.linspace(0.0, 1.0, 101)
 >>> trace = Trace(t, {"elbow_angle": np.sin(t)}, {"elbow_angle": "rad"})

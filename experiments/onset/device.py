@@ -35,7 +35,8 @@ simulated verdict at the top level from 2 mrad, so the offset's effect is in eve
 What the summary reports beside the simulation (:func:`device_report`), for the spring: the
 ideal device's linear onset by the independent model of :mod:`experiments.references.phantom`
 (Cavusoglu's PHANToM and the limb's analytic linearisation, no MuJoCo: ``onset_independent``;
-MuJoCo's own linearisation is :func:`experiments.onset.run.theory_at`), and the describing
+MuJoCo's own linearisation is :func:`experiments.scenes.phantom_loop_theory.theory_at`), and the
+describing
 functions of the device that runs, on that independent loop
 (:func:`experiments.analysis.device_describing.device_radius`: friction, encoder and motor limit
 together): the onset for the run's start (``onset_df``) and for each of
@@ -130,7 +131,7 @@ def cycle_check(config: OnsetConfig, model: mujoco.MjModel, describing: dict,
     """The describing functions' stable cycle at the sweep's top level against the simulation.
 
     ``simulate(config, model, level)`` is the run
-    (:func:`experiments.onset.run.simulate_level`). The run starts ``q1`` 10 % beyond the
+    (:func:`experiments.scenes.phantom_loop.simulate_level`). The run starts ``q1`` 10 % beyond the
     predicted amplitude (so it settles onto the cycle within the run) and lasts
     ``cycle_check_s``; the simulated amplitude is half the peak-to-peak of ``q1`` over the last
     second (and the second before, to show it has settled), the frequency from the mean

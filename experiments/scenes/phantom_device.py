@@ -53,7 +53,8 @@ def device_text(device: dict) -> str:
 def loop_model(config: PhantomRunConfig, gains: dict | None = None) -> LoopModel:
     """The independent loop (:mod:`experiments.references.phantom`, no MuJoCo) with the
     experiment's servo, pad and the device's joint damping; the law's ``K`` and ``B`` from
-    ``gains`` (:func:`experiments.onset.run.loop_gains`, a user's controller linearised)
+    ``gains`` (:func:`experiments.scenes.phantom_loop_theory.loop_gains`, a user's controller
+    linearised)
     or the config's."""
     gains = gains or {"stiffness_nm_rad": config.stiffness_nm_rad,
                       "damping_nms_rad": config.damping_nms_rad}

@@ -163,7 +163,7 @@ def extrema_rate(t, x, window, highpass_hz: float, min_amplitude: float):
 
 def judge_phases(config: SeedMapConfig, cfg, trace, phases: list[dict], reference) -> list[dict]:
     """Each phase's judged verdict, ``cause`` and the departure from the reference (module
-    docstring); ``phases`` from :func:`experiments.elbow_cocontraction.run.analyse_phases`."""
+    docstring); ``phases`` from :func:`experiments.scenes.elbow_protocol.analyse_phases`."""
     t = trace.time_s
     ref = reference(np.clip(t, 0.0, None))
     preset = cfg.preset()

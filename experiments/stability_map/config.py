@@ -43,7 +43,7 @@ def _numeric_fields() -> dict:
 MAP_FIELDS = _numeric_fields()
 MAP_PARAMS = tuple(MAP_FIELDS) + tuple(a for a, n in SHORT_NAMES.items() if n in MAP_FIELDS)
 """Parameters a ``scene=1dof`` map axis may be: the numeric fields of the virtual-wall model
-(and their short aliases, :data:`experiments.virtual_wall.run.SHORT_NAMES`)."""
+(and their short aliases, :data:`experiments.scenes.wall_1dof_config.SHORT_NAMES`)."""
 
 
 def _onset_fields() -> dict:

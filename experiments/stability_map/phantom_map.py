@@ -6,7 +6,7 @@ co-contraction level and a
 :class:`~experiments.scenes.phantom_loop_config.PhantomRunConfig`; the point is
 
 simulated
-    one closed-loop run of :func:`experiments.onset.run.simulate_level` from the settled
+    one closed-loop run of :func:`experiments.scenes.phantom_loop.simulate_level` from the settled
     operating point (verdict, amplitude and frequency on ``q1``);
 describing functions
     the device's nonlinearities (friction, encoder, motor limit) by their describing functions
@@ -14,15 +14,18 @@ describing functions
     :func:`experiments.analysis.device_describing.start_oscillates`);
 predicted
     the spectral radius of the linearised sampled loop at the same operating point
-    (:func:`experiments.onset.run.spectral_radius`; unstable above 1), and the *critical
+    (:func:`experiments.scenes.phantom_loop_theory.spectral_radius`; unstable above 1), and the
+    *critical
     stiffness* there: the smallest controller stiffness ``K`` at which that radius reaches 1
     (:func:`critical_stiffness`, a scan over ``K`` then bisection). With a user's controller
     ``K`` is the value of its constructor keyword ``controller_stiffness_key`` (in the
     controller's own units) and the radius is that of its law linearised at each ``K``
-    (:func:`experiments.onset.run.loop_gains`); without that keyword there is no ``K`` to
+    (:func:`experiments.scenes.phantom_loop_theory.loop_gains`); without that keyword there is no
+    ``K`` to
     scan and the critical stiffness is NaN.
 
-Settling a level (:func:`experiments.onset.run.operating_point`) is the costly part of the
+Settling a level (:func:`experiments.scenes.phantom_loop_theory.operating_point`) is the costly
+part of the
 theory, and it does not depend on the controller: :func:`operating_point_job` settles each
 distinct scene once and returns it as a JSON-able record, which the grid points of that scene
 (a column of the map) reuse (:func:`point_from_record`).
@@ -66,7 +69,8 @@ def operating_point_job(job) -> tuple[dict, None]:
 
 
 def point_from_record(record: dict) -> OperatingPoint:
-    """The :class:`~experiments.onset.run.OperatingPoint` of an :func:`operating_point_job`
+    """The :class:`~experiments.scenes.phantom_loop_theory.OperatingPoint` of an
+    :func:`operating_point_job`
     record (JSON floats round-trip exactly: the same point as settled)."""
     return OperatingPoint(float(record["level"]), np.asarray(record["state"], dtype=float),
                           np.asarray(record["ctrl"], dtype=float),

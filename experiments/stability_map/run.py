@@ -10,9 +10,10 @@ closed loop and compares its verdict with the linear theory at the same point. T
     sample of delay). Default axes: the limb's co-contraction (x, 0..1, linear) against the
     controller stiffness ``stiffness_nm_rad`` (y, 12-48 N m/rad, log); any numeric parameter
     of the scene or the controller can be an axis (:data:`PHANTOM_MAP_PARAMS`). Each point is
-    one run of :func:`experiments.onset.run.simulate_level` (``duration_s``, verdict over
+    one run of :func:`experiments.scenes.phantom_loop.simulate_level` (``duration_s``, verdict over
     ``[settle_s, end]``) and the spectral radius of the linearised sampled loop there
-    (:func:`experiments.onset.run.spectral_radius`, unstable above 1) with the critical
+    (:func:`experiments.scenes.phantom_loop_theory.spectral_radius`, unstable above 1) with the
+    critical
     stiffness of that scene (:func:`experiments.stability_map.phantom_map.critical_stiffness`); each
     distinct scene (co-contraction level, pad...) is settled once (:func:`settle_scenes`) and shared
     by every controller setting on it. The theory's boundary drawn over the map is the level 1 of
@@ -45,7 +46,7 @@ closed loop and compares its verdict with the linear theory at the same point. T
     pad, where the same mechanism shows: the critical wall stiffness rises with the limb's
     stiffness while the limb's damping still reaches the device, then falls toward
     ``2 (b + b_pad) / T`` once the limb is much stiffer than the pad. Each grid point is one
-    closed-loop MuJoCo run of :func:`experiments.virtual_wall.run.simulate_wall` and the exact
+    closed-loop MuJoCo run of :func:`experiments.scenes.wall_1dof.simulate_wall` and the exact
     spectral radius of the linearised sampled loop at that wall stiffness
     (:func:`experiments.analysis.sampled_theory.spectral_radius`), with its critical stiffness
     (:func:`experiments.analysis.sampled_theory.critical_stiffness`).
@@ -454,7 +455,7 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
 
 def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
     """Which controller the map ran, its route and real-time factors
-    (:func:`experiments.onset.run.controller_summary` at the first stiffness of the map,
+    (:func:`experiments.scenes.phantom_loop.controller_summary` at the first stiffness of the map,
     co-contraction 0 for a user's controller's timing runs), and the stiffness keyword."""
     from experiments.scenes.phantom_loop import controller_summary
 

@@ -41,7 +41,7 @@ compliant pad). It reports:
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
 ``controller=package.module:Name``
-    a user's controller renders the wall instead (:mod:`experiments.virtual_wall.law`): the
+    a user's controller renders the wall instead (:mod:`experiments.scenes.wall_1dof_law`): the
     search sets its constructor keyword ``controller_stiffness_key``, so ``k_crit_sim`` and
     ``k_crit_theory`` are values of that keyword in its own units; each run starts at the
     law's static equilibrium against the push, and the theory is the exact sampled loop with

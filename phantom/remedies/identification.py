@@ -52,7 +52,7 @@ excitation comes back when it is needed.
 virtual stiffness ``K_v`` for which the loop of the plant (held over ``T``, exactly), a
 delay of ``d`` samples and the backward-difference spring-damper ``K_v + B_v (1 - z^-1) / T``
 has every closed-loop pole inside the unit circle (Schur-Cohn test; the same loop as
-:func:`experiments.onset.run.closed_loop`, for a second-order plant).
+:func:`experiments.scenes.phantom_loop_theory.closed_loop`, for a second-order plant).
 
 Every function here is plain arithmetic (no LAPACK), registered with numba, so a law built
 from it runs bit-identically compiled in the servo and in Python

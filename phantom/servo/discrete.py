@@ -21,9 +21,7 @@ arrays of joints: :func:`quantise_position`, :func:`backward_difference`,
 :func:`low_pass_coefficient`, :func:`saturate`, the stateful :class:`VelocityEstimator` and
 :class:`DelayLine`, and :class:`DiscreteServo`, which runs the sequence above on numbers and
 knows nothing of MuJoCo (so its output can be checked against hand-computed sequences).
-:class:`phantom.servo.loop.ServoLoop` binds it to a MuJoCo model; :mod:`phantom.servo.loop`
-re-exports
-these names.
+:class:`phantom.servo.loop.ServoLoop` binds it to a MuJoCo model.
 
 The controller protocol
 -----------------------

@@ -6,7 +6,7 @@ possibly after a computation delay of whole samples (docs/design.md section 5).
 
 The tick on numbers (encoder, velocity estimate, controller, delay, saturation: the sequence
 of equations, the controller protocol) is :class:`~phantom.servo.discrete.DiscreteServo` in
-:mod:`phantom.servo.discrete`, whose names this module re-exports.
+:mod:`phantom.servo.discrete` (import its names from there).
 :class:`ServoLoop` binds a :class:`DiscreteServo` to any MuJoCo model: positions from named
 joints, forces to named actuators (``data.ctrl``), split like dm_control's ``composer`` into a
 control timestep (the servo period) and a physics timestep (``model.opt.timestep``, which must

@@ -2,7 +2,8 @@
 
 The scene of the onset experiment (wrist, pad 2000 N/m, rk4 at 1 ms, servo 1 kHz with one
 sample of delay) with the device's friction off and an ideal encoder, so that its linearised
-sampled loop (:func:`experiments.onset.run.closed_loop`, MuJoCo's own linearisation held
+sampled loop (:func:`experiments.scenes.phantom_loop_theory.closed_loop`, MuJoCo's own
+linearisation held
 over the period, sharing nothing with the estimator) is the reference: its boundary at full
 co-contraction is 19.43 N m/rad. A fixed wall of 90 N m/rad falls into a limit cycle (0.048
 rad at 27 Hz, measured); the ARX-scheduled wall, from its own dithered data, is confident

@@ -2,7 +2,8 @@
 
 The scene of the adaptive-compliance study (finger, pad 2000 N/m, rk4 at 1 ms, servo 1 kHz,
 one sample of delay, friction off, ideal encoder). Reference: the linearised scene's sampled
-loop (:func:`experiments.onset.run.closed_loop`, MuJoCo's own linearisation, sharing
+loop (:func:`experiments.scenes.phantom_loop_theory.closed_loop`, MuJoCo's own linearisation,
+sharing
 nothing with the estimator) at co-contraction 0 and 1 (115.0 and 82.09 N m/rad). The person
 steps from relaxed to fully co-contracted at 4.5 s, half-way between two excitation bursts
 (every 2 s, 0.3 s long, 0.1 s of listening, forgetting 0.99 per update). Measured: the first

@@ -2,7 +2,8 @@
 
 The scene: the PHANToM on the finger behind a 2000 N/m pad, wall K = 110 N m/rad. Its linear
 boundary (MuJoCo's linearisation of the frictionless scene closed by the sampled wall,
-:func:`experiments.onset.run.closed_loop`, itself checked against MuJoCo in the onset
+:func:`experiments.scenes.phantom_loop_theory.closed_loop`, itself checked against MuJoCo in the
+onset
 tests) is 115 relaxed and 82 at full co-contraction, so the fixed wall is above it only once
 the ramp has passed level ~0.1. Measured on the ideal device: the fixed wall enters a cycle
 (2.25 s of windows), the online-scheduled wall stays out (no cycle in 18 judged windows, 14
