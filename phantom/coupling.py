@@ -42,18 +42,20 @@ Initial state
     With the default pose q = 0 every ``qpos0`` is already consistent: the device angles, the
     parallelogram pins (``q3 - q2``, ``q2 - q3``), the gimbal, the pad slides and the limb are
     all 0 and the closed chains are closed. For another pose the spec carries a ``home``
-    keyframe written with :func:`phantom.device.set_joint_angles`; :func:`reset_coupled` loads
-    it. Either way the thimble and the contact coincide at t = 0 to rounding.
+    keyframe written with :func:`phantom.device.mjcf.set_joint_angles`;
+    :func:`phantom.coupled_layout.reset_coupled` loads it. Either way the thimble and the contact
+    coincide at t = 0 to rounding.
 
 Limbs come from ``humanarm.limbs.limb_spec`` (elbow, wrist, finger) through :func:`limb_spec`.
 ``coupled_spec(...).to_xml()`` writes the scene as one MJCF file (for the viewer).
 The names of the scene's parts and reading a compiled scene back by them
 (:class:`CoupledLayout`, :func:`reset_coupled`, :func:`pad_deflection`,
-:func:`coupling_residuals`) are :mod:`phantom.coupled_layout`'s, re-exported here.
+:func:`coupling_residuals`) are :mod:`phantom.coupled_layout`'s: import them from there.
 
 Examples
 --------
 >>> import mujoco
+>>> from phantom.coupled_layout import coupling_residuals, reset_coupled
 >>> model = coupled_model("elbow", pad_stiffness_n_m=2000.0, pad_damping_ns_m=5.0)
 >>> data = mujoco.MjData(model)
 >>> reset_coupled(model, data)
@@ -70,8 +72,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from humanarm.catalog import MUSCLES, mj_integrator
-from phantom import device
+from humanarm.catalog import mj_integrator
 from phantom.catalog import (
     DEFAULT_PAD_DAMPING_NS_M,
     DEFAULT_PAD_MASS_KG,
@@ -80,6 +81,9 @@ from phantom.catalog import (
     STUDIED_JOINTS,
     available_limbs,
 )
+
+# Not public here (not in __all__): experiments/adaptive_compliance/run.py still reads
+# coupling.CoupledLayout; import it from phantom.coupled_layout instead.
 from phantom.coupled_layout import (
     CONTACT_SITE,
     HOME_KEY,
@@ -89,36 +93,12 @@ from phantom.coupled_layout import (
     PAD_JOINTS,
     PAD_SITE,
     PAD_WELD,
-    CoupledLayout,
-    coupling_residuals,
-    pad_deflection,
-    reset_coupled,
+    CoupledLayout,  # noqa: F401
 )
-from phantom.servo import SERVO_NUSERDATA
+from phantom.device import mjcf as device
+from phantom.servo.loop import SERVO_NUSERDATA
 
-__all__ = [
-    "LIMB_PREFIX",
-    "MUSCLES",
-    "STUDIED_JOINTS",
-    "CONTACT_SITE",
-    "PAD_BODY",
-    "PAD_SITE",
-    "PAD_JOINTS",
-    "PAD_WELD",
-    "DEFAULT_PAD_STIFFNESS_N_M",
-    "DEFAULT_PAD_DAMPING_NS_M",
-    "DEFAULT_PAD_MASS_KG",
-    "DEFAULT_TIMESTEP_S",
-    "available_limbs",
-    "limb_spec",
-    "limb_placement",
-    "coupled_spec",
-    "coupled_model",
-    "CoupledLayout",
-    "reset_coupled",
-    "pad_deflection",
-    "coupling_residuals",
-]
+__all__ = ["limb_spec", "limb_placement", "coupled_spec", "coupled_model"]
 
 
 _PAD_RADIUS_M = 0.008
@@ -246,7 +226,7 @@ def coupled_spec(limb: str, *, limb_preset=None,
         Device angles ``(q1, q2, q3)`` at which the limb's contact meets the thimble.
     device_damping_nms_per_rad, device_friction_nm
         Overrides of the device's motor-joint damping and Coulomb friction
-        (:func:`phantom.device.phantom_spec`); ``None`` keeps the model's.
+        (:func:`phantom.device.mjcf.phantom_spec`); ``None`` keeps the model's.
     weld_timeconst_s
         ``solref`` time constant of the pad weld; default ``max(1 ms, 2 timestep_s)``.
     scene

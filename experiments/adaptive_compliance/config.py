@@ -8,10 +8,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import available_limbs, substeps_per_period
-from phantom.params import PhantomParams
+from phantom.device.params import PhantomParams
 
 if TYPE_CHECKING:
     import mujoco
@@ -164,15 +165,15 @@ class AdaptiveComplianceConfig:
             timestep_s=self.timestep_s, device_friction_nm=friction_nm)
 
     def onset_config(self):
-        """The onset experiment's config of the same scene without friction (its operating
-        point and linearisation)."""
-        from experiments.onset.config import OnsetConfig
+        """The PHANToM closed loop's config of the same scene without friction (its operating
+        point and linearisation, :mod:`experiments.scenes.phantom_loop_theory`)."""
+        from experiments.scenes.phantom_loop_config import PhantomRunConfig
 
-        return OnsetConfig(limb=self.limb, controller="wall",
-                           stiffness_nm_rad=self.stiffness_nm_rad,
-                           damping_nms_rad=self.damping_nms_rad, period_s=self.period_s,
-                           delay_samples=self.delay_samples,
-                           pad_stiffness_n_m=self.pad_stiffness_n_m,
-                           pad_damping_ns_m=self.pad_damping_ns_m, device_friction_nm=0.0,
-                           timestep_s=self.timestep_s, integrator=self.integrator,
-                           settle_s=self.settle_s)
+        return PhantomRunConfig(limb=self.limb, controller="wall",
+                                stiffness_nm_rad=self.stiffness_nm_rad,
+                                damping_nms_rad=self.damping_nms_rad, period_s=self.period_s,
+                                delay_samples=self.delay_samples,
+                                pad_stiffness_n_m=self.pad_stiffness_n_m,
+                                pad_damping_ns_m=self.pad_damping_ns_m, device_friction_nm=0.0,
+                                timestep_s=self.timestep_s, integrator=self.integrator,
+                                settle_s=self.settle_s)

@@ -117,12 +117,12 @@ from experiments.framework.sweep import run_jobs
 from experiments.scenes.operating_point import STATE, excitations
 from humanarm.callbacks import HillMuscleCallbacks
 from phantom import coupling
-from phantom.adaptive import TankWall
-from phantom.arx_online import ArxScheduledWall
-from phantom.compiled_servo import CompiledServo
-from phantom.controllers import MovingTarget, PassiveWall, VirtualWall
-from phantom.params import PhantomParams
-from phantom.servo import substeps_per_period
+from phantom.catalog import substeps_per_period
+from phantom.controllers.builtin import MovingTarget, PassiveWall, VirtualWall
+from phantom.device.params import PhantomParams
+from phantom.remedies.adaptive import TankWall
+from phantom.remedies.arx_online import ArxScheduledWall
+from phantom.servo.compiled import CompiledServo
 
 __all__ = ["SOURCES", "device_of", "cocontraction_level", "boundary_levels", "make_strategy",
            "StrategyScene", "strategy_scene", "run_strategy", "cycle_windows", "score",
@@ -147,7 +147,7 @@ def device_of(config: AdaptiveComplianceConfig) -> dict:
 
 def _boundary_job(job) -> tuple[dict, None]:
     """The linear boundary of the wall at one level (in a worker)."""
-    from experiments.onset.run import closed_loop, operating_point
+    from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 
     config, level = job
     onset = config.onset_config()
@@ -279,7 +279,7 @@ def strategy_scene(config: AdaptiveComplianceConfig, name: str,
                    damping: float | None = None) -> StrategyScene:
     """What :func:`run_strategy` runs ``name`` on (also the environment's,
     :mod:`experiments.adaptive_compliance.env`); ``damping`` as :func:`make_strategy`'s."""
-    from experiments.onset.run import operating_point
+    from experiments.scenes.phantom_loop_theory import operating_point
 
     device = device_of(config)
     onset = config.onset_config()

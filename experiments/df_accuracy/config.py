@@ -1,7 +1,7 @@
 """Parameters of the df-accuracy experiment (:mod:`experiments.df_accuracy.run`).
 
 Light to import: nothing here imports MuJoCo; each scenario's onset config is built by
-:meth:`DfAccuracyConfig.onset_config`, which imports the (light) onset config when called.
+:meth:`DfAccuracyConfig.onset_config`, which imports the (light) scene config when called.
 """
 
 from __future__ import annotations
@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from experiments.framework.config import Size, param, run_sizes
-from phantom.params import PhantomParams
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
+from phantom.device.params import PhantomParams
 
 __all__ = ["LIMBS", "DEVICE_VARIANTS", "DfAccuracyConfig"]
 
@@ -83,17 +84,18 @@ class DfAccuracyConfig:
                 for k in self.stiffnesses(limb) for a in self.offsets_rad]
 
     def onset_config(self, scenario: dict):
-        """The onset config of one scenario (:class:`experiments.onset.config.OnsetConfig`):
-        the spring on ``q1``, its device variant, its start, this config's sweep and runs, no
-        cycle check."""
-        from experiments.onset.config import OnsetConfig
+        """The PHANToM scene and run of one scenario
+        (:class:`experiments.scenes.phantom_loop_config.PhantomRunConfig`, the onset
+        experiment's): the spring on ``q1``, its device variant, its start and this config's
+        runs."""
+        from experiments.scenes.phantom_loop_config import PhantomRunConfig
 
-        return OnsetConfig(limb=scenario["limb"], stiffness_nm_rad=scenario["stiffness_nm_rad"],
-                           initial_offset_rad=scenario["offset_rad"],
-                           **DEVICE_VARIANTS[scenario["device"]], points=self.points,
-                           tolerance=self.tolerance, duration_s=self.duration_s,
-                           verdict_settle_s=self.verdict_settle_s, cycle_check_s=0.0,
-                           workers=1)
+        return PhantomRunConfig(limb=scenario["limb"],
+                                stiffness_nm_rad=scenario["stiffness_nm_rad"],
+                                initial_offset_rad=scenario["offset_rad"],
+                                **DEVICE_VARIANTS[scenario["device"]],
+                                duration_s=self.duration_s,
+                                verdict_settle_s=self.verdict_settle_s)
 
     def sizes(self) -> list[Size]:
         """Runs (each scenario: its coarse sweep and one bisection) and steps."""

@@ -46,8 +46,8 @@ from experiments.df_accuracy.config import DfAccuracyConfig
 from experiments.df_accuracy.figure import df_accuracy_figure
 from experiments.framework.headline import Row
 from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
-from experiments.onset.device import device_of, loop_model, nonlinearities
-from experiments.onset.run import simulate_level
+from experiments.scenes.phantom_device import device_of, loop_model, nonlinearities
+from experiments.scenes.phantom_loop import simulate_level
 
 __all__ = ["DfAccuracyConfig", "run_df_accuracy", "scenario_label", "scenario_job",
            "headline"]
@@ -58,8 +58,8 @@ def scenario_label(scenario: dict) -> str:
             f"A={scenario['offset_rad']:g}")
 
 
-def simulated_onset(cfg, model, levels) -> tuple[dict, list[dict]]:
-    """The simulated onset of one scenario's onset config ``cfg`` and its runs."""
+def simulated_onset(cfg, model, levels, tolerance: float) -> tuple[dict, list[dict]]:
+    """The simulated onset of one scenario's run config ``cfg`` and its runs."""
     runs = []
 
     def unstable(x: float) -> bool:
@@ -69,7 +69,7 @@ def simulated_onset(cfg, model, levels) -> tuple[dict, list[dict]]:
         return r["unstable"]
 
     coarse = [unstable(x) for x in levels]
-    return first_onset(levels, coarse, unstable, cfg.tolerance), runs
+    return first_onset(levels, coarse, unstable, tolerance), runs
 
 
 def scenario_job(job) -> tuple[dict, None]:
@@ -77,9 +77,9 @@ def scenario_job(job) -> tuple[dict, None]:
     config, scenario = job
     cfg = config.onset_config(scenario)
     model = cfg.model()
-    levels = [float(x) for x in np.linspace(0.0, 1.0, cfg.points)]
+    levels = [float(x) for x in np.linspace(0.0, 1.0, config.points)]
     t0 = time.perf_counter()
-    sim, runs = simulated_onset(cfg, model, levels)
+    sim, runs = simulated_onset(cfg, model, levels, config.tolerance)
     sim_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     device = device_of(cfg, model)

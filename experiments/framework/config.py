@@ -29,7 +29,8 @@ error before anything runs; ``controller.KEY`` with a built-in controller is ref
 
 The parts: :mod:`experiments.framework.config_fields` (the fields' rules, one value's parsing
 and checking) and :mod:`experiments.framework.budgets` (what a run may cost); this module merges
-the sources, checks the whole config and writes it back, and re-exports their public names.
+the sources, checks the whole config and writes it back (import their names from
+them).
 """
 
 from __future__ import annotations
@@ -41,27 +42,21 @@ from typing import Any
 
 import tomli_w
 
-from experiments.framework.budgets import BUDGETS, Size, check_sizes, run_sizes
+from experiments.framework.budgets import check_sizes
 from experiments.framework.config_fields import (
     CONTROLLER_CLASS_KEY,
     ConfigError,
     allowed_values,
     config_fields,
-    controller_param,
-    controller_params_field,
     controller_tables,
-    field_kind,
     is_controller_spec,
-    param,
     parse_value,
     used_keys,
     validate_value,
 )
 
-__all__ = ["ConfigError", "Size", "BUDGETS", "param", "build_config", "check_sizes", "run_sizes",
-           "config_to_dict", "config_to_toml", "field_kind", "describe_config", "parse_value",
-           "used_keys", "validate_value", "controller_param", "controller_params_field",
-           "is_controller_spec", "check_controller", "CONTROLLER_CLASS_KEY"]
+__all__ = ["build_config", "config_to_dict", "config_to_toml", "describe_config",
+           "check_controller"]
 
 
 def _toml_value(text: str):
@@ -90,7 +85,7 @@ def check_controller(config) -> None:
     ``controller.KEY`` values); ``controller.KEY`` with a built-in controller is refused. The
     controller is built by the config class's ``load_controller(spec, **kwargs)``: the layer
     that knows controllers (the framework knows none), e.g.
-    :func:`phantom.control_law.load_controller`.
+    :func:`phantom.controllers.law.load_controller`.
 
     Raises
     ------

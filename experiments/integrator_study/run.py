@@ -36,12 +36,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from experiments.elbow_cocontraction.run import (
-    ElbowCocontractionConfig,
-    analyse_phases,
-    elbow_trace,
-    simulate_elbow,
-)
+from experiments.framework import recording
 from experiments.framework.config import config_to_dict
 from experiments.framework.headline import Row, status_with
 from experiments.framework.runfolder import write_json
@@ -49,9 +44,10 @@ from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.integrator_study.config import METHODS, IntegratorStudyConfig
 from experiments.references.elbow import elbow_reference
+from experiments.scenes.elbow_protocol import analyse_phases, elbow_trace, simulate_elbow
+from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
-__all__ = ["IntegratorStudyConfig", "METHODS", "run_integrator_study", "study_key", "study_rows",
-           "headline"]
+__all__ = ["run_integrator_study", "study_key", "study_rows", "headline"]
 
 def _phase_verdicts(phases: list[dict]) -> list[str]:
     return [p["verdict"] for p in phases]
@@ -96,7 +92,7 @@ def _init_worker(references):
     _REFERENCES.update(references)
 
 
-def reference_run(base: ElbowCocontractionConfig, rtol: float):
+def reference_run(base: ElbowProtocolConfig, rtol: float):
     """Reference state function and its per-phase analysis on a 1 kHz grid."""
     preset, protocol = base.preset(), base.protocol()
     start = time.perf_counter()
@@ -250,7 +246,7 @@ def run_integrator_study(config: IntegratorStudyConfig, folder: Path, *,
     write_json(folder / "rows.json", rows)
     plots.integrator_study_figure(rows, folder / "integrator_study.png")
     (folder / "answer.txt").write_text("\n".join(lines) + "\n")
-    rec = rerun_log.open_recording(folder / "recording.rrd", recording_name="integrator-study",
+    rec = recording.open_recording(folder / "recording.rrd", recording_name="integrator-study",
                                    spawn=spawn)
     rec.send_blueprint(rerun_log.blueprint(
         {f"{t}": None for t in config.tendons}, scene_root=None, trace_root="study"))

@@ -1,6 +1,6 @@
 """The coupled scene as a dm_control ``Physics``: the muscle callbacks and named accessors.
 
-:class:`HapticPhysics` is the physics of :mod:`experiments.scenes.haptic_suite`: the scene of
+:class:`HapticPhysics` is the physics of :mod:`experiments.haptic_suite`: the scene of
 :func:`phantom.coupling.coupled_model` wrapped with ``Physics.from_model`` (``dm_control.mjcf``
 cannot parse it, ``docs/dm_control.md``), with accessors by name for what the tasks read and
 write (motor and muscle actuators, encoder counts, the thimble, the pad's force, the muscles'
@@ -26,15 +26,17 @@ from dm_control.rl import control
 from dm_env import specs
 
 from experiments.scenes.operating_point import STATE, settle
+from humanarm import catalog
 from humanarm.callbacks import HillMuscleCallbacks
 from humanarm.limbs import cocontraction_ctrl
-from phantom import coupling, device
-from phantom.encoder import counts_per_rad, encoder_counts
-from phantom.params import PhantomParams
+from phantom import coupled_layout, coupling
+from phantom.device import mjcf as device
+from phantom.device.params import PhantomParams
+from phantom.servo.encoder import counts_per_rad, encoder_counts
 
 __all__ = ["HapticPhysics"]
 
-_MUSCLES = tuple(coupling.LIMB_PREFIX + m for m in coupling.MUSCLES)
+_MUSCLES = tuple(coupled_layout.LIMB_PREFIX + m for m in catalog.MUSCLES)
 
 
 class HapticPhysics(dm_mujoco.Physics):
@@ -65,7 +67,7 @@ class HapticPhysics(dm_mujoco.Physics):
 
     def _setup(self) -> None:
         model = self.model.ptr
-        self.layout = coupling.CoupledLayout.from_model(model)
+        self.layout = coupled_layout.CoupledLayout.from_model(model)
         self._yaw_joint = model.joint(device.MOTOR_JOINTS[0]).id
         self._motors = np.array([model.actuator(n).id for n in device.MOTOR_JOINTS])
         rng = model.actuator_ctrlrange[self._motors]
@@ -102,7 +104,7 @@ class HapticPhysics(dm_mujoco.Physics):
 
     @property
     def counts_per_rad(self) -> np.ndarray:
-        """Encoder resolution of the three joints (counts/rad, :mod:`phantom.encoder`)."""
+        """Encoder resolution of the three joints (counts/rad, :mod:`phantom.servo.encoder`)."""
         return self._counts_per_rad
 
     def base_angle_rad(self) -> float:
@@ -118,7 +120,8 @@ class HapticPhysics(dm_mujoco.Physics):
         return float(self.data.ptr.qpos[self.layout.limb_qpos])
 
     def encoder_counts(self) -> np.ndarray:
-        """The three encoder counters, ``floor(q counts_per_rad)`` (:mod:`phantom.encoder`)."""
+        """The three encoder counters, ``floor(q counts_per_rad)``
+        (:mod:`phantom.servo.encoder`)."""
         return encoder_counts(self.device_joint_angles_rad(), self._counts_per_rad)
 
     def encoder_angles_rad(self) -> np.ndarray:
@@ -200,7 +203,7 @@ class HapticPhysics(dm_mujoco.Physics):
             excitation = dict(zip(self._muscles.tolist(), ctrl[self._muscles].tolist(),
                                   strict=True))
             state, info = settle(model, ctrl, excitation, settle_s,
-                                 reset=coupling.reset_coupled)
+                                 reset=coupled_layout.reset_coupled)
             if info["status"] != "ok":
                 raise control.PhysicsError(f"settling at co-contraction {level}: "
                                            f"{info['status']} ({info.get('cause')})")

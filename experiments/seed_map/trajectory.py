@@ -52,7 +52,7 @@ from scipy import signal
 from experiments.analysis.cycles import envelope_rate, find_cycles
 from experiments.seed_map.config import SeedMapConfig
 from experiments.seed_map.steps import euler_map, rk4_map, spectral_radius
-from humanarm.elbow import MUSCLES
+from humanarm.catalog import MUSCLES
 from humanarm.muscle_law import muscle_force
 
 __all__ = ["sample_config", "frozen_jacobian", "trajectory_theory", "largest_growth",
@@ -66,9 +66,9 @@ UNSTABLE_VERDICTS = ("limit_cycle", "diverged", "departed")
 def sample_config(config: SeedMapConfig, strength, tendon, k, cutoff, integrator="rk4",
                   timestep_s=0.001):
     """The elbow experiment's config of a sampled point (the seed map's protocol)."""
-    from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
+    from experiments.scenes.elbow_protocol_config import ElbowProtocolConfig
 
-    return ElbowCocontractionConfig(
+    return ElbowProtocolConfig(
         tendon=tendon, integrator=integrator, timestep_s=timestep_s, muscle_strength_n=strength,
         quartic_tendon_k=k, filter_cutoff_rad_s=cutoff, linear_tendon_k=config.linear_tendon_k,
         phase_duration_s=config.phase_duration_s, ramp_period_s=config.ramp_period_s,
@@ -163,7 +163,7 @@ def extrema_rate(t, x, window, highpass_hz: float, min_amplitude: float):
 
 def judge_phases(config: SeedMapConfig, cfg, trace, phases: list[dict], reference) -> list[dict]:
     """Each phase's judged verdict, ``cause`` and the departure from the reference (module
-    docstring); ``phases`` from :func:`experiments.elbow_cocontraction.run.analyse_phases`."""
+    docstring); ``phases`` from :func:`experiments.scenes.elbow_protocol.analyse_phases`."""
     t = trace.time_s
     ref = reference(np.clip(t, 0.0, None))
     preset = cfg.preset()
@@ -218,7 +218,7 @@ def simulate_sample(config: SeedMapConfig, strength, k, cutoff, references: dict
     """Both tendons under Euler at the seed's step and RK4 at ``rk4_timestep_s``: the
     detector's and the judged verdicts; ``references`` the reference ``state(t)`` per tendon
     (:func:`trajectory_theory`)."""
-    from experiments.elbow_cocontraction.run import analyse_phases, simulate_elbow
+    from experiments.scenes.elbow_protocol import analyse_phases, simulate_elbow
 
     out = {}
     for tendon in ("linear", "quartic"):

@@ -10,9 +10,10 @@ closed loop and compares its verdict with the linear theory at the same point. T
     sample of delay). Default axes: the limb's co-contraction (x, 0..1, linear) against the
     controller stiffness ``stiffness_nm_rad`` (y, 12-48 N m/rad, log); any numeric parameter
     of the scene or the controller can be an axis (:data:`PHANTOM_MAP_PARAMS`). Each point is
-    one run of :func:`experiments.onset.run.simulate_level` (``duration_s``, verdict over
+    one run of :func:`experiments.scenes.phantom_loop.simulate_level` (``duration_s``, verdict over
     ``[settle_s, end]``) and the spectral radius of the linearised sampled loop there
-    (:func:`experiments.onset.run.spectral_radius`, unstable above 1) with the critical
+    (:func:`experiments.scenes.phantom_loop_theory.spectral_radius`, unstable above 1) with the
+    critical
     stiffness of that scene (:func:`experiments.stability_map.phantom_map.critical_stiffness`); each
     distinct scene (co-contraction level, pad...) is settled once (:func:`settle_scenes`) and shared
     by every controller setting on it. The theory's boundary drawn over the map is the level 1 of
@@ -40,12 +41,12 @@ closed loop and compares its verdict with the linear theory at the same point. T
     its route and the real-time factors (its own and the compiled built-in spring's).
 
 ``1dof``
-    The 1-DOF virtual-wall model (:class:`experiments.virtual_wall.run.VirtualWallConfig`), by
+    The 1-DOF virtual-wall model (:class:`experiments.scenes.wall_1dof_config.Wall1DofConfig`), by
     default the limb's stiffness (log) against the wall's stiffness (log) behind the compliant
     pad, where the same mechanism shows: the critical wall stiffness rises with the limb's
     stiffness while the limb's damping still reaches the device, then falls toward
     ``2 (b + b_pad) / T`` once the limb is much stiffer than the pad. Each grid point is one
-    closed-loop MuJoCo run of :func:`experiments.virtual_wall.run.simulate_wall` and the exact
+    closed-loop MuJoCo run of :func:`experiments.scenes.wall_1dof.simulate_wall` and the exact
     spectral radius of the linearised sampled loop at that wall stiffness
     (:func:`experiments.analysis.sampled_theory.spectral_radius`), with its critical stiffness
     (:func:`experiments.analysis.sampled_theory.critical_stiffness`).
@@ -79,42 +80,35 @@ from pathlib import Path
 import numpy as np
 
 from experiments.analysis.sampled_theory import critical_stiffness, spectral_radius
-from experiments.framework.config import field_kind
+from experiments.framework.config_fields import field_kind
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
-from experiments.onset.device import device_of
-from experiments.onset.run import OnsetConfig
-from experiments.onset.run import spectral_radius as loop_spectral_radius
+from experiments.scenes.phantom_device import device_of
+from experiments.scenes.phantom_loop_config import PhantomRunConfig
+from experiments.scenes.phantom_loop_theory import spectral_radius as loop_spectral_radius
+from experiments.scenes.wall_1dof import is_unstable, simulate_wall
+from experiments.scenes.wall_1dof_config import Wall1DofConfig
 from experiments.stability_map import phantom_map
 from experiments.stability_map.config import (
     MAP_FIELDS,
-    MAP_PARAMS,
     PHANTOM_FIELDS,
     PHANTOM_K,
-    PHANTOM_MAP_PARAMS,
-    SCENES,
     WALL,
     StabilityMapConfig,
     axis_values,
     typed_value,
 )
 from experiments.stability_map.figure import STATUS_CODES, cell_edges, log_map_recording, map_figure
-from experiments.virtual_wall.run import (
-    VirtualWallConfig,
-    is_unstable,
-    simulate_wall,
-)
 
-__all__ = ["SCENES", "MAP_PARAMS", "PHANTOM_MAP_PARAMS", "StabilityMapConfig", "axis_values",
-           "map_points", "theory_curve", "run_stability_map"]
+__all__ = ["map_points", "theory_curve", "run_stability_map"]
 
 PHANTOM_CURVE_N = 41
 """Evaluation points of the PHANToM theory's critical-stiffness curve along the other axis."""
 
 
 
-def _point_config(base: VirtualWallConfig, names: tuple[str, str],
-                  values: tuple[float, float]) -> VirtualWallConfig:
+def _point_config(base: Wall1DofConfig, names: tuple[str, str],
+                  values: tuple[float, float]) -> Wall1DofConfig:
     changes = {}
     for name, value in zip(names, values, strict=True):
         changes[name] = int(value) if field_kind(MAP_FIELDS[name].type)[0] is int else value
@@ -185,7 +179,7 @@ def _span(values, scale: str, m: int) -> np.ndarray:
     return space(min(values), max(values), m)
 
 
-def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[OnsetConfig, float,
+def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[PhantomRunConfig, float,
                                                                          tuple]:
     """The onset config, the co-contraction level and the settled scene's identity of the
     axis ``values`` (name -> value) over the fixed parameters."""
@@ -197,7 +191,7 @@ def _phantom_setting(config: StabilityMapConfig, values: dict) -> tuple[OnsetCon
     return onset, level, scene
 
 
-def settle_scenes(config: StabilityMapConfig, settings: list[tuple[OnsetConfig, float, tuple]],
+def settle_scenes(config: StabilityMapConfig, settings: list[tuple[PhantomRunConfig, float, tuple]],
                   scenes: dict | None = None) -> dict:
     """Settle each distinct scene of ``settings`` once (``run_jobs``, ``workers`` processes):
     identity -> :func:`experiments.stability_map.phantom_map.operating_point_job` record. ``scenes``
@@ -462,9 +456,9 @@ def run_stability_map(config: StabilityMapConfig, folder: Path, *, spawn: bool =
 
 def _controller_run(config: StabilityMapConfig, points: list[dict]) -> dict:
     """Which controller the map ran, its route and real-time factors
-    (:func:`experiments.onset.run.controller_summary` at the first stiffness of the map,
+    (:func:`experiments.scenes.phantom_loop.controller_summary` at the first stiffness of the map,
     co-contraction 0 for a user's controller's timing runs), and the stiffness keyword."""
-    from experiments.onset.run import controller_summary
+    from experiments.scenes.phantom_loop import controller_summary
 
     onset = config.onset_config()
     if config.stiffness_key() is not None:

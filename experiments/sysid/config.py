@@ -7,7 +7,8 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 from experiments.analysis.catalog import ESTIMATORS
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import (
     DEFAULT_PAD_DAMPING_NS_M,
@@ -25,7 +26,7 @@ __all__ = ["COMPENSATIONS", "GREYBOX_STRUCTURES", "SysidConfig"]
 COMPENSATIONS = ("none", "friction", "full")
 #: Grey-box model structures (:mod:`experiments.sysid.greybox`).
 GREYBOX_STRUCTURES = ("passive", "muscles")
-#: The base motor's stall torque (Maxon RE25, phantom.params): the largest sensible step std.
+#: The base motor's stall torque (Maxon RE25, phantom.device.params): the largest sensible step std.
 _STALL_NM = 0.129
 
 

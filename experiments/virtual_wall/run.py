@@ -1,8 +1,8 @@
 """When does a sampled virtual wall start to buzz? MuJoCo against the exact sampled-data theory.
 
-``testbed run virtual-wall`` renders a unilateral virtual wall (:class:`phantom.controllers.
+``testbed run virtual-wall`` renders a unilateral virtual wall (:class:`phantom.controllers.builtin.
 VirtualWall`, ``F = -(K x + B v)`` while ``x > 0``) on the 1-DOF slider of
-``models/device_1dof`` through the sampled servo (:class:`phantom.servo.ServoLoop`: encoder,
+``models/device_1dof`` through the sampled servo (:class:`phantom.servo.loop.ServoLoop`: encoder,
 backward-difference velocity, delay, saturation, zero-order hold), with the person pressing the
 device into the wall with a steady ``push_n`` through a limb (``coupling``: none, rigid, or a
 compliant pad). It reports:
@@ -41,7 +41,7 @@ compliant pad). It reports:
     stiffer than the pad its damping is hidden and ``K_crit`` falls toward ``2 (b + b_pad)/T``.
 
 ``controller=package.module:Name``
-    a user's controller renders the wall instead (:mod:`experiments.virtual_wall.law`): the
+    a user's controller renders the wall instead (:mod:`experiments.scenes.wall_1dof_law`): the
     search sets its constructor keyword ``controller_stiffness_key``, so ``k_crit_sim`` and
     ``k_crit_theory`` are values of that keyword in its own units; each run starts at the
     law's static equilibrium against the push, and the theory is the exact sampled loop with
@@ -77,18 +77,10 @@ import numpy as np
 from experiments.framework.headline import Row
 from experiments.framework.plots import loop_figures
 from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
-from experiments.scenes.device_1dof import device_1dof_model, device_1dof_spec
-from experiments.virtual_wall.config import SHORT_NAMES, VirtualWallConfig
+from experiments.scenes.wall_1dof import search_critical_stiffness
+from experiments.virtual_wall.config import VirtualWallConfig
 from experiments.virtual_wall.figure import log_wall_recording, wall_figure
-from experiments.virtual_wall.search import (
-    WallRun,
-    is_unstable,
-    limit_cycle_summary,
-    long_run,
-    pair_trace,
-    search_critical_stiffness,
-    simulate_wall,
-)
+from experiments.virtual_wall.search import limit_cycle_summary, long_run, pair_trace
 from experiments.virtual_wall.theory import (
     critical_value,
     open_loop,
@@ -100,9 +92,7 @@ from experiments.virtual_wall.theory import (
     wall_bounds,
 )
 
-__all__ = ["SHORT_NAMES", "VirtualWallConfig", "WallRun", "device_1dof_spec",
-           "device_1dof_model", "simulate_wall", "is_unstable", "search_critical_stiffness",
-           "limb_sweep", "open_loop", "run_virtual_wall", "headline"]
+__all__ = ["limb_sweep", "run_virtual_wall", "headline"]
 
 
 def _sweep_point(job) -> tuple[dict, None]:

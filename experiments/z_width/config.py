@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from experiments.framework.config import Size, param, run_sizes
+from experiments.framework.budgets import Size, run_sizes
+from experiments.framework.config_fields import param
 
 __all__ = ["SCENES", "STRATEGIES", "LEVELS_1DOF", "PHANTOM_FIXED", "ZWidthConfig"]
 
@@ -19,7 +20,7 @@ STRATEGIES = ("fixed", "passivity")
 """``fixed``: the wall (1-DOF: the built-in unilateral wall; PHANToM: ``phantom_fixed``) with
 its ``K`` and ``B``; ``passivity``: the same wall inside the Hannaford-Ryu passivity
 observer/controller (:class:`phantom.controllers.PassivityController`, on the PHANToM
-``phantom.controllers:PassiveWall``)."""
+``phantom.controllers.builtin:PassiveWall``)."""
 LEVELS_1DOF = ("bare", "relaxed", "cocontracted")
 """The 1-DOF device's curves: ``bare`` (no limb; the person's push on the device itself, the
 display of Colgate and Brown), ``relaxed`` and ``cocontracted`` (the limb behind the pad at
@@ -116,17 +117,17 @@ class ZWidthConfig:
 
     def wall_config(self, level: str, damping_ns_m: float, strategy: str):
         """The virtual-wall config of one 1-DOF curve point."""
-        from experiments.virtual_wall.config import VirtualWallConfig
+        from experiments.scenes.wall_1dof_config import Wall1DofConfig
 
         limb = {"relaxed": self.limb_stiffness_relaxed_n_m,
                 "cocontracted": self.limb_stiffness_cocontracted_n_m}.get(level, 0.0)
-        return VirtualWallConfig(
+        return Wall1DofConfig(
             device_mass_kg=self.device_mass_kg, device_damping_ns_m=self.device_damping_ns_m,
             coupling="none" if level == "bare" else "pad", limb_stiffness_n_m=limb,
             wall_damping_ns_m=float(damping_ns_m), delay_samples=self.delay_samples_1dof,
             passivity_control=strategy == "passivity", duration_s=self.duration_1dof_s,
             settle_s=self.settle_1dof_s, search_tolerance=self.tolerance(strategy, "1dof"),
-            search_bracket=self.bracket(strategy), limb_stiffness_sweep_n_m=(), workers=1)
+            search_bracket=self.bracket(strategy), limb_stiffness_sweep_n_m=())
 
     def tolerance(self, strategy: str, scene: str) -> float:
         """The bisection's relative width for ``strategy`` on ``scene``."""
@@ -142,12 +143,11 @@ class ZWidthConfig:
         """The onset config of one PHANToM curve (its ``stiffness_nm_rad`` is searched; the
         passivity strategy's ``PassiveWall`` takes ``K / gear`` and ``B / gear``, set per run
         by :func:`experiments.z_width.phantom.at_stiffness`)."""
-        from experiments.onset.config import OnsetConfig
+        from experiments.scenes.phantom_loop_config import PhantomRunConfig
 
         controller = (self.phantom_fixed if strategy == "fixed"
-                      else "phantom.controllers:PassiveWall")
-        return OnsetConfig(controller=controller, damping_nms_rad=float(damping_nms_rad),
-                           device=self.device, delay_samples=self.delay_samples_phantom,
-                           duration_s=self.duration_phantom_s,
-                           verdict_settle_s=self.settle_phantom_s, cycle_check_s=0.0,
-                           workers=1)
+                      else "phantom.controllers.builtin:PassiveWall")
+        return PhantomRunConfig(controller=controller, damping_nms_rad=float(damping_nms_rad),
+                                device=self.device, delay_samples=self.delay_samples_phantom,
+                                duration_s=self.duration_phantom_s,
+                                verdict_settle_s=self.settle_phantom_s)

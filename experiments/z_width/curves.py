@@ -3,7 +3,7 @@ strategy renders stably, simulated (bisection on the closed-loop verdict) and in
 
 1-DOF device (:func:`wall_point`)
     the virtual-wall experiment's scene and search
-    (:func:`experiments.virtual_wall.search.search_critical_stiffness`, started at the exact
+    (:func:`experiments.scenes.wall_1dof.search_critical_stiffness`, started at the exact
     boundary); the theory is the exact sampled-data boundary of the fixed wall
     (:func:`experiments.analysis.sampled_theory.critical_stiffness` of its
     :class:`~experiments.analysis.sampled_theory.WallLoop`, delay included) and the
@@ -39,8 +39,9 @@ from experiments.analysis.sampled_theory import (
     reference_stiffness,
 )
 from experiments.analysis.unit_crossings import unit_crossings
-from experiments.onset.run import operating_point, simulate_level, spectral_radius
-from experiments.virtual_wall.search import search_critical_stiffness
+from experiments.scenes.phantom_loop import simulate_level
+from experiments.scenes.phantom_loop_theory import operating_point, spectral_radius
+from experiments.scenes.wall_1dof import search_critical_stiffness
 
 __all__ = ["bisect_boundary", "wall_point", "settle_job", "phantom_theory", "phantom_point",
            "K_SCAN_NM_RAD"]
@@ -58,7 +59,7 @@ def bisect_boundary(unstable: Callable[[float], bool], k_start: float, *, factor
     """The bracket ``[stable, unstable]`` of ``K`` from ``[k_start / factor, k_start *
     factor]``, widened by ``factor`` until it brackets (at most ``max_widenings`` times each
     way), then halved geometrically until ``tolerance`` wide (relative): the search of
-    :func:`experiments.virtual_wall.search.search_critical_stiffness` on any verdict.
+    :func:`experiments.scenes.wall_1dof.search_critical_stiffness` on any verdict.
     ``k_crit_sim`` is the bracket's geometric centre, ``None`` with a ``note`` if none was
     found."""
     runs = []

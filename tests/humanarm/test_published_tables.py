@@ -13,9 +13,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from humanarm.catalog import LIMBS
 from humanarm.dynamics import filter_pole
 from humanarm.elbow import ElbowPreset, elbow_model
-from humanarm.limbs import LIMBS, finger_preset, wrist_preset
+from humanarm.limbs import finger_preset, wrist_preset
 from humanarm.muscle import HillMuscle
 from humanarm.paths import model_path
 
@@ -104,7 +105,7 @@ def test_elbow_preset_and_its_compiled_model_are_table1():
     _check_table1(elbow_model(p))
 
 def test_elbow_experiment_defaults_are_table1():
-    from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
+    from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
     c = ElbowCocontractionConfig()
     t = SEED_TABLE1
     assert (c.inertia_kg_m2, c.stiffness_nm_rad, c.damping_nms_rad, c.hill_af,
@@ -171,7 +172,7 @@ def test_limb_stiffness_literature_is_the_published_table():
     assert "25.2" in e["source"] and "8.3" in e["source"] and "0.8 Hz" in e["source"]
 
 def test_phantom_params_are_cavusoglu():
-    from phantom.params import PhantomParams
+    from phantom.device.params import PhantomParams
     p, c = PhantomParams(), CAVUSOGLU_2002
     for name in ("l1_m", "l2_m", "l3_m", "l5_m", "l6_m", "mass_a_kg", "mass_c_kg", "mass_be_kg",
                  "mass_df_kg", "capstan_ratio"):

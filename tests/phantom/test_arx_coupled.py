@@ -2,7 +2,8 @@
 
 The scene of the onset experiment (wrist, pad 2000 N/m, rk4 at 1 ms, servo 1 kHz with one
 sample of delay) with the device's friction off and an ideal encoder, so that its linearised
-sampled loop (:func:`experiments.onset.run.closed_loop`, MuJoCo's own linearisation held
+sampled loop (:func:`experiments.scenes.phantom_loop_theory.closed_loop`, MuJoCo's own
+linearisation held
 over the period, sharing nothing with the estimator) is the reference: its boundary at full
 co-contraction is 19.43 N m/rad. A fixed wall of 90 N m/rad falls into a limit cycle (0.048
 rad at 27 Hz, measured); the ARX-scheduled wall, from its own dithered data, is confident
@@ -24,14 +25,14 @@ from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
 from experiments.adaptive_compliance.run import device_of
 from experiments.analysis.limit_cycle import detect_limit_cycle
 from experiments.onset.config import OnsetConfig
-from experiments.onset.run import closed_loop, operating_point
 from experiments.scenes.operating_point import STATE, excitations
+from experiments.scenes.phantom_loop_theory import closed_loop, operating_point
 from humanarm.callbacks import HillMuscleCallbacks
-from phantom import coupling
-from phantom.arx_online import ArxScheduledWall
-from phantom.compiled_servo import CompiledServo
-from phantom.controllers import VirtualWall
-from phantom.servo import substeps_per_period
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
+from phantom.controllers.builtin import VirtualWall
+from phantom.remedies.arx_online import ArxScheduledWall
+from phantom.servo.compiled import CompiledServo
 
 TASK, PRELOAD, LEVEL = 90.0, 0.05, 1.0
 CONFIG = dict(limb="wrist", controller="wall", stiffness_nm_rad=TASK, pad_stiffness_n_m=2000.0,
@@ -44,7 +45,7 @@ def scene():
     config = OnsetConfig(**CONFIG)
     model = config.model()
     point = operating_point(config, model, LEVEL)
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     n = substeps_per_period(config.period_s, model.opt.timestep)
 
     def radius(k):
@@ -74,7 +75,7 @@ def _run(scene, law_of, realistic=False):
     mujoco.mj_setState(model, data, point.state, STATE)
     data.ctrl[:] = point.ctrl
     mujoco.mj_forward(model, data)
-    for actuator, u in excitations(model, LEVEL, coupling.LIMB_PREFIX).items():
+    for actuator, u in excitations(model, LEVEL, coupled_layout.LIMB_PREFIX).items():
         data.ctrl[actuator] = u
     joint = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT,
                               int(model.dof_jntid[layout.yaw_dof]))

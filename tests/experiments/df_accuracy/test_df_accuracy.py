@@ -12,7 +12,8 @@ from experiments.cli import main
 from experiments.df_accuracy.accuracy import compare, distribution, first_onset
 from experiments.df_accuracy.config import DfAccuracyConfig
 from experiments.df_accuracy.run import headline
-from experiments.framework.config import ConfigError, build_config
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
 
 
 def onset(x, width=0.02):
@@ -162,4 +163,4 @@ def test_the_default_grid_has_24_scenarios_over_the_four_axes():
     cfg = config.onset_config({"limb": "finger", "device": "friction_x2",
                                "stiffness_nm_rad": 21.0, "offset_rad": 0.1})
     assert cfg.friction_nm == pytest.approx(0.02) and cfg.offset_rad == 0.1
-    assert cfg.counts_per_rev == 4096 and cfg.cycle_check_s == 0.0
+    assert cfg.counts_per_rev == 4096

@@ -19,9 +19,11 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
-from experiments.elbow_cocontraction.run import ElbowCocontractionConfig
+from experiments.elbow_cocontraction.config import ElbowCocontractionConfig
 from experiments.framework import errors
-from experiments.framework.config import BUDGETS, ConfigError, Size, build_config, check_sizes
+from experiments.framework.budgets import BUDGETS, Size, check_sizes
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
 from experiments.framework.mjlog import warnings_to
 from experiments.framework.outpath import (
     LOCK_TAG,

@@ -11,20 +11,19 @@ import math
 import numpy as np
 import pytest
 
+from experiments.analysis.pole_moves import SEED_SIDE, describe_direction
 from experiments.pole_direction.config import PoleDirectionConfig
 from experiments.pole_direction.run import (
     PUBLISHED,
-    SEED_SIDE,
     crossover,
     damping_sweep,
-    describe_direction,
     equivalent_damping_ratio,
     headline,
     limb_poles,
     run_pole_direction,
     sweep_limb,
 )
-from experiments.sysid.trials import SysidConfig
+from experiments.sysid.config import SysidConfig
 from humanarm.limbs import wrist_preset
 
 

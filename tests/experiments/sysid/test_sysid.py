@@ -50,11 +50,11 @@ import scipy.linalg
 from experiments.analysis.identification import identify
 from experiments.analysis.modes import dominant_modes
 from experiments.cli import main
-from experiments.framework.rerun_log import read_recording
+from experiments.framework.recording import read_recording
 from experiments.framework.trace import Trace
+from experiments.sysid.config import SysidConfig
 from experiments.sysid.run import simulate_sysid
 from experiments.sysid.summary import summarise
-from experiments.sysid.trials import SysidConfig
 
 WINDOW_S = 1.0
 ORDER_BOUND = 1e-3
@@ -342,8 +342,9 @@ def test_rk4_linearisation_is_mujocos_finite_difference_and_predicts_the_step():
 
     import mujoco
 
-    from experiments.onset.run import OnsetConfig, operating_point
+    from experiments.onset.config import OnsetConfig
     from experiments.scenes.operating_point import STATE, _transition_fd_rk4, linearise
+    from experiments.scenes.phantom_loop_theory import operating_point
     from humanarm import HillMuscleCallbacks
 
     cfg = OnsetConfig(limb="wrist", integrator="implicitfast", timestep_s=5e-4)

@@ -17,8 +17,9 @@ from experiments.analysis.sampled_theory import (
     passivity_bound,
 )
 from experiments.cli import main
-from experiments.framework.config import ConfigError, build_config
-from experiments.virtual_wall.search import simulate_wall
+from experiments.framework.config import build_config
+from experiments.framework.config_fields import ConfigError
+from experiments.scenes.wall_1dof import simulate_wall
 from experiments.z_width.config import ZWidthConfig
 from experiments.z_width.curves import bisect_boundary, wall_point
 from experiments.z_width.run import headline

@@ -1,4 +1,5 @@
-"""The onset experiment's linear theory: the settled operating point and its sampled closed loop.
+"""The PHANToM closed loop's linear theory: the settled operating point and its sampled closed loop
+(onset, stability map, adaptive compliance).
 
 At each co-contraction level the coupled scene is settled without the servo
 (:func:`operating_point`), linearised by finite differences of the MuJoCo step
@@ -17,11 +18,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from experiments.onset.config import OnsetConfig
 from experiments.scenes.operating_point import STATE, excitations, linearise, settle
-from phantom import coupling
-from phantom.control_law import linearise_controller, load_controller
-from phantom.servo import substeps_per_period
+from experiments.scenes.phantom_loop_config import PhantomRunConfig
+from phantom import coupled_layout
+from phantom.catalog import substeps_per_period
+from phantom.controllers.law import linearise_controller, load_controller
 
 __all__ = ["OperatingPoint", "operating_point", "closed_loop", "open_loop", "loop_gains",
            "spectral_radius", "theory_at"]
@@ -41,15 +42,17 @@ class OperatingPoint:
     info: dict
 
 
-def operating_point(config: OnsetConfig, model: mujoco.MjModel, level: float) -> OperatingPoint:
+def operating_point(config: PhantomRunConfig, model: mujoco.MjModel, level: float
+                    ) -> OperatingPoint:
     """Settle ``model`` at ``level`` (no servo) and linearise one physics step there; ``b_q1``
     is the input column of the base motor's command (ctrl units)."""
-    layout = coupling.CoupledLayout.from_model(model)
-    excitation = excitations(model, level, coupling.LIMB_PREFIX)
+    layout = coupled_layout.CoupledLayout.from_model(model)
+    excitation = excitations(model, level, coupled_layout.LIMB_PREFIX)
     ctrl = np.zeros(model.nu)
     for i, u in excitation.items():
         ctrl[i] = u
-    state, info = settle(model, ctrl, excitation, config.settle_s, reset=coupling.reset_coupled)
+    state, info = settle(model, ctrl, excitation, config.settle_s,
+                         reset=coupled_layout.reset_coupled)
     a, b = linearise(model, state, ctrl)
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, state, STATE)
@@ -65,7 +68,7 @@ def closed_loop(a: np.ndarray, b: np.ndarray, output: int, *, substeps: int, gea
     State ``(x_k, y_{k-1}, c_{k-1}, ..., c_{k-d})``: ``x`` the scene's, ``y = x[output]`` (q1),
     ``c_k = -(K y_k + B (y_k - y_{k-1}) / T) / gear`` the command computed at tick ``k`` and
     applied, held, over ``[k + d, k + d + 1)``. With ``controller_state`` ``(A, B, C)`` (a
-    law's own linear dynamics, :attr:`phantom.control_law.Linearisation.state_space`, in
+    law's own linear dynamics, :attr:`phantom.controllers.law.Linearisation.state_space`, in
     command units) the law's state ``s`` joins the loop's after ``y_{k-1}``: ``s_{k+1} = A s_k
     + B [y_k, v_k]`` and ``c_k`` gains ``C s_k`` (``v_k = (y_k - y_{k-1}) / T``).
     """
@@ -140,7 +143,7 @@ def _closed_loop_with_state(a, b, output, substeps, gear, stiffness, damping, pe
     return m
 
 
-def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint):
+def open_loop(config: PhantomRunConfig, model: mujoco.MjModel, point: OperatingPoint):
     """The sampled open loop ``L(z) = C(z) P(z)`` at ``point``, a discrete ``control`` system.
 
     ``P``: the linearised scene over one servo period, from the held motor command (ctrl
@@ -152,7 +155,7 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     """
     import control
 
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     n = substeps_per_period(config.period_s, model.opt.timestep)
     a, b = point.a, point.b_q1
     phi = np.linalg.matrix_power(a, n)
@@ -174,13 +177,13 @@ def open_loop(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint)
     return control.ss(controller) * plant
 
 
-def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
+def loop_gains(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
     """The stiffness ``K`` (N m/rad) and damping ``B`` (N m s/rad) at ``q1`` the linear theory
     closes the loop with, and the law's own state.
 
     A built-in controller: ``stiffness_nm_rad`` and ``damping_nms_rad``. A user's: its law
     linearised at ``x = 0, v = 0`` from its initial state
-    (:func:`phantom.control_law.linearise_controller`; at a kink such as a wall's surface the
+    (:func:`phantom.controllers.law.linearise_controller`; at a kink such as a wall's surface the
     engaged side's slopes, ``kink``), ``K = -gear dF/dx`` and ``B = -gear dF/dv`` with the yaw
     gear (the law's force is the motor's command), its state's linear dynamics
     ``state_space`` (``states`` of them; None for a law without one, or whose state is not
@@ -191,7 +194,7 @@ def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
     if not config.user_controller:
         return {"stiffness_nm_rad": config.stiffness_nm_rad,
                 "damping_nms_rad": config.damping_nms_rad, "linearised": False}
-    gear = coupling.CoupledLayout.from_model(model).yaw_gear
+    gear = coupled_layout.CoupledLayout.from_model(model).yaw_gear
     lin = linearise_controller(load_controller(config.controller,
                                                **config.controller_arguments()))
     return {"stiffness_nm_rad": -gear * lin.dforce_dx, "damping_nms_rad": -gear * lin.dforce_dv,
@@ -199,11 +202,11 @@ def loop_gains(config: OnsetConfig, model: mujoco.MjModel) -> dict:
             "states": lin.states, "kink": lin.kink, "state_space": lin.state_space}
 
 
-def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: OperatingPoint
+def spectral_radius(config: PhantomRunConfig, model: mujoco.MjModel, point: OperatingPoint
                     ) -> tuple[float, float]:
     """Spectral radius of the closed sampled loop at ``point`` and the frequency (Hz) of its
     largest eigenvalue (the loop closed with :func:`loop_gains`)."""
-    layout = coupling.CoupledLayout.from_model(model)
+    layout = coupled_layout.CoupledLayout.from_model(model)
     gains = loop_gains(config, model)
     m = closed_loop(point.a, point.b_q1, layout.yaw_dof,
                     substeps=substeps_per_period(config.period_s, model.opt.timestep),
@@ -216,7 +219,7 @@ def spectral_radius(config: OnsetConfig, model: mujoco.MjModel, point: Operating
     return float(abs(z)), float(abs(np.angle(z)) / (2.0 * math.pi * config.period_s))
 
 
-def theory_at(config: OnsetConfig, model: mujoco.MjModel, level: float) -> dict:
+def theory_at(config: PhantomRunConfig, model: mujoco.MjModel, level: float) -> dict:
     """The linear theory at ``level``: spectral radius, its frequency, the operating point."""
     point = operating_point(config, model, level)
     rho, freq = spectral_radius(config, model, point)

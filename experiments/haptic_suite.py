@@ -3,7 +3,7 @@
 A controller under test drives the device as it would drive the real one, through the
 interface dm_control users know::
 
-    from experiments.scenes import haptic_suite
+    from experiments import haptic_suite
     env = haptic_suite.load("phantom_wrist", "hold_wall",
                             task_kwargs={"time_limit_s": 2.0, "random": 0})
     step = env.reset()
@@ -47,12 +47,18 @@ Parts
 :mod:`experiments.scenes.suite_physics` holds the physics (:class:`HapticPhysics`, the
 muscles' callbacks around each step, the named accessors);
 :mod:`experiments.scenes.suite_tasks` the tasks (the schedule, the action, the observation,
-the rewards). This module composes them into environments and re-exports their public names.
+the rewards). This module composes them into environments (import their names from them).
 
 What of dm_control works with MuJoCo 4 here is written in ``docs/dm_control.md``: the scene is
 composed with ``MjSpec`` (``dm_control.mjcf`` cannot parse it) and wrapped with
 ``Physics.from_model``; ``physics.named.data.act`` is wrong for muscles with several act states
 (use :meth:`HapticPhysics.muscle_activations`).
+
+It stands above the experiments (beside the command line and the registry), its parts below
+them (:mod:`experiments.scenes.suite_physics`, :mod:`experiments.scenes.suite_tasks`,
+:mod:`experiments.scenes.suite_controller`): its ``adaptive_compliance`` task is that
+experiment's own environment (:mod:`experiments.adaptive_compliance.env`), which the shared
+scenes must not import.
 """
 
 from __future__ import annotations
@@ -65,26 +71,13 @@ from dm_control.rl import control
 from experiments.adaptive_compliance.config import AdaptiveComplianceConfig
 from experiments.scenes.suite_physics import HapticPhysics
 from experiments.scenes.suite_tasks import CocontractionSchedule, CoupledTask, HoldWall, TrackTarget
-from phantom import coupling
+from phantom import catalog
 
-__all__ = [
-    "DOMAINS",
-    "TASKS",
-    "ALL_TASKS",
-    "DEFAULT_CONTROL_TIMESTEP_S",
-    "CocontractionSchedule",
-    "HapticPhysics",
-    "HoldWall",
-    "TrackTarget",
-    "hold_wall",
-    "track",
-    "adaptive_compliance",
-    "TASK_LIMBS",
-    "load",
-]
+__all__ = ["DOMAINS", "TASKS", "ALL_TASKS", "DEFAULT_CONTROL_TIMESTEP_S", "hold_wall", "track",
+           "adaptive_compliance", "TASK_LIMBS", "load"]
 
 #: Domain name -> limb of :func:`phantom.coupling.coupled_spec`.
-DOMAINS = {f"phantom_{limb}": limb for limb in coupling.available_limbs()}
+DOMAINS = {f"phantom_{limb}": limb for limb in catalog.available_limbs()}
 DEFAULT_CONTROL_TIMESTEP_S = 1e-3
 """The servo period of the PHANToM's 1 kHz loop: one action per servo tick."""
 

@@ -1,6 +1,6 @@
 """The controller the virtual wall renders, and where it rests.
 
-:func:`make_controller` builds the built-in wall (:class:`phantom.controllers.VirtualWall`,
+:func:`make_controller` builds the built-in wall (:class:`phantom.controllers.builtin.VirtualWall`,
 ``K`` the searched stiffness, ``B = wall_damping_ns_m``, optionally inside the passivity
 controller) or a user's ``package.module:Name`` with its ``controller.KEY`` arguments and the
 searched value under ``controller_stiffness_key``. It sees the device's encoder, ``x`` in m
@@ -18,7 +18,7 @@ rest from its initial state (``v = 0``)::
     F(x) - k_p (k_l x - push) / (k_p + k_l) = 0  pad (the limb at (push + k_p x)/(k_p + k_l))
 
 bracketed outward from ``x = 0`` and solved by Brent's method, then ``K = -dF/dx``, ``B =
--dF/dv`` there (:func:`phantom.control_law.linearise_controller` with its start point, a
+-dF/dv`` there (:func:`phantom.controllers.law.linearise_controller` with its start point, a
 position step of 1e-3 of the depth, so a probe stays on one side of a wall's surface). A law
 with state (an integrator, a filter, a passivity observer) is linearised in its
 instantaneous response from its initial state only (``stateful``).
@@ -33,9 +33,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 from experiments.analysis.sampled_theory import static_equilibrium
-from experiments.virtual_wall.config import VirtualWallConfig
-from phantom.control_law import ControlLaw, linearise_controller, load_controller
-from phantom.controllers import PassivityController, VirtualWall
+from experiments.scenes.wall_1dof_config import Wall1DofConfig
+from phantom.controllers.builtin import PassivityController, VirtualWall
+from phantom.controllers.law import ControlLaw, linearise_controller, load_controller
 
 __all__ = ["RestingWall", "make_controller", "force_at_rest", "resting_wall",
            "EQUILIBRIUM_LIMIT_M"]
@@ -65,7 +65,7 @@ class RestingWall:
     stateful: bool
 
 
-def make_controller(config: VirtualWallConfig, value: float):
+def make_controller(config: Wall1DofConfig, value: float):
     """The controller of ``config`` at stiffness ``value`` (module docstring)."""
     if config.user_controller:
         return load_controller(config.controller, **config.controller_arguments(value))
@@ -88,7 +88,7 @@ def force_at_rest(controller, x: float) -> float:
     return float(np.asarray(out, dtype=float).reshape(-1)[0])
 
 
-def _limb(config: VirtualWallConfig, x: float) -> float | None:
+def _limb(config: Wall1DofConfig, x: float) -> float | None:
     if config.coupling == "none":
         return None
     if config.coupling == "rigid":
@@ -97,7 +97,7 @@ def _limb(config: VirtualWallConfig, x: float) -> float | None:
     return (config.push_n + kp * x) / (kp + kl)
 
 
-def _balance(config: VirtualWallConfig, controller, x: float) -> float:
+def _balance(config: Wall1DofConfig, controller, x: float) -> float:
     """Net static force on the device at ``x`` (> 0: pushed deeper)."""
     force, push = force_at_rest(controller, x), config.push_n
     if config.coupling == "none":
@@ -107,7 +107,7 @@ def _balance(config: VirtualWallConfig, controller, x: float) -> float:
     return force - config.pad_stiffness_n_m * (x - _limb(config, x))
 
 
-def _equilibrium(config: VirtualWallConfig, controller) -> float:
+def _equilibrium(config: Wall1DofConfig, controller) -> float:
     """The root of :func:`_balance` nearest the surface, outward from ``x = 0``."""
     r0 = _balance(config, controller, 0.0)
     if r0 == 0.0:
@@ -129,7 +129,7 @@ def _equilibrium(config: VirtualWallConfig, controller) -> float:
                      f"(its force at rest does not balance the push)")
 
 
-def resting_wall(config: VirtualWallConfig, value: float, controller=None) -> RestingWall:
+def resting_wall(config: Wall1DofConfig, value: float, controller=None) -> RestingWall:
     """The equilibrium and the linearised law at stiffness ``value`` (module docstring);
     ``controller``: the one :func:`make_controller` built (default: built here)."""
     config = config.resolved()
