@@ -103,9 +103,18 @@ def _experiment_lines() -> str:
     return "\n".join(f"  {n:<{width}}  {e.description}" for n, e in EXPERIMENTS.items())
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose usage errors are the testbed's: one line, exit code 2, from
+    :func:`main` as from the shell (argparse's own leaves through ``SystemExit`` after the
+    usage, several lines: ``testbed run X --set -=`` read ``-=`` as an option)."""
+
+    def error(self, message: str):
+        raise BadInput(f"{self.prog}: {message} ({self.prog} --help lists what it takes)")
+
+
 def _parser() -> argparse.ArgumentParser:
     fmt = argparse.RawDescriptionHelpFormatter
-    p = argparse.ArgumentParser(prog="testbed", description="MuJoCo closed-loop haptic testbed: "
+    p = _Parser(prog="testbed", description="MuJoCo closed-loop haptic testbed: "
                                 "Hill-muscle limbs, co-contraction and limit cycles.",
                                 epilog=EXIT_CODES, formatter_class=fmt)
     p.add_argument("--version", action=_Version, nargs=0, help="print the version and exit")

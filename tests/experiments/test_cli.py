@@ -129,3 +129,13 @@ def test_replay_without_display_says_so(tmp_path, monkeypatch, capsys):
     assert main(["replay", str(run)]) == 1
     err = capsys.readouterr().err
     assert "no display" in err and f"rerun {run / 'recording.rrd'}" in err
+
+
+@pytest.mark.parametrize("argv", [["run", "adaptive-compliance", "--set", "-="],
+                                  ["run", "onset", "--bogus"], ["nope"], ["show"]])
+def test_a_usage_error_is_one_line_and_exit_2_from_main_too(argv, capsys):
+    """argparse's errors come back from main() as 2 with one line (they left through
+    SystemExit with the usage before; ``-=`` was read as an option)."""
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("testbed: error: testbed")
