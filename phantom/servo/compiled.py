@@ -46,7 +46,7 @@ import numpy as np
 from phantom.catalog import substeps_per_period
 from phantom.controllers.law import ControlLaw, compilable, law_stamp
 from phantom.servo import laws
-from phantom.servo.discrete import low_pass_coefficient, quantise_position
+from phantom.servo.discrete import ControllerError, low_pass_coefficient, quantise_position
 from phantom.servo.loop import SERVO_NUSERDATA, ServoRecord, object_ids
 
 __all__ = ["CompiledServo", "control_callback", "make_servo"]
@@ -349,7 +349,17 @@ class CompiledServo:
 
     def _check(self, data, block, expected, max_abs_position):
         """``(status, cause, rows to keep)`` of one drained chunk (``ServoLoop.run``'s checks,
-        made after the fact: a row is kept when the state after its period is good)."""
+        made after the fact: a row is kept when the state after its period is good); a
+        command that is not finite is the controller's failure, :class:`ControllerError`."""
+        commands = block[:, 4]
+        bad_command = np.flatnonzero(~np.isfinite(commands))
+        if bad_command.size:
+            k = int(bad_command[0])
+            t = float(block[k, 0])
+            raise ControllerError(
+                f"controller {type(self.controller).__name__} returned {float(commands[k])!r} at tick "
+                f"{int(round(t / self.period_s))}, t = {t:.6g} s: not a finite number "
+                "(compiled route)")
         states = block[:, _FIXED_COLUMNS:]
         bad_state = ~np.all(np.isfinite(states), axis=1)
         bad_position = np.abs(block[:, 1]) > max_abs_position

@@ -74,7 +74,13 @@ __all__ = [
     "VelocityEstimator",
     "DelayLine",
     "DiscreteServo",
+    "ControllerError",
 ]
+
+
+class ControllerError(RuntimeError):
+    """A controller failed at a tick: it raised, or returned what is not one finite force (or
+    one per joint); the message names the controller, the tick, the time and the value."""
 
 
 @runtime_checkable
@@ -308,13 +314,40 @@ class DiscreteServo:
         self.position = self.velocity = np.zeros(0)
         self.command = self.applied = np.atleast_1d(held)
 
+    def _guarded_command(self, t: float, x: NDArray, v: NDArray) -> NDArray:
+        """The controller's command at this tick, or :class:`ControllerError` naming the
+        controller, the tick, the time and what it did: an exception (``SystemExit``
+        included), a value that is not a number, of the wrong shape, or not finite."""
+        name = type(self.controller).__name__
+        where = f"at tick {self.ticks}, t = {t:.6g} s"
+        try:
+            out = self.controller(t, x, v)
+        except (Exception, SystemExit) as exc:
+            text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+            raise ControllerError(f"controller {name} raised {type(exc).__name__} {where}"
+                                  + (f": {text}" if text else "")) from None
+        try:
+            if out is None:
+                raise TypeError
+            c = np.atleast_1d(np.asarray(out, dtype=float))
+        except (TypeError, ValueError):
+            raise ControllerError(f"controller {name} returned {out!r} {where}: not a "
+                                  "number") from None
+        if c.ndim != 1 or c.size not in (1, x.size):
+            raise ControllerError(f"controller {name} returned shape {np.shape(out)} {where}: "
+                                  f"one force, or one per joint ({x.size})")
+        if not np.all(np.isfinite(c)):
+            raise ControllerError(f"controller {name} returned {out!r} {where}: not a finite "
+                                  "number")
+        return c
+
     def tick(self, t: float, position: ArrayLike) -> NDArray:
         """One servo tick at time ``t`` with the true positions; the command to hold."""
         x = np.atleast_1d(np.array(laws.encoder(np.asarray(position, dtype=float),
                                                 np.asarray(self.encoder_offset, dtype=float),
                                                 self.encoder_resolution), dtype=float))
         v = self.estimator(x)
-        c = np.atleast_1d(np.asarray(self.controller(t, x, v), dtype=float))
+        c = self._guarded_command(t, x, v)
         u = np.atleast_1d(saturate(self.delay.push(c), self.force_lower, self.force_upper))
         self.position, self.velocity, self.command, self.applied = x, v, c, u
         self.ticks += 1
