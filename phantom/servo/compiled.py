@@ -356,8 +356,9 @@ class CompiledServo:
         if bad_command.size:
             k = int(bad_command[0])
             t = float(block[k, 0])
+            name, value = type(self.controller).__name__, float(commands[k])
             raise ControllerError(
-                f"controller {type(self.controller).__name__} returned {float(commands[k])!r} at tick "
+                f"controller {name} returned {value!r} at tick "
                 f"{int(round(t / self.period_s))}, t = {t:.6g} s: not a finite number "
                 "(compiled route)")
         states = block[:, _FIXED_COLUMNS:]
