@@ -13,9 +13,9 @@ from typing import TYPE_CHECKING
 from experiments.framework.config_fields import (
     controller_param,
     controller_params_field,
-    is_controller_spec,
     param,
 )
+from experiments.scenes.controller_config import UserController
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import DEFAULT_PAD_MASS_KG, available_limbs, default_limb, substeps_per_period
 from phantom.device.params import PhantomParams
@@ -52,7 +52,7 @@ def _device_value(config, key: str):
 
 
 @dataclass(frozen=True)
-class PhantomLoopConfig:
+class PhantomLoopConfig(UserController):
     """The scene (limb, pad, device), the servo and its controller on ``q1`` (SI units)."""
 
     limb: str = param(default_limb(), "limb splinted to the thimble",
@@ -90,20 +90,6 @@ class PhantomLoopConfig:
     timestep_s: float = param(1e-3, "physics timestep (divides period_s); the default is "
                               "converged with rk4 (module docstring)", unit="s", gt=0, le=0.001)
     integrator: str = param("rk4", "MuJoCo integrator", choices=INTEGRATORS)
-
-    @property
-    def user_controller(self) -> bool:
-        """Whether the controller is a user's ``package.module:Name``."""
-        return is_controller_spec(self.controller)
-
-    @staticmethod
-    def load_controller(spec: str, **kwargs):
-        """The user's controller ``spec`` built with ``kwargs``
-        (:func:`phantom.controllers.law.load_controller`): what
-        :func:`experiments.framework.config.check_controller` builds before a run."""
-        from phantom.controllers.law import load_controller
-
-        return load_controller(spec, **kwargs)
 
     def __post_init__(self):
         substeps_per_period(self.period_s, self.timestep_s)

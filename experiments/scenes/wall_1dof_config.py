@@ -20,9 +20,9 @@ from experiments.analysis.catalog import COUPLINGS
 from experiments.framework.config_fields import (
     controller_param,
     controller_params_field,
-    is_controller_spec,
     param,
 )
+from experiments.scenes.controller_config import UserController
 from humanarm.catalog import INTEGRATORS
 from phantom.catalog import substeps_per_period
 
@@ -65,7 +65,7 @@ def _alias(name: str, **bounds):
 
 
 @dataclass(frozen=True)
-class Wall1DofConfig:
+class Wall1DofConfig(UserController):
     """Every parameter of the 1-DOF virtual-wall scene and its runs (SI units)."""
 
     device_mass_kg: float = param(0.1, "moving mass of the device", unit="kg", gt=0)
@@ -191,20 +191,6 @@ class Wall1DofConfig:
                              f"{params[self.controller_stiffness_key]!r}: the search sets "
                              f"{self.controller_stiffness_key} (controller_stiffness_key); "
                              f"leave it out")
-
-    @property
-    def user_controller(self) -> bool:
-        """Whether the controller is a user's ``package.module:Name``."""
-        return is_controller_spec(self.controller)
-
-    @staticmethod
-    def load_controller(spec: str, **kwargs):
-        """The user's controller ``spec`` built with ``kwargs``
-        (:func:`phantom.controllers.law.load_controller`): what
-        :func:`experiments.framework.config.check_controller` builds before a run."""
-        from phantom.controllers.law import load_controller
-
-        return load_controller(spec, **kwargs)
 
     def controller_arguments(self, stiffness: float | None = None) -> dict:
         """The keyword arguments a user's controller is built with: its ``controller.KEY``
