@@ -9,9 +9,8 @@ import numpy as np
 
 from experiments.framework.headline import Row
 from experiments.framework.intervals import conservative, interval_text
-from experiments.framework.plots import save_figure
 from experiments.onset.config import OnsetConfig
-from experiments.scenes.phantom_device import device_text
+from experiments.scenes.phantom_loop_config import device_text
 
 __all__ = ["headline", "onset_figure", "safe_up_to", "verdict_text", "PREDICTIONS"]
 
@@ -179,6 +178,8 @@ def onset_figure(config: OnsetConfig, points: list[dict], theory: dict, sim: dic
     friction threshold); the spectral radius of the ideal linear loop. ``gains``: the ``K``
     and ``B`` the theory closed the loop with (a user's law linearised), else the config's."""
     import matplotlib
+
+    from experiments.framework.plots import save_figure
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -11,7 +11,7 @@ from experiments.scenes.phantom_loop_config import PhantomRunConfig
 from phantom import coupled_layout
 from phantom.servo.encoder import counts_per_rad
 
-__all__ = ["device_of", "device_text", "loop_model", "nonlinearities"]
+__all__ = ["device_of", "loop_model", "nonlinearities"]
 
 
 def device_of(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
@@ -40,14 +40,6 @@ def device_of(config: PhantomRunConfig, model: mujoco.MjModel) -> dict:
             "encoder_resolution_rad": 1.0 / counts_per_rad(gear, counts) if counts else 0.0,
             "motor_torque_limit_nm": limit, "joint_torque_limit_nm": limit * gear,
             "gear": gear, "initial_offset_rad": config.offset_rad}
-
-
-def device_text(device: dict) -> str:
-    """One line naming the device of :func:`device_of`."""
-    enc = (f"{device['encoder_counts_per_rev']} counts/rev" if device["encoder_counts_per_rev"]
-           else "exact encoder")
-    return (f"{device['device']}: friction {device['joint_friction_nm']:g} N m, {enc}, "
-            f"motor limit {device['motor_torque_limit_nm']:g} N m")
 
 
 def loop_model(config: PhantomRunConfig, gains: dict | None = None) -> LoopModel:

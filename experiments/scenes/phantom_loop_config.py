@@ -23,8 +23,8 @@ from phantom.device.params import PhantomParams
 if TYPE_CHECKING:
     import mujoco
 
-__all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "PhantomLoopConfig", "RunSettings",
-           "PhantomRunConfig", "run_param"]
+__all__ = ["CONTROLLERS", "DEVICES", "DEVICE_DEFAULTS", "device_text", "PhantomLoopConfig",
+           "RunSettings", "PhantomRunConfig", "run_param"]
 
 CONTROLLERS = ("spring", "wall")
 DEVICES = ("realistic", "ideal")
@@ -192,3 +192,12 @@ class PhantomRunConfig(RunSettings, PhantomLoopConfig):
     def __post_init__(self):
         super().__post_init__()
         self.check_run()
+
+
+def device_text(device: dict) -> str:
+    """One line naming the device of :func:`experiments.scenes.phantom_device.device_of` (here,
+    light, for the headlines that ``testbed show`` prints without the simulation)."""
+    enc = (f"{device['encoder_counts_per_rev']} counts/rev" if device["encoder_counts_per_rev"]
+           else "exact encoder")
+    return (f"{device['device']}: friction {device['joint_friction_nm']:g} N m, {enc}, "
+            f"motor limit {device['motor_torque_limit_nm']:g} N m")

@@ -4,7 +4,7 @@ it reads)."""
 from __future__ import annotations
 
 from experiments.framework.headline import Row
-from experiments.scenes.phantom_device import device_text
+from experiments.scenes.phantom_loop_config import device_text
 
 __all__ = ["headline"]
 

@@ -528,3 +528,25 @@ def test_the_first_line_never_calls_an_undetermined_relaxed_record_stable_or_uns
     ok = {"status": "onset", "onset": 0.8, "bracket": [0.79, 0.81]}
     assert verdict_text(ok, {"level": 0.575, "set_by": ["linear theory"]}, 0.05) == (
         "safe up to co-contraction 0.575 (set by linear theory)")
+
+
+def test_show_prints_the_table_without_the_simulations_modules(default_run):
+    """``testbed show`` of an onset folder reads its summary and prints the headline: it
+    imports neither MuJoCo, matplotlib nor scipy.signal (the table is not the simulation)."""
+    import subprocess
+    import sys
+
+    from experiments.framework.jsonvalues import jsonable
+
+    _, summary, run = default_run
+    folder = run.parent / "shown"
+    folder.mkdir(exist_ok=True)
+    (folder / "summary.json").write_text(json.dumps(jsonable({"experiment": "onset",
+                                                              **summary})))
+    code = ("import sys; from experiments.cli import main; code = main(['show', sys.argv[1]]); "
+            "heavy = [m for m in ('mujoco', 'matplotlib', 'scipy.signal') if m in sys.modules]; "
+            "print('HEAVY', heavy); sys.exit(code)")
+    out = subprocess.run([sys.executable, "-c", code, str(folder)], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.startswith("onset: status ok: safe up to co-contraction")
+    assert "HEAVY []" in out
