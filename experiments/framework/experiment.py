@@ -47,9 +47,11 @@ class Experiment:
     ``early``: the ``module:attribute`` path of work that needs the config alone (the onset's
     predictions), ``early(config)``; the session starts it beside the run from the moment the
     config is known, in a worker process that imports what it needs while this process imports
-    the run module (:func:`experiments.framework.sweep.beside`, when the run may use more than
+    the run module (:func:`experiments.framework.children.beside`, when the run may use more than
     one process), and passes the run function ``early``, a callable that returns its result
-    (held to the signature by the same test).
+    (held to the signature by the same test); that worker then draws an ``answer_first``
+    experiment's writers but the last, after the answer
+    (:class:`experiments.framework.outputs.Outputs`' ``helper``).
     ``config``, ``runner`` and ``headliner`` are ``module:attribute`` paths, imported when first
     used.
     """

@@ -23,6 +23,14 @@ folder once it is removed. The children ignore Ctrl-C (this process ends them) a
 die with it. Without ``fork`` (Windows), or in a daemonic process, the writers run here, one
 after another.
 
+A ``helper`` (:class:`experiments.framework.children.Beside`: the worker that did the run's early
+work, which has imported what it needed, python-control and matplotlib for the onset's
+predictions) takes the first group instead of a new child, and then the last writer alone
+stays here: the writers before it are shared out over the helper and ``processes - 2``
+children. Its writers and their arguments are pickled to it; a failure there fails
+:meth:`~Outputs.finish` as a child's does, and its owner ends it (the session's ``beside``
+block, left by the exception, ends its worker before the temporary folder is removed).
+
 ``Outputs(folder, write=False)`` (``testbed run NAME --no-figures``) runs none of them: it
 records the files they would have written (:attr:`Outputs.skipped`), which the summary lists
 as ``skipped_files``; the manifest lists what was written, so neither claims the skipped ones.
@@ -36,6 +44,7 @@ import pickle
 import time
 import traceback
 from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 
 from experiments.framework.children import become_child, can_fork
@@ -65,6 +74,9 @@ class Outputs:
     processes : int
         How many processes :meth:`finish` may run the writers in at once (this one included);
         1 runs them here, in the order queued.
+    helper : Beside, optional
+        A worker already running that may take the first group (module docstring), counted
+        among ``processes``.
 
     Examples
     --------
@@ -82,12 +94,14 @@ class Outputs:
     (False, ['b.png'])
     """
 
-    def __init__(self, folder: str | Path, *, write: bool = True, processes: int = 1):
+    def __init__(self, folder: str | Path, *, write: bool = True, processes: int = 1,
+                 helper=None):
         if int(processes) < 1:
             raise ValueError(f"processes={processes!r}: must be >= 1")
         self.folder = Path(folder)
         self.write = bool(write)
         self.processes = int(processes)
+        self.helper = helper if helper is not None and helper.parallel else None
         self.skipped: list[str] = []
         #: wall time (s) of the writers run by :meth:`finish`, each in its own process,
         #: summed by label (side by side, they add up to more than :attr:`wall_s`)
@@ -114,14 +128,17 @@ class Outputs:
         pending, self._pending = self._pending, []
         start = time.perf_counter()
         try:
-            groups = _share_out(pending, self.processes)
-            if len(groups) < 2 or not can_fork():
+            helped = self.helper is not None and self.processes > 1 and len(pending) > 1
+            groups = (_share_out(pending[:-1], self.processes - 1) + [pending[-1:]] if helped
+                      else _share_out(pending, self.processes))
+            if len(groups) < 2 or not (helped or can_fork()):
                 self.used_processes = 1
                 for writer in pending:
                     self._add(_run(writer))
             else:
                 self.used_processes = len(groups)
-                self._side_by_side(groups[:-1], groups[-1])
+                helper_group = groups.pop(0) if helped else None
+                self._side_by_side(groups[:-1], groups[-1], helper_group)
         finally:
             self.wall_s += time.perf_counter() - start
 
@@ -129,9 +146,11 @@ class Outputs:
         for label, seconds in timings:
             self.timings[label] = self.timings.get(label, 0.0) + seconds
 
-    def _side_by_side(self, groups: list[list[_Writer]], here: list[_Writer]) -> None:
+    def _side_by_side(self, groups: list[list[_Writer]], here: list[_Writer],
+                      helper_group: list[_Writer] | None = None) -> None:
         context = multiprocessing.get_context("fork")
         children = []
+        helped = None if helper_group is None else self.helper.submit(_reply, helper_group)
         try:
             for group in groups:
                 receive, send = context.Pipe(duplex=False)
@@ -143,6 +162,8 @@ class Outputs:
             for writer in here:
                 self._add(_run(writer))
             failure = None
+            if helped is not None:
+                failure = self._helped(helper_group, helped)
             for group, child, receive in children:
                 reply = _receive(receive)
                 child.join()
@@ -156,6 +177,18 @@ class Outputs:
             for _, child, receive in children:
                 _end(child)
                 receive.close()
+
+    def _helped(self, group: list[_Writer], future) -> BaseException | None:
+        """The helper's writers: their timings added, or the failure to raise."""
+        try:
+            reply = future.result()
+        except BrokenProcessPool:  # the helper ended without a word
+            return WriterFailed(f"the helper process writing the {_labels(group)} ended "
+                                "before it had written them")
+        if reply[0] == "done":
+            self._add(reply[1])
+            return None
+        return _failure(group, reply, None, "the run's helper process")
 
 
 def _run(writer: _Writer) -> list[tuple[str, float]]:
@@ -186,9 +219,16 @@ def _share_out(writers: list[_Writer], processes: int) -> list[list[_Writer]]:
 
 
 def _child(group: list[_Writer], send, parent_pid: int) -> None:
-    """A child process's writers, in order; ``("done", timings)`` or ``("failed", label,
-    exception or None, traceback text, its last line)`` sent back."""
+    """A child process's writers, in order, and :func:`_reply` sent back."""
     become_child(parent_pid)  # Ctrl-C: the parent ends this process
+    send.send(_reply(group))
+    send.close()
+
+
+def _reply(group: list[_Writer]) -> tuple:
+    """``group``'s writers run in order: ``("done", timings)`` or ``("failed", label,
+    exception or None, traceback text, its last line)``, which can be pickled (a child's sent
+    back, the helper's returned)."""
     timings, label = [], group[0][0]
     try:
         for writer in group:
@@ -203,8 +243,7 @@ def _child(group: list[_Writer], send, parent_pid: int) -> None:
         except Exception:  # noqa: BLE001 - any failure to pickle: sent as text
             exc = None
         reply = ("failed", label, exc, text, last)
-    send.send(reply)
-    send.close()
+    return reply
 
 
 def _receive(receive):
@@ -214,15 +253,20 @@ def _receive(receive):
         return None
 
 
-def _failure(group: list[_Writer], reply, exitcode) -> BaseException:
-    labels = " and ".join(dict.fromkeys(w[0] for w in group))
+def _labels(group: list[_Writer]) -> str:
+    return " and ".join(dict.fromkeys(w[0] for w in group))
+
+
+def _failure(group: list[_Writer], reply, exitcode, where: str = "a child process"
+             ) -> BaseException:
+    labels = _labels(group)
     if reply is None:
         return WriterFailed(f"the process writing the {labels} ended (exit code {exitcode}) "
                             "before it had written them")
     _, label, exc, text, last = reply
     if exc is None:
         return WriterFailed(f"writing the {label} failed: {last}")
-    exc.add_note(f"raised while writing the {label}, in a child process:\n{text}")
+    exc.add_note(f"raised while writing the {label}, in {where}:\n{text}")
     return exc
 
 

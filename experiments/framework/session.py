@@ -9,6 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from experiments.framework import executors
+from experiments.framework.children import beside
 from experiments.framework.config import config_to_toml
 from experiments.framework.errors import numerical_failure_summary, numerical_failures
 from experiments.framework.experiment import Experiment, call
@@ -16,7 +17,7 @@ from experiments.framework.mjlog import warnings_to
 from experiments.framework.outpath import check_lock_file, check_out, check_store
 from experiments.framework.outputs import Outputs
 from experiments.framework.runfolder import RunFolder, write_json
-from experiments.framework.sweep import beside, checkpoint_folder
+from experiments.framework.sweep import checkpoint_folder
 from experiments.framework.version import testbed_version
 
 __all__ = ["is_resumable", "check_run_folder", "run_experiment", "run_processes",
@@ -59,15 +60,18 @@ def writer_processes(config) -> int:
 
 @contextlib.contextmanager
 def _early(experiment: Experiment, config):
-    """The run function's ``early`` keyword: the experiment's early work
-    (:attr:`~experiments.framework.experiment.Experiment.early`) started beside the run
+    """The experiment's early work
+    (:attr:`~experiments.framework.experiment.Experiment.early`), a
+    :class:`~experiments.framework.children.Beside` (``None`` without): started beside the run
     module's import and the run when it may use more than one process, else computed when
-    first asked for; ended with the run."""
+    first asked for; its worker then draws the first of the writers after the answer, with
+    what it has imported (:class:`~experiments.framework.outputs.Outputs`' ``helper``), and
+    ends after them."""
     if experiment.early is None:
-        yield {}
+        yield None
         return
     with beside(call, experiment.early, config, parallel=run_processes(config) > 1) as result:
-        yield {"early": result}
+        yield result
 
 
 def run_experiment(experiment: Experiment, config, out: Path, *, spawn: bool = False,
@@ -98,16 +102,18 @@ def run_experiment(experiment: Experiment, config, out: Path, *, spawn: bool = F
     store = checkpoint_folder(out) if is_resumable(experiment) else None
     extra = {} if store is None else {"checkpoint_dir": store}
     start = time.perf_counter()
-    with RunFolder(out, store=store) as tmp:
+    # the early worker is ended before the temporary folder is removed (contexts end in turn)
+    with RunFolder(out, store=store) as tmp, _early(experiment, config) as early:
         (tmp / "config.toml").write_text(config_to_toml(config, experiment.name))
-        outputs = (Outputs(tmp, write=figures, processes=writer_processes(config))
-                   if experiment.answer_first else None)
+        outputs = (Outputs(tmp, write=figures, processes=writer_processes(config),
+                           helper=early) if experiment.answer_first else None)
         if outputs is not None:
             extra["outputs"] = outputs
+        if early is not None:
+            extra["early"] = early
         with warnings_to(tmp / "mujoco.log") as warnings:
             try:
-                with _early(experiment, config) as early:
-                    summary = experiment.run(config, tmp, spawn=spawn, **extra, **early)
+                summary = experiment.run(config, tmp, spawn=spawn, **extra)
             except numerical_failures() as exc:  # extreme but valid physics: a result
                 summary = numerical_failure_summary(exc)
                 outputs = None  # nothing to draw

@@ -40,7 +40,6 @@ import concurrent.futures as cf
 import contextlib
 import hashlib
 import json
-import multiprocessing
 import os
 import re
 import shutil
@@ -51,13 +50,13 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from experiments.framework import executors
-from experiments.framework.children import become_child, can_fork
+from experiments.framework.children import fork_pool, stop_pool
 from experiments.framework.config import config_to_dict
 from experiments.framework.outpath import STORE_MARKER, check_store, is_store
 from experiments.framework.progress import progress as _progress
 from experiments.framework.trace import Trace
 
-__all__ = ["RUN_ONLY_FIELDS", "Checkpoints", "CorruptCheckpoint", "beside", "checkpoint_folder",
+__all__ = ["RUN_ONLY_FIELDS", "Checkpoints", "CorruptCheckpoint", "checkpoint_folder",
            "checkpoint_key", "config_key", "run_jobs", "worker_pool"]
 
 RUN_ONLY_FIELDS = ("workers", "scene_rate_hz")
@@ -327,12 +326,6 @@ def run_jobs(fn: Callable, jobs: Sequence, keys: Sequence[str], *, workers: int 
     return results
 
 
-def _new_pool(workers: int, initializer=None, initargs: tuple = ()) -> cf.ProcessPoolExecutor:
-    return cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
-                                  initializer=_init_worker,
-                                  initargs=(os.getpid(), initializer, initargs))
-
-
 def _submit_all(pool: cf.ProcessPoolExecutor, fn, items, finish) -> None:
     futures = {pool.submit(fn, job): i for i, job in items}
     for fut in cf.as_completed(futures):
@@ -340,11 +333,11 @@ def _submit_all(pool: cf.ProcessPoolExecutor, fn, items, finish) -> None:
 
 
 def _run_pool(fn, items, workers, initializer, initargs, finish) -> None:
-    pool = _new_pool(workers, initializer, initargs)
+    pool = fork_pool(workers, initializer, initargs)
     try:
         _submit_all(pool, fn, items, finish)
     except BaseException:
-        _stop(pool)
+        stop_pool(pool)
         raise
     pool.shutdown()
 
@@ -360,7 +353,7 @@ class _SharedPool:
 
     def run(self, fn, items, finish) -> None:
         if self.pool is None:
-            self.pool = _new_pool(self.workers)
+            self.pool = fork_pool(self.workers)
         self.sweeps += 1
         try:
             _submit_all(self.pool, fn, items, finish)
@@ -370,7 +363,7 @@ class _SharedPool:
 
     def close(self, *, stop: bool = False) -> None:
         if self.pool is not None:
-            _stop(self.pool) if stop else self.pool.shutdown()
+            stop_pool(self.pool) if stop else self.pool.shutdown()
             self.pool = None
 
 
@@ -407,63 +400,3 @@ def worker_pool(workers: int) -> Iterator[_SharedPool | None]:
     finally:
         shared, _shared = _shared, None
         shared.close()
-
-
-@contextlib.contextmanager
-def beside(fn: Callable, *args, parallel: bool = True) -> Iterator[Callable[[], object]]:
-    """``with beside(fn, *args) as result:`` ``fn(*args)`` is computed in a forked worker
-    process while the block runs, and ``result()`` waits for it and returns it (or raises what
-    it raised there).
-
-    For work that does not need what the block computes (the onset's predictions during its
-    sweep, its theory bisection and checks during the simulation's): the block and ``fn`` use
-    two cores. ``fn`` is a module-level function and its arguments and result are pickled, so
-    pass a config rather than a MuJoCo model; the worker starts as a forked copy of this
-    process (what is cached here is cached there) and ignores Ctrl-C like the sweep's. With
-    ``parallel=False``, or where no process can be forked, ``result()`` computes ``fn(*args)``
-    here at its first call: the same result, one core. Leaving the block before ``result()``
-    has returned, or by an exception, ends the worker at once.
-
-    Examples
-    --------
-    >>> with beside(sum, [1, 2, 3], parallel=False) as result:
-    ...     result()
-    6
-    """
-    if not parallel or not can_fork():
-        done: list = []
-
-        def here():
-            if not done:
-                done.append(fn(*args))
-            return done[0]
-
-        yield here
-        return
-    pool = _new_pool(1)
-    future = pool.submit(fn, *args)
-    try:
-        yield future.result
-    except BaseException:
-        _stop(pool)
-        raise
-    if future.done():
-        pool.shutdown()
-    else:
-        _stop(pool)
-
-
-def _stop(pool: cf.ProcessPoolExecutor) -> None:
-    """Drop the pending jobs and end the workers now, not after their current job."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        p.terminate()
-    for p in processes:
-        p.join(timeout=5.0)
-
-
-def _init_worker(parent_pid: int, initializer, initargs) -> None:
-    become_child(parent_pid)
-    if initializer is not None:
-        initializer(*initargs)

@@ -108,14 +108,16 @@ drawn after the summary is complete and the table printed, and ``--no-figures`` 
 (``figure`` is then ``None``; rerun is imported only for the recording). The sweep's modules
 import neither python-control nor matplotlib nor rerun.
 
-What needs no simulation runs beside what does (:func:`experiments.framework.sweep.beside`, a
+What needs no simulation runs beside what does (:func:`experiments.framework.children.beside`, a
 forked worker process, with ``workers`` above 1 on any executor but ``serial``,
 :func:`experiments.framework.session.run_processes`): the predictions, which
 import python-control (and with it scipy.signal and matplotlib), from the start of the run
 while the compiled callbacks load and the workers sweep; the theory's bisection while this
 process runs the simulation's; the cycle check and the small start once the predictions are
-in. With ``workers=1`` (or ``--executor serial``) the same functions run here one after
-another; the summary is the same either way (``timings_s`` says which: ``beside``).
+in; after the answer, the predictions' worker draws the open loops and ``onset.png`` (it has
+imported python-control and matplotlib) while this process writes the recording. With
+``workers=1`` (or ``--executor serial``) the same functions run here one after another; the
+summary is the same either way (``timings_s`` says which: ``beside``).
 """
 
 from __future__ import annotations
@@ -127,11 +129,12 @@ from pathlib import Path
 
 import numpy as np
 
+from experiments.framework.children import beside
 from experiments.framework.intervals import sweep_intervals
 from experiments.framework.outputs import Outputs
 from experiments.framework.progress import progress as _progress
 from experiments.framework.session import run_processes
-from experiments.framework.sweep import Checkpoints, beside, checkpoint_key, run_jobs
+from experiments.framework.sweep import Checkpoints, checkpoint_key, run_jobs
 from experiments.framework.trace import Trace
 from experiments.onset.config import OnsetConfig
 from experiments.onset.report import onset_figure, safe_up_to, verdict_text
@@ -299,8 +302,10 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     device, predicted, describing = report["device"], report["predicted"], report["describing"]
     trace = _pair_trace(below, above)
     trace.save(folder / "trace.npz")
-    # queued in this order, two processes draw the open loops (python-control's import with
-    # them) in one and onset.png and the recording in the other (experiments.framework.outputs)
+    # queued in this order: with the session's early worker (which imported python-control and
+    # matplotlib for the predictions) the open loops and onset.png are drawn there and the
+    # recording here; without it the open loops in a forked writer and the rest here
+    # (experiments.framework.outputs)
     shown = sorted({levels[0], levels[-1], *(theory["bracket"] or [])[:1]})
     outputs.later("figures", ("bode.png", "nyquist.png"), _open_loop_figures, config, model,
                   shown, gains, folder)

@@ -185,6 +185,54 @@ def test_in_a_daemonic_process_which_may_not_fork_the_writers_run_there(tmp_path
     assert (tmp_path / "used").read_text() == "1"
 
 
+def test_a_helper_takes_the_first_writers_and_the_last_stays_here(tmp_path):
+    """With a helper (the run's early worker) and two processes: every writer but the last
+    in the helper, in the order queued, the last here; no child is forked."""
+    from experiments.framework.children import beside
+
+    with beside(os.getpid) as helper:
+        out = Outputs(tmp_path, processes=2, helper=helper)
+        for name, label in (("a", "figures"), ("b", "figures"), ("c", "recording")):
+            out.later(label, (name,), _write_pid, tmp_path / name)
+        out.finish()
+        pids = {name: int((tmp_path / name).read_text()) for name in "abc"}
+        assert pids["a"] == pids["b"] == helper() != os.getpid() == pids["c"]
+        assert out.used_processes == 2 and set(out.timings) == {"figures", "recording"}
+        # one process: no helper, all here; one writer: here
+        for processes, names in ((1, "de"), (2, "f")):
+            alone = Outputs(tmp_path, processes=processes, helper=helper)
+            for name in names:
+                alone.later("figures", (name,), _write_pid, tmp_path / name)
+            alone.finish()
+            assert {int((tmp_path / n).read_text()) for n in names} == {os.getpid()}
+    with beside(os.getpid, parallel=False) as computed_here:  # no worker: as without
+        assert Outputs(tmp_path, processes=2, helper=computed_here).helper is None
+
+
+@pytest.mark.parametrize("writer, raised, says", [
+    ("_no_space", OSError, "No space left on device: "),
+    ("_unpicklable", WriterFailed, "writing the figures failed: "),
+    ("_dies", WriterFailed, "the helper process writing the figures ended before"),
+])
+def test_a_writer_that_fails_in_the_helper_fails_the_finish_with_one_line(tmp_path, writer,
+                                                                          raised, says):
+    from experiments.framework.children import beside
+
+    fn = globals()[writer]
+    args = (tmp_path / "a.png",) if writer == "_no_space" else ()
+    with pytest.raises(raised) as caught, beside(os.getpid) as helper:
+        out = Outputs(tmp_path, processes=2, helper=helper)
+        out.later("figures", (), fn, *args)
+        out.later("recording", ("r",), _write_pid, tmp_path / "r")
+        out.finish()
+    code, message = describe(caught.value)
+    assert code == 1 and "\n" not in message and message.startswith(says), message
+    assert int((tmp_path / "r").read_text()) == os.getpid()  # this process's writer ran
+    if raised is OSError:
+        assert caught.value.errno == errno.ENOSPC and "helper process" in str(
+            caught.value.__notes__)
+
+
 def _no_space(path: Path) -> None:
     path.write_text("half")
     raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))

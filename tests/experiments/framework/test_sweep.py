@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from experiments.cli import main
+from experiments.framework.children import beside
 from experiments.framework.jsonvalues import jsonable
 from experiments.framework.sweep import (
     Checkpoints,
-    beside,
     checkpoint_folder,
     run_jobs,
     worker_pool,
@@ -219,6 +219,44 @@ def test_leaving_beside_early_ends_its_worker(tmp_path):
     while _alive(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not _alive(pid)
+
+
+def _imported_here(name):
+    import sys
+
+    return name in sys.modules, os.getpid()
+
+
+def test_later_jobs_go_to_the_same_worker_after_the_first():
+    """``submit``: the worker that computed ``fn`` runs the later job, with what ``fn``
+    imported (the onset's figures after its predictions)."""
+    with beside(_pid_after, 0.0) as result:
+        assert result.parallel
+        first = result()
+        assert result.submit(_pid_after, 0.0).result() == first
+        assert result.submit(_imported_here, "time").result() == (True, first)
+    with beside(_square, 2, parallel=False) as here:
+        assert not here.parallel
+        with pytest.raises(RuntimeError, match="no worker to submit to"):
+            here.submit(_square, 3)
+
+
+def test_leaving_beside_with_a_later_job_running_ends_its_worker(tmp_path):
+    """The block left while a submitted job still runs (the writers' failure here) ends the
+    worker rather than waiting for it."""
+    path = tmp_path / "pid"
+    started = time.monotonic()
+    with beside(_pid_after, 0.0) as result:
+        result()
+        result.submit(_pid_after, 60.0, path)
+        deadline = time.monotonic() + 30
+        while not path.exists() and time.monotonic() < deadline:
+            time.sleep(0.02)
+    pid = int(path.read_text())
+    deadline = time.monotonic() + 10
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _alive(pid) and time.monotonic() - started < 40
 
 
 # --- determinism --------------------------------------------------------------------------------

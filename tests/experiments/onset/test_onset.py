@@ -10,6 +10,7 @@ at the onset, so the verdict's own blur is ~0.0003 in level. The test allows ``t
 import dataclasses
 import json
 import os
+import time
 
 import numpy as np
 import pytest
@@ -99,39 +100,61 @@ def test_closed_loop_of_a_sampled_mass_spring():
     assert rho(500.0) < 1.0 < rho(1500.0)
 
 
-def test_cli_writes_its_folder_and_prints_the_table_before_drawing(tmp_path, capsys,
-                                                                    monkeypatch):
-    """The table is on stdout when the figures are drawn; the run folder is not yet in place
-    then (its line comes last). With ``workers=2`` (the default) the open loops are drawn in
-    a forked process (what it saw comes back in a file) and ``onset.png`` in this one, beside
-    it, before the recording."""
+#: where the watched writers below say what they saw: ``{"path": Path, "out": Path}``
+_WATCH: dict = {}
+
+
+def _watched(name: str, *args, **kwargs):
+    """A writer of :mod:`experiments.onset.run` (``name``), after a line of what it saw (its
+    process, the clock, whether the run folder was in place) in ``_WATCH["path"]``; module
+    level, so it is pickled to the process that draws it."""
     import experiments.onset.run as onset_run
 
-    seen = tmp_path / "seen.json"
-    draw, loops = onset_run.onset_figure, onset_run._open_loop_figures
-    here = {}
+    with _WATCH["path"].open("a") as f:
+        f.write(json.dumps([name, os.getpid(), time.monotonic(), _WATCH["out"].exists()])
+                + "\n")
+    return getattr(onset_run, f"_original_{name}")(*args, **kwargs)
 
-    def watched(*args, **kwargs):
-        here.update(printed=capsys.readouterr().out, existed=out.exists(), pid=os.getpid())
-        return draw(*args, **kwargs)
 
-    def watched_loops(*args, **kwargs):
-        seen.write_text(json.dumps([capsys.readouterr().out, out.exists(), os.getpid()]))
-        return loops(*args, **kwargs)
+def _watched_figure(*args, **kwargs):
+    return _watched("onset_figure", *args, **kwargs)
 
-    monkeypatch.setattr(onset_run, "onset_figure", watched)
-    monkeypatch.setattr(onset_run, "_open_loop_figures", watched_loops)
+
+def _watched_loops(*args, **kwargs):
+    return _watched("_open_loop_figures", *args, **kwargs)
+
+
+def test_cli_writes_its_folder_and_prints_the_table_before_drawing(tmp_path, capsys,
+                                                                    monkeypatch):
+    """The table is on stdout before the figures are drawn; the run folder is not yet in
+    place then (its line comes last). With ``workers=2`` (the default) the open loops and
+    ``onset.png`` are drawn in the process that made the predictions (it has imported
+    python-control and matplotlib), the recording in this one, beside it."""
+    import experiments.onset.run as onset_run
+    from experiments.framework import headline as headline_module
+
     out = tmp_path / "onset"
+    _WATCH.update(path=tmp_path / "seen.jsonl", out=out)
+    for name, watched in (("onset_figure", _watched_figure),
+                          ("_open_loop_figures", _watched_loops)):
+        monkeypatch.setattr(onset_run, f"_original_{name}", getattr(onset_run, name),
+                            raising=False)
+        monkeypatch.setattr(onset_run, name, watched)
+    answered = []
+    text = headline_module.answer_text
+    monkeypatch.setattr(headline_module, "answer_text",
+                        lambda *a: answered.append(time.monotonic()) or text(*a))
     args = ["run", "onset", "--set", "points=3", "--set", "duration_s=2", "--set",
             "verdict_settle_s=0.8", "--out", str(out)]
     assert main(args) == 0
-    printed, existed, pid = json.loads(seen.read_text())
-    assert pid != os.getpid() and here["pid"] == os.getpid()
-    assert printed.startswith("onset: status ok: safe up to") and "run folder" not in printed
-    assert here["printed"].startswith(printed)  # the child's read took nothing from here
-    assert not existed and not here["existed"]
-    rest = capsys.readouterr().out
-    assert rest.strip() == f"run folder: {out.resolve()}"
+    seen = [json.loads(line) for line in _WATCH["path"].read_text().splitlines()]
+    assert [name for name, *_ in seen] == ["_open_loop_figures", "onset_figure"]
+    assert len({pid for _, pid, _, _ in seen}) == 1 and seen[0][1] != os.getpid()
+    assert len(answered) == 1 and all(when > answered[0] for _, _, when, _ in seen)
+    assert not any(existed for *_, existed in seen)
+    printed = capsys.readouterr().out
+    assert printed.startswith("onset: status ok: safe up to")
+    assert printed.strip().splitlines()[-1] == f"run folder: {out.resolve()}"
     assert sorted(p.name for p in out.iterdir()) == [
         ".testbed-run", "bode.png", "config.toml", "nyquist.png", "onset.png", "recording.rrd",
         "summary.json", "trace.npz"]
@@ -347,9 +370,11 @@ def test_beside_and_one_after_another_give_the_same_summary(realistic_run, tmp_p
         json.loads(json.dumps(summary, default=str)))
 
 
-def test_the_main_process_imports_python_control_only_for_the_figures(tmp_path):
+@pytest.mark.parametrize("figures", [True, False])
+def test_the_main_process_never_imports_python_control(tmp_path, figures):
     """With ``workers=2`` the predictions import python-control in the process beside the
-    sweep: a run without figures never imports it in the main process (nor matplotlib)."""
+    sweep, which then draws the figures: the main process imports neither it nor matplotlib,
+    with figures (they are written) or without."""
     import subprocess
     import sys
 
@@ -358,12 +383,18 @@ def test_the_main_process_imports_python_control_only_for_the_figures(tmp_path):
             "code = main(sys.argv[1:]); "
             "print('HEAVY', [m for m in ('control', 'matplotlib') if m in sys.modules]); "
             "sys.exit(code)")
-    out = subprocess.run([sys.executable, "-c", code, "run", "onset", *sets, "--no-figures",
+    out = subprocess.run([sys.executable, "-c", code, "run", "onset", *sets,
+                          *([] if figures else ["--no-figures"]),
                           "--quiet", "--out", str(tmp_path / "run")], capture_output=True,
                          text=True, check=True).stdout
     assert "HEAVY []" in out, out
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["timings_s"]["beside"] is True and summary["onset_df"] is not None
+    names = ("bode.png", "nyquist.png", "onset.png")
+    if figures:
+        assert all((tmp_path / "run" / name).stat().st_size > 0 for name in names)
+    else:
+        assert set(names) <= set(summary["skipped_files"])
 
 
 def test_the_default_device_is_the_realistic_one_and_the_summary_says_what_ran(realistic_run):
