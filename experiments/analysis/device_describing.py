@@ -243,7 +243,7 @@ def start_oscillates(loop: LoopModel, limb: LimbLinear, amplitude_rad: float,
 
 def device_onset(loop: LoopModel, limb_name: str, device: DeviceNonlinearities,
                  amplitude_rad: float, preset=None, *, points: int = 11,
-                 tolerance: float = 1e-3) -> dict:
+                 tolerance: float = 1e-3, lasts=None) -> dict:
     """Lowest co-contraction in [0, 1] at which an oscillation started at ``amplitude_rad``
     lasts on the real device (:func:`start_oscillates`): a grid of ``points`` levels, then
     bisection of every end of its unstable intervals to ``tolerance``
@@ -251,9 +251,13 @@ def device_onset(loop: LoopModel, limb_name: str, device: DeviceNonlinearities,
     with the person relaxed, None with ``reason`` when it lasts nowhere). With friction the
     onset depends on the amplitude (friction's threshold falls with the level above the linear
     onset); this is the one a run started ``amplitude_rad`` off sees (the start's offset taken
-    as the oscillation's amplitude).
+    as the oscillation's amplitude). ``lasts(level, amplitude_rad)``: that verdict, when the
+    caller keeps the ones it has already computed (the onset's predictions, at several
+    offsets and at the sweep's levels).
     """
     def grows(level):
+        if lasts is not None:
+            return lasts(level, amplitude_rad)
         return start_oscillates(loop, loop.limb(limb_name, level, preset), amplitude_rad,
                                 device)
 

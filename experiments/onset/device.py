@@ -57,21 +57,12 @@ from experiments.onset.config import OnsetConfig
 from experiments.references.phantom import independent_onset
 from experiments.scenes.phantom_device import device_of, loop_model, nonlinearities
 
-__all__ = ["DF_OFFSETS_RAD", "predictions", "start_lasts", "existence", "cycle_check",
+__all__ = ["DF_OFFSETS_RAD", "predictions", "existence", "cycle_check", "small_start",
            "device_report"]
 
 #: start offsets (rad) at which the describing functions' onset is reported: where the
 #: simulated onset (at one offset) holds and where not
 DF_OFFSETS_RAD = (0.002, 0.01, 0.02, 0.05, 0.1, 0.2)
-
-
-def start_lasts(config: OnsetConfig, device: dict, level: float, offset_rad: float,
-                gains: dict | None = None) -> bool:
-    """Whether the describing functions say a start ``offset_rad`` off lasts at ``level``
-    (:func:`experiments.analysis.device_describing.start_oscillates`)."""
-    loop = loop_model(config, gains)
-    return dfm.start_oscillates(loop, loop.limb(config.limb, level, config.limb_preset), offset_rad,
-                                nonlinearities(device))
 
 
 def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = None) -> dict:
@@ -83,7 +74,9 @@ def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = 
     limit together, :func:`experiments.analysis.device_describing.device_radius`) on the same
     independent loop: the onset for a start of ``offset_rad`` (``onset``) and for each of
     :data:`DF_OFFSETS_RAD` (``onset_by_offset``), and at each sweep level whether that start
-    lasts (grows, or decays onto a stable cycle: :func:`start_lasts`) and the predicted cycles
+    lasts (grows, or decays onto a stable cycle:
+    :func:`experiments.analysis.device_describing.start_oscillates`; each start and level
+    once) and the predicted cycles
     (unstable: friction's threshold; stable: the motor limit's,
     :func:`experiments.analysis.device_describing.device_cycles`); ``small_start_lasts``,
     whether a start of ``DF_OFFSETS_RAD[0]`` lasts at the top level (:func:`device_report`'s
@@ -98,7 +91,17 @@ def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = 
     independent = independent_onset(loop, config.limb, config.limb_preset, tolerance=1e-4)
     independent = {k: independent[k] for k in ("status", "onset", "bracket", "frequency_hz",
                                                 "reason", "intervals")}
-    onsets = {a: dfm.device_onset(loop, config.limb, nl, a, preset, tolerance=1e-3)
+    known: dict[tuple[float, float], bool] = {}   # the same start at the same level: once
+
+    def lasts(level: float, amplitude_rad: float) -> bool:
+        key = (float(level), float(amplitude_rad))
+        if key not in known:
+            known[key] = dfm.start_oscillates(loop, loop.limb(config.limb, level, preset),
+                                              amplitude_rad, nl)
+        return known[key]
+
+    onsets = {a: dfm.device_onset(loop, config.limb, nl, a, preset, tolerance=1e-3,
+                                  lasts=lasts)
               for a in dict.fromkeys((config.offset_rad, *DF_OFFSETS_RAD))}
     onset = onsets[config.offset_rad]
     by_offset = [{"offset_rad": a, **{k: v for k, v in onsets[a].items()
@@ -107,11 +110,10 @@ def predictions(config: OnsetConfig, device: dict, levels, gains: dict | None = 
     for x in levels:
         limb = loop.limb(config.limb, x, preset)
         rho, freq = dfm.device_radius(loop, limb, config.offset_rad, nl)
-        per_level.append({"level": x,
-                          "start_lasts": dfm.start_oscillates(loop, limb, config.offset_rad, nl),
+        per_level.append({"level": x, "start_lasts": lasts(x, config.offset_rad),
                           "start_radius": rho, "start_frequency_hz": freq,
                           "cycles": dfm.device_cycles(loop, limb, nl)})
-    small = (start_lasts(config, device, per_level[-1]["level"], DF_OFFSETS_RAD[0], gains)
+    small = (lasts(per_level[-1]["level"], DF_OFFSETS_RAD[0])
              if per_level and config.offset_rad != DF_OFFSETS_RAD[0] else None)
     return {"independent": independent, "small_start_lasts": small,
             "describing": {"nonlinearities": {"friction_nm": nl.friction_nm,
@@ -172,29 +174,42 @@ def cycle_check(config: OnsetConfig, model: mujoco.MjModel, describing: dict,
             **{k: run[k] for k in ("wall_time_s", "detector_wall_time_s")}}
 
 
+def small_start(config: OnsetConfig, model: mujoco.MjModel, levels, simulate) -> dict | None:
+    """The sweep's top level run from a start of ``DF_OFFSETS_RAD[0]`` (2 mrad), when the
+    run's own start is another (else ``None``): the simulated half of the summary's
+    ``small_start``. It needs no prediction, so the run starts it beside its bisection."""
+    if config.offset_rad == DF_OFFSETS_RAD[0]:
+        return None
+    run = simulate(replace(config, initial_offset_rad=DF_OFFSETS_RAD[0]), model, levels[-1])
+    return {"level": levels[-1], "offset_rad": DF_OFFSETS_RAD[0], "status": run["status"],
+            "unstable": run["unstable"], "growth_rate_per_s": run["growth_rate_per_s"],
+            **{k: run[k] for k in ("wall_time_s", "detector_wall_time_s")}}
+
+
+_SIMULATE_HERE = object()
+
+
 def device_report(config: OnsetConfig, model: mujoco.MjModel, levels, points: list[dict],
-                  simulate, gains: dict | None = None, *, predicted: dict | None = None) -> dict:
+                  simulate, gains: dict | None = None, *, predicted: dict | None = None,
+                  small=_SIMULATE_HERE) -> dict:
     """The summary's device part: the device, the predictions (the law's ``K`` and ``B`` from
     ``gains``, else the config's), their existence verdicts against the sweep's ``points``, the
     cycle check and the top level from a 2 mrad start (``small_start``, when the run's own
     start is another), with their wall times. ``predicted``: :func:`predictions` for the same
     ``config``, ``levels`` and ``gains`` if already computed (the run computes them beside its
     sweep); given, nothing here needs python-control, so the checks run in a process that
-    has not imported it."""
+    has not imported it. ``small``: :func:`small_start` if already run (the run runs it beside
+    its bisection); else it is simulated here."""
     device = device_of(config, model)
     if predicted is None:
         predicted = predictions(config, device, levels, gains)
     describing = predicted["describing"]
     t0 = time.perf_counter()
     check = cycle_check(config, model, describing, simulate)
-    small = None
-    if config.offset_rad != DF_OFFSETS_RAD[0]:   # the same top level from a small start
-        run = simulate(replace(config, initial_offset_rad=DF_OFFSETS_RAD[0]), model,
-                       levels[-1])
-        small = {"level": levels[-1], "offset_rad": DF_OFFSETS_RAD[0], "status": run["status"],
-                 "unstable": run["unstable"], "growth_rate_per_s": run["growth_rate_per_s"],
-                 "df_start_lasts": predicted["small_start_lasts"],
-                 **{k: run[k] for k in ("wall_time_s", "detector_wall_time_s")}}
+    if small is _SIMULATE_HERE:
+        small = small_start(config, model, levels, simulate)
+    if small is not None:
+        small = {**small, "df_start_lasts": predicted["small_start_lasts"]}
     return {"device": device, "predicted": predicted, "describing": describing,
             "df_existence": existence(points, describing), "cycle_check": check,
             "small_start": small, "predictions_s": predicted["wall_time_s"],

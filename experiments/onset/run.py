@@ -112,9 +112,9 @@ What needs no simulation runs beside what does (:func:`experiments.framework.chi
 forked worker process, with ``workers`` above 1 on any executor but ``serial``,
 :func:`experiments.framework.session.run_processes`): the predictions, which
 import python-control (and with it scipy.signal and matplotlib), from the start of the run
-while the compiled callbacks load and the workers sweep; the theory's bisection while this
-process runs the simulation's; the cycle check and the small start once the predictions are
-in; after the answer, the predictions' worker draws the open loops and ``onset.png`` (it has
+while the compiled callbacks load and the workers sweep; the theory's bisection and then the
+small start while this process runs the simulation's bisection; the cycle check once the
+predictions are in; after the answer, the predictions' worker draws the open loops and ``onset.png`` (it has
 imported python-control and matplotlib) while this process writes the recording. With
 ``workers=1`` (or ``--executor serial``) the same functions run here one after another; the
 summary is the same either way (``timings_s`` says which: ``beside``).
@@ -211,14 +211,24 @@ def _theory_bisection(config: OnsetConfig, levels: list[float], unstable: list[b
     return theory
 
 
+def _theory_and_small_start(config: OnsetConfig, levels: list[float], unstable: list[bool]
+                            ) -> tuple[dict, dict | None]:
+    """:func:`_theory_bisection` and then :func:`experiments.onset.device.small_start`, which
+    need no prediction: beside the simulation's bisection."""
+    from experiments.onset.device import small_start
+
+    theory = _theory_bisection(config, levels, unstable)
+    return theory, small_start(config, config.model(), levels, simulate_level)
+
+
 def _device_checks(config: OnsetConfig, levels: list[float], points: list[dict], gains: dict,
-                   predicted: dict) -> dict:
-    """:func:`experiments.onset.device.device_report` (the cycle check's and the small
-    start's runs): beside the simulation's bisection."""
+                   predicted: dict, small: dict | None) -> dict:
+    """:func:`experiments.onset.device.device_report` (the cycle check's run) with the
+    predictions and the small start: beside the runs of the bracket's ends."""
     from experiments.onset.device import device_report
 
     return device_report(config, config.model(), levels, points, simulate_level, gains,
-                         predicted=predicted)
+                         predicted=predicted, small=small)
 
 
 def _sim_bisection(config: OnsetConfig, model, levels: list[float], points: list[dict]
@@ -267,7 +277,8 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
     store = None if checkpoint_dir is None else Checkpoints(checkpoint_dir, store_key(config))
     # the work that needs no simulation goes beside what does, on the second core: the
     # predictions beside the sweep (and, if they take longer, the simulation's bisection);
-    # the theory's bisection beside the simulation's; the checks once the predictions are in
+    # the theory's bisection and the small start beside the simulation's bisection; the cycle
+    # check, which needs the predictions, once they are in
     parallel = run_processes(config) > 1
     with (beside(predict_early, config, parallel=parallel) if early is None
           else contextlib.nullcontext(early)) as predicted_beside:
@@ -281,12 +292,14 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
         points = [r for r, _ in results]
         sweep_s = time.perf_counter() - start
         flags = [p["spectral_radius"] > 1.0 for p in points]
-        with beside(_theory_bisection, config, levels, flags, parallel=parallel) as theory_beside:
+        with beside(_theory_and_small_start, config, levels, flags,
+                    parallel=parallel) as theory_beside:
             sim, runs = _sim_bisection(config, model, levels, points)
             t0 = time.perf_counter()
             predicted_early = predicted_beside()
             waited_s = time.perf_counter() - t0
-            with beside(_device_checks, config, levels, points, gains, predicted_early,
+            theory, small = theory_beside()
+            with beside(_device_checks, config, levels, points, gains, predicted_early, small,
                         parallel=parallel) as report_beside:
                 below = above = None
                 if sim["bracket"] is not None:
@@ -297,7 +310,6 @@ def run_onset(config: OnsetConfig, folder: Path, *, spawn: bool = False,
                     below = simulate_level(config, model, levels[0])
                     above = simulate_level(config, model, levels[-1])
                 report = report_beside()
-            theory = theory_beside()
     after_sweep_s = time.perf_counter() - start - sweep_s
     device, predicted, describing = report["device"], report["predicted"], report["describing"]
     trace = _pair_trace(below, above)
