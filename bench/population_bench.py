@@ -14,6 +14,13 @@
    (``mj_step(model, data, nstep)``, no control, no muscle callbacks), best of several
    interleaved repeats, printed as ``closed loop / same scene without callbacks  N.NNx``;
    and the muscles alone (callbacks on, no servo) to show where the difference goes.
+3. One person's time budget, as ``testbed run onset``'s (``bench/onset_budget.py``): each of
+   the persons run here one after another (warm), its wall time against the time spent in
+   its closed-loop runs' physics (MuJoCo's steps with the servo's and the muscles'
+   callbacks, :data:`experiments.scenes.phantom_loop.RUN_CLOCK`), printed as ``person wall /
+   physics  N.NNx`` (the median person, and the range), with the breakdown: the model, the
+   predictions that place the bracket (linear and describing functions), the physics, the
+   detector and the rest of the closed-loop runs (operating points, servo set-up).
 
 Not part of the test suite (tests never time anything).
 """
@@ -36,7 +43,7 @@ from experiments.framework.sweep import run_jobs  # noqa: E402
 from experiments.population.config import PopulationConfig  # noqa: E402
 from experiments.population.run import person_job  # noqa: E402
 from experiments.population.search import person_onset  # noqa: E402
-from experiments.scenes.phantom_loop import start_closed_loop  # noqa: E402
+from experiments.scenes.phantom_loop import RUN_CLOCK, start_closed_loop  # noqa: E402
 from experiments.scenes.phantom_loop_theory import operating_point  # noqa: E402
 from humanarm import HillMuscleCallbacks  # noqa: E402
 from phantom.servo.compiled import make_servo  # noqa: E402
@@ -86,6 +93,37 @@ def per_step(config, level: float = 0.5, duration_s: float = 3.0, repeats: int =
     return {k: min(v) / steps for k, v in times.items()}
 
 
+def person_budget(config, persons: int) -> list[dict]:
+    """Each of persons ``1 .. persons`` run here (:func:`person_onset`), one after another: its
+    wall time, its phases and its closed-loop runs' physics and detector (``RUN_CLOCK``)."""
+    out = []
+    for index in range(1, persons + 1):
+        RUN_CLOCK.update(runs=0, physics_s=0.0, detector_s=0.0)
+        start = time.perf_counter()
+        record = person_onset(config, index)
+        wall = time.perf_counter() - start
+        t = record["timings_s"]
+        out.append({"wall": wall, "model": wall - t["theory"] - t["simulation"],
+                    "predictions": t["theory"], "physics": RUN_CLOCK["physics_s"],
+                    "detector": RUN_CLOCK["detector_s"], "runs": RUN_CLOCK["runs"],
+                    "rest of the runs": t["simulation"] - RUN_CLOCK["physics_s"]
+                    - RUN_CLOCK["detector_s"]})
+    return out
+
+
+def _print_budget(budget: list[dict]) -> None:
+    ranked = sorted((b for b in budget if b["physics"] > 0),
+                    key=lambda b: b["wall"] / b["physics"])
+    ratios = [b["wall"] / b["physics"] for b in ranked]
+    median = ranked[len(ranked) // 2]
+    print(f"one person (median of {len(ranked)}, run here): wall {median['wall']:.2f} s, "
+          f"{median['runs']} closed-loop runs")
+    for key in ("model", "predictions", "physics", "detector", "rest of the runs"):
+        print(f"  {key:38s}{median[key]:8.2f} s")
+    print(f"person wall / physics  {median['wall'] / median['physics']:.2f}x"
+          f"  (persons: {ratios[0]:.2f}x to {ratios[-1]:.2f}x)")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--persons", type=int, default=8)
@@ -108,6 +146,7 @@ def main(argv=None) -> int:
     print(f"same scene without callbacks step       {1e6 * step['bare']:8.2f} us")
     print(f"closed loop / same scene without callbacks  {step['closed'] / step['bare']:.2f}x")
     print(f"muscles only / same scene without callbacks  {step['muscles'] / step['bare']:.2f}x")
+    _print_budget(person_budget(config, args.persons))
     return 0
 
 

@@ -232,13 +232,36 @@ def start_oscillates(loop: LoopModel, limb: LimbLinear, amplitude_rad: float,
     rho = device_radii(loop, limb, [math.exp(u) for u in logs], device, plant=plant)[0]
     if np.any(rho > 1.0):
         return True
+    linear_up_to = _linear_up_to(loop, device, plant)
     for i in range(1, points - 1):
+        if math.exp(logs[i + 1]) <= linear_up_to:  # the radius is rho[i] <= 1 all through
+            continue
         if rho[i] >= rho[i - 1] and rho[i] >= rho[i + 1]:
             best = minimize_scalar(lambda u: -radius(u), bounds=(logs[i - 1], logs[i + 1]),
                                    method="bounded", options={"xatol": 1e-3})
             if -best.fun > 1.0:
                 return True
     return False
+
+
+def _linear_up_to(loop: LoopModel, device: DeviceNonlinearities, plant) -> float:
+    """An amplitude (rad) below which every describing function of ``device`` is exactly
+    the identity, so that :func:`device_radii` gives the linear loop's radius there, bit for
+    bit (0 where none is: friction, or an encoder, acts at every amplitude): without friction
+    and encoder, the motor limit's ``N_s = 1`` while ``|C| A`` stays within the limit
+    (python-control's saturation returns 1.0 there), ``|C|`` at the linear loop's frequency,
+    which the iteration then keeps; a part in 1e9 short of the limit, so that a last bit of
+    ``|C|`` cannot matter. :func:`start_oscillates` refines no maximum below it."""
+    if device.friction_nm != 0.0 or device.resolution_rad != 0.0:
+        return 0.0
+    if not math.isfinite(device.torque_limit_nm):
+        return math.inf
+    f1 = _quasi_radii(plant, loop, np.ones(1), np.zeros(1))[1][0]
+    w = 2 * math.pi * max(f1, 1e-3)
+    bt = loop.damping_nms_rad / loop.period_s
+    law = abs(loop.stiffness_nm_rad + bt - bt * complex(math.cos(w * loop.period_s),
+                                                       -math.sin(w * loop.period_s)))
+    return (1.0 - 1e-9) * device.torque_limit_nm / law
 
 
 def device_onset(loop: LoopModel, limb_name: str, device: DeviceNonlinearities,

@@ -64,7 +64,7 @@ def _early(experiment: Experiment, config):
     (:attr:`~experiments.framework.experiment.Experiment.early`), a
     :class:`~experiments.framework.children.Beside` (``None`` without): started beside the run
     module's import and the run when it may use more than one process, else computed when
-    first asked for; its worker then draws the first of the writers after the answer, with
+    first asked for; its worker then runs the writers after the answer but the last, with
     what it has imported (:class:`~experiments.framework.outputs.Outputs`' ``helper``), and
     ends after them."""
     if experiment.early is None:

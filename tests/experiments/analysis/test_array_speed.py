@@ -178,3 +178,53 @@ def test_damped_mode_fit_is_scipys_least_squares_to_rounding(name):
     assert got.converged and want.converged      # scipy's status, MINPACK's info: converged
     if rate is not None:       # noise-free: the first mode's rate is the construction's
         assert got.sigma[0] == pytest.approx(rate, abs=1e-8)
+
+
+IDEAL = dfm.DeviceNonlinearities(torque_limit_nm=LIMIT_NM)   # the motor limit alone
+
+
+def test_below_the_linear_amplitude_the_radius_is_the_linear_loops_bit_for_bit():
+    """Without friction and encoder the radius is the linear loop's up to
+    ``_linear_up_to`` (the motor limit's knee at ``|C|``, a part in 1e9 short), exactly,
+    and not just above the knee."""
+    for level in (0.0, 0.6, 1.0):
+        limb = DEFAULT.limb("wrist", level)
+        plant = dfm._plant(DEFAULT, limb)
+        knee = dfm._linear_up_to(DEFAULT, IDEAL, plant)
+        linear = dfm.device_radius(DEFAULT, limb, 1e-3, dfm.DeviceNonlinearities(), plant=plant)
+        below = dfm.device_radii(DEFAULT, limb, [1e-6, 0.3 * knee, knee], IDEAL, plant=plant)
+        assert all((r, f) == linear for r, f in zip(*below, strict=True))
+        assert dfm.device_radius(DEFAULT, limb, 1.01 * knee, IDEAL, plant=plant) != linear
+    assert dfm._linear_up_to(DEFAULT, dfm.DeviceNonlinearities(), plant) == math.inf
+    for acting in (dfm.DeviceNonlinearities(friction_nm=0.01, torque_limit_nm=LIMIT_NM),
+                   dfm.DeviceNonlinearities(torque_limit_nm=LIMIT_NM, resolution_rad=COUNT_RAD)):
+        assert dfm._linear_up_to(DEFAULT, acting, plant) == 0.0
+
+
+def test_starts_on_the_ideal_device_skip_only_refinements_that_cannot_matter(monkeypatch):
+    """The ideal device's radius is flat below the motor limit's knee, where every scanned
+    point is a maximum; those are not refined (the radius there is the linear one, at most 1)
+    and the verdicts and the onset are the point-by-point reference's, which refines them
+    all."""
+    import scipy.optimize
+
+    calls = []
+    searched = scipy.optimize.minimize_scalar
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return searched(*args, **kwargs)
+
+    monkeypatch.setattr(scipy.optimize, "minimize_scalar", counted)   # ours, imported there
+    monkeypatch.setattr(ref, "minimize_scalar", counted)
+    for level in (0.0, 0.5, 0.9, 1.0):
+        limb = DEFAULT.limb("wrist", level)
+        for start in (0.002, 0.05, 0.2, 1.0):
+            for device in (IDEAL, dfm.DeviceNonlinearities()):
+                assert dfm.start_oscillates(DEFAULT, limb, start, device) \
+                    is ref.start_oscillates(DEFAULT, limb, start, device)
+    calls.clear()
+    ours = dfm.device_onset(DEFAULT, "wrist", IDEAL, 0.05, tolerance=0.02)
+    refined = len(calls)
+    assert ours == ref.device_onset(DEFAULT, "wrist", IDEAL, 0.05, tolerance=0.02)
+    assert refined < len(calls) - refined   # the reference refined many more
