@@ -53,17 +53,23 @@ def fork_pool(workers: int, initializer=None, initargs: tuple = ()) -> cf.Proces
 
 
 class Beside:
-    """What :func:`beside` yields: calling it waits for ``fn``'s result and returns it (or
-    raises what ``fn`` raised); :meth:`submit` sends later work to the same worker."""
+    """What :func:`beside` yields: calling it waits for ``fn(*args)`` and returns it (or raises
+    what ``fn`` raised); :meth:`submit` sends later work to the same worker. Without a
+    ``pool``, ``fn(*args)`` is computed here, once, at the first call."""
 
-    def __init__(self, result: Callable[[], object] | None,
-                 pool: cf.ProcessPoolExecutor | None):
-        self._result = result
+    def __init__(self, pool: cf.ProcessPoolExecutor | None, fn: Callable, args: tuple):
         self._pool = pool
         self._futures: list[cf.Future] = []
+        self._fn, self._args, self._done = fn, args, []
+        if pool is not None:
+            self.submit(fn, *args)
 
     def __call__(self):
-        return self._result()
+        if self._pool is not None:
+            return self._futures[0].result()
+        if not self._done:
+            self._done.append(self._fn(*self._args))
+        return self._done[0]
 
     @property
     def parallel(self) -> bool:
@@ -108,18 +114,10 @@ def beside(fn: Callable, *args, parallel: bool = True) -> Iterator[Beside]:
     (6, False)
     """
     if not parallel or not can_fork():
-        done: list = []
-
-        def here():
-            if not done:
-                done.append(fn(*args))
-            return done[0]
-
-        yield Beside(here, None)
+        yield Beside(None, fn, args)
         return
     pool = fork_pool(1)
-    result = Beside(None, pool)
-    result._result = result.submit(fn, *args).result
+    result = Beside(pool, fn, args)
     try:
         yield result
     except BaseException:
