@@ -129,37 +129,21 @@ _BLOCK = 512
 
 
 @njit(cache=True)
-def _accumulate(a, j, k, i0, i1, acc):
-    """``acc[k]``'s four partial sums of ``a[j] . a[k]`` (as :func:`_dot`'s) carried over
-    ``[i0, i1)``, ``i1 - i0`` a multiple of 4."""
-    s0, s1, s2, s3 = acc[k, 0], acc[k, 1], acc[k, 2], acc[k, 3]
-    i = i0
-    while i < i1:
-        s0 += a[j, i] * a[k, i]
-        s1 += a[j, i + 1] * a[k, i + 1]
-        s2 += a[j, i + 2] * a[k, i + 2]
-        s3 += a[j, i + 3] * a[k, i + 3]
-        i += 4
-    acc[k, 0], acc[k, 1], acc[k, 2], acc[k, 3] = s0, s1, s2, s3
-
-
-@njit(cache=True)
 def _column_dots(a, j, m, dots, acc):
     """``dots[k] = _dot(a[j], a[k], j, m)`` for every ``k > j``, bit for bit: each dot's four
     partial sums see the same elements in the same order, but the rows are swept together,
     ``_BLOCK`` columns at a time and two rows a pass, so that ``a[j]``'s block is read from
     the cache (the Householder update is bound by memory, not arithmetic)."""
     n = a.shape[0]
-    for k in range(j + 1, n):
-        acc[k, 0] = acc[k, 1] = acc[k, 2] = acc[k, 3] = 0.0
+    acc[j + 1:, :] = 0.0
     full = j + ((m - j) // 4) * 4
     i0 = j
     while i0 < full:
         i1 = min(i0 + _BLOCK, full)
-        k = j + 1
-        while k + 1 < n:            # two rows a pass: a[j]'s elements loaded once for both
+        for k in range(j + 1, n, 2):    # two rows a pass (the last one twice when odd)
+            k1 = min(k + 1, n - 1)
             s0, s1, s2, s3 = acc[k, 0], acc[k, 1], acc[k, 2], acc[k, 3]
-            t0, t1, t2, t3 = acc[k + 1, 0], acc[k + 1, 1], acc[k + 1, 2], acc[k + 1, 3]
+            t0, t1, t2, t3 = acc[k1, 0], acc[k1, 1], acc[k1, 2], acc[k1, 3]
             i = i0
             while i < i1:
                 x0, x1, x2, x3 = a[j, i], a[j, i + 1], a[j, i + 2], a[j, i + 3]
@@ -167,16 +151,13 @@ def _column_dots(a, j, m, dots, acc):
                 s1 += x1 * a[k, i + 1]
                 s2 += x2 * a[k, i + 2]
                 s3 += x3 * a[k, i + 3]
-                t0 += x0 * a[k + 1, i]
-                t1 += x1 * a[k + 1, i + 1]
-                t2 += x2 * a[k + 1, i + 2]
-                t3 += x3 * a[k + 1, i + 3]
+                t0 += x0 * a[k1, i]
+                t1 += x1 * a[k1, i + 1]
+                t2 += x2 * a[k1, i + 2]
+                t3 += x3 * a[k1, i + 3]
                 i += 4
             acc[k, 0], acc[k, 1], acc[k, 2], acc[k, 3] = s0, s1, s2, s3
-            acc[k + 1, 0], acc[k + 1, 1], acc[k + 1, 2], acc[k + 1, 3] = t0, t1, t2, t3
-            k += 2
-        if k < n:
-            _accumulate(a, j, k, i0, i1, acc)
+            acc[k1, 0], acc[k1, 1], acc[k1, 2], acc[k1, 3] = t0, t1, t2, t3
         i0 = i1
     for k in range(j + 1, n):
         total = (acc[k, 0] + acc[k, 1]) + (acc[k, 2] + acc[k, 3])
@@ -187,10 +168,9 @@ def _column_dots(a, j, m, dots, acc):
 
 @njit(cache=True)
 def _qrfac(a, ipvt, rdiag, acnorm, wa, dots, acc):
-    """MINPACK's ``qrfac`` with pivoting on ``a`` (n columns of m, stored as rows); ``dots``
-    (n,) and ``acc`` (n, 4) are work arrays. Each column's Householder update is MINPACK's,
-    its dots computed together first (:func:`_column_dots`, the same sums) and then applied
-    block by block: every element sees the same operations as in the column-by-column order."""
+    """MINPACK's ``qrfac`` with pivoting on ``a`` (n columns of m, stored as rows; ``dots``
+    (n,) and ``acc`` (n, 4) work arrays), each column's dots computed together first
+    (:func:`_column_dots`, the same sums): every element sees MINPACK's operations."""
     n, m = a.shape
     for j in range(n):
         acnorm[j] = _enorm(a[j], 0, m)
@@ -222,22 +202,10 @@ def _qrfac(a, ipvt, rdiag, acnorm, wa, dots, acc):
             _column_dots(a, j, m, dots, acc)   # a[j] is not changed by the updates below
             for k in range(j + 1, n):
                 dots[k] /= a[j, j]
-            i0 = j
-            while i0 < m:
-                i1 = min(i0 + _BLOCK, m)
-                k = j + 1
-                while k + 1 < n:    # two rows a pass, as the dots
-                    temp, temp1 = dots[k], dots[k + 1]
-                    for i in range(i0, i1):
-                        x = a[j, i]
-                        a[k, i] -= temp * x
-                        a[k + 1, i] -= temp1 * x
-                    k += 2
-                if k < n:
-                    temp = dots[k]
-                    for i in range(i0, i1):
-                        a[k, i] -= temp * a[j, i]
-                i0 = i1
+            for k in range(j + 1, n):
+                temp = dots[k]
+                for i in range(j, m):
+                    a[k, i] -= temp * a[j, i]
             for k in range(j + 1, n):
                 if rdiag[k] != 0.0:
                     temp = a[k, j] / rdiag[k]
