@@ -108,13 +108,13 @@ drawn after the summary is complete and the table printed, and ``--no-figures`` 
 (``figure`` is then ``None``; rerun is imported only for the recording). The sweep's modules
 import neither python-control nor matplotlib nor rerun.
 
-What needs no simulation runs beside what does (:func:`experiments.framework.children.beside`, a
-forked worker process, with ``workers`` above 1 on any executor but ``serial``,
-:func:`experiments.framework.session.run_processes`): the predictions, which
-import python-control (and with it scipy.signal and matplotlib), from the start of the run
-while the compiled callbacks load and the workers sweep; the theory's bisection and then the
-small start while this process runs the simulation's bisection; the cycle check once the
-predictions are in; after the answer, the predictions' worker draws the open loops and ``onset.png`` (it has
+What needs no simulation runs beside what does (:func:`experiments.framework.children.beside`,
+a forked worker process, with ``workers`` above 1 on any executor but ``serial``,
+:func:`experiments.framework.session.run_processes`): the predictions, which import
+python-control (and with it scipy.signal and matplotlib), from the start of the run while the
+compiled callbacks load and the workers sweep; the theory's bisection and then the small start
+while this process runs the simulation's bisection; the cycle check once the predictions are
+in; after the answer, the predictions' worker draws the open loops and ``onset.png`` (it has
 imported python-control and matplotlib) while this process writes the recording. With
 ``workers=1`` (or ``--executor serial``) the same functions run here one after another; the
 summary is the same either way (``timings_s`` says which: ``beside``).
