@@ -123,8 +123,8 @@ def _enorm(x, start, stop):
     return x3max * math.sqrt(s3)
 
 
-#: columns of the Householder update taken at once by :func:`_qrfac` (a multiple of 4, so
-#: that each of :func:`_dot`'s four partial sums meets its elements in the same order)
+#: columns of a row swept at once by :func:`_column_dots` (a multiple of 4, so that each of
+#: :func:`_dot`'s four partial sums meets its elements in the same order)
 _BLOCK = 512
 
 

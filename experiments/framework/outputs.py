@@ -131,7 +131,7 @@ class Outputs:
             helped = self.helper is not None and self.processes > 1 and len(pending) > 1
             groups = (_share_out(pending[:-1], self.processes - 1) + [pending[-1:]] if helped
                       else _share_out(pending, self.processes))
-            if len(groups) < 2 or not (helped or can_fork()):
+            if len(groups) < 2 or not can_fork():
                 self.used_processes = 1
                 for writer in pending:
                     self._add(_run(writer))

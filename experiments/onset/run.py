@@ -190,11 +190,11 @@ def predict_early(config: OnsetConfig) -> dict:
                        loop_gains(config, model))
 
 
-def _theory_bisection(config: OnsetConfig, levels: list[float], unstable: list[bool]) -> dict:
+def _theory_bisection(config: OnsetConfig, model, levels: list[float], unstable: list[bool]
+                      ) -> dict:
     """The linear theory's bisection of every change of the spectral radius across 1 between
     the sweep's ``levels`` (``unstable``: the sweep's radii above 1): beside the simulation's."""
     t0 = time.perf_counter()
-    model = config.model()
     evaluations = []
 
     def th_bad(x):
@@ -217,8 +217,9 @@ def _theory_and_small_start(config: OnsetConfig, levels: list[float], unstable: 
     need no prediction: beside the simulation's bisection."""
     from experiments.onset.device import small_start
 
-    theory = _theory_bisection(config, levels, unstable)
-    return theory, small_start(config, config.model(), levels, simulate_level)
+    model = config.model()
+    theory = _theory_bisection(config, model, levels, unstable)
+    return theory, small_start(config, model, levels, simulate_level)
 
 
 def _device_checks(config: OnsetConfig, levels: list[float], points: list[dict], gains: dict,
